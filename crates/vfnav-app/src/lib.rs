@@ -1,0 +1,14 @@
+//! The library behind the `vfnav` command: each subcommand is a function here, so that tests and
+//! other programs can call them; `main.rs` only parses and reports.
+//!
+//! ```no_run
+//! use clap::Parser;
+//! let cli = vfnav_app::cli::Cli::parse_from(["vfnav", "render-plan", "plan.json", "--out", "plan.png"]);
+//! vfnav_app::cli::run(cli)?;
+//! # Ok::<(), anyhow::Error>(())
+//! ```
+#![allow(clippy::print_stdout)]
+
+pub mod cli;
+pub mod doctor;
+pub mod plan_cmds;

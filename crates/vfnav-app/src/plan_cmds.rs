@@ -1,0 +1,57 @@
+//! `vfnav import r2v` and `vfnav render-plan`.
+
+use std::path::Path;
+
+use anyhow::{Context, bail};
+use vfnav_floorplan::{Building, BuildingParams, FloorPlan, R2vParams, draw_building};
+
+/// Imports an R2V annotation file and writes the plan; prints a one-line summary.
+pub fn import_r2v(
+    input: &Path,
+    out: &Path,
+    m_per_px: Option<f64>,
+    name: Option<String>,
+) -> anyhow::Result<()> {
+    let text = std::fs::read_to_string(input).with_context(|| format!("reading {}", input.display()))?;
+    let name = name.unwrap_or_else(|| input.with_extension("").to_string_lossy().into_owned());
+    let imp = vfnav_floorplan::import_r2v(&text, &R2vParams { m_per_px, name })
+        .with_context(|| format!("importing {}", input.display()))?;
+    let building = Building::new(imp.plan.clone(), BuildingParams::default())?;
+    imp.plan.write(out)?;
+    println!(
+        "{}: {} walls, {} doors, {} labels; {:.4} m/px ({}); interior {:.1} m², {} rooms",
+        out.display(),
+        imp.plan.walls.len(),
+        imp.plan.doors.len(),
+        imp.plan.rooms.len(),
+        imp.m_per_px,
+        if imp.estimated_scale { "estimated from door widths" } else { "given" },
+        building.interior_area_m2(),
+        building.rooms().len()
+    );
+    Ok(())
+}
+
+/// Reads a plan (with a message naming the file on error).
+pub fn read_plan(path: &Path) -> anyhow::Result<FloorPlan> {
+    FloorPlan::read(path).with_context(|| format!("reading plan {}", path.display()))
+}
+
+/// Draws a plan to PNG.
+pub fn render_plan(plan: &Path, out: &Path, px_per_m: f64) -> anyhow::Result<()> {
+    if !(px_per_m.is_finite() && px_per_m > 0.0 && px_per_m <= 1000.0) {
+        bail!("--px-per-m must be in (0, 1000], got {px_per_m}");
+    }
+    let plan = read_plan(plan)?;
+    let building = Building::new(plan, BuildingParams::default())?;
+    let canvas = draw_building(&building, px_per_m);
+    canvas.save(out)?;
+    println!(
+        "{}: {} × {} px, {} rooms",
+        out.display(),
+        canvas.image().width(),
+        canvas.image().height(),
+        building.rooms().len()
+    );
+    Ok(())
+}

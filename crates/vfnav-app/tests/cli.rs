@@ -1,0 +1,45 @@
+//! The `vfnav` binary end to end: importing a real plan, drawing it, and failing cleanly.
+
+use std::process::Command;
+
+fn vfnav() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_vfnav"))
+}
+
+const R2V: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../../fixtures/plans/r2v/plans/03/b1/679c72ca802a4390dc1b2d60f792/0004.txt"
+);
+
+#[test]
+fn import_then_render_a_real_plan() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = dir.path().join("plan.json");
+    let png = dir.path().join("plan.png");
+    let out = vfnav().args(["import", "r2v", R2V, "--out"]).arg(&plan).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&plan).unwrap();
+    assert!(text.contains("\"format\": \"vfnav-floorplan/1\""));
+    let out = vfnav().arg("render-plan").arg(&plan).arg("--out").arg(&png).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[1..4], b"PNG");
+}
+
+#[test]
+fn bad_input_exits_non_zero_with_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.json");
+    std::fs::write(&bad, r#"{"format": "vfnav-floorplan/1", "walls": [{"a": [0, 0], "b": [0, 0]}]}"#)
+        .unwrap();
+    let out =
+        vfnav().arg("render-plan").arg(&bad).arg("--out").arg(dir.path().join("x.png")).output().unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("walls[0]") && err.contains("zero-length"), "{err}");
+    assert!(!dir.path().join("x.png").exists(), "no output on failure");
+    let out = vfnav().args(["import", "r2v", "/nonexistent/plan.txt", "--out", "x.json"]).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/plan.txt"));
+}

@@ -1,0 +1,253 @@
+//! Drawing plans to PNG, with overlays (points, paths, heat maps) for later figures.
+
+use std::path::Path;
+
+use image::{Rgb, RgbImage};
+
+use crate::building::Building;
+use crate::error::{FloorPlanError, Result};
+use crate::geom::{self, Point, SlabKind};
+use crate::model::FloorPlan;
+use crate::raster::GridSpec;
+
+/// An RGB colour.
+pub type Color = [u8; 3];
+
+/// Colours of the plan elements.
+pub mod palette {
+    use super::Color;
+    /// Background.
+    pub const PAPER: Color = [255, 255, 255];
+    /// Walls.
+    pub const WALL: Color = [30, 30, 30];
+    /// Windows.
+    pub const WINDOW: Color = [40, 140, 230];
+    /// Open doors.
+    pub const DOOR: Color = [230, 130, 20];
+    /// Closed doors.
+    pub const DOOR_CLOSED: Color = [180, 30, 30];
+    /// Ground truth.
+    pub const TRUTH: Color = [0, 0, 0];
+    /// Estimates.
+    pub const ESTIMATE: Color = [220, 30, 30];
+    /// Odometry.
+    pub const ODOMETRY: Color = [30, 80, 220];
+    /// Plans and paths.
+    pub const PATH: Color = [20, 160, 60];
+
+    /// A light tint for room `i`, from a fixed cycle.
+    pub fn room_tint(i: usize) -> Color {
+        const TINTS: [Color; 8] = [
+            [255, 236, 210],
+            [214, 236, 255],
+            [222, 248, 214],
+            [246, 220, 246],
+            [255, 250, 204],
+            [214, 246, 242],
+            [240, 228, 214],
+            [230, 230, 250],
+        ];
+        TINTS[i % TINTS.len()]
+    }
+}
+
+/// A picture of a region of the plane at a fixed scale, to draw plans and overlays on.
+#[derive(Clone, Debug)]
+pub struct Canvas {
+    image: RgbImage,
+    x0: f64,
+    y1: f64,
+    px_per_m: f64,
+}
+
+impl Canvas {
+    /// A white canvas covering `plan`'s bounding box plus `margin_m`, at `px_per_m`.
+    pub fn for_plan(plan: &FloorPlan, px_per_m: f64, margin_m: f64) -> Self {
+        let (lo, hi) = plan.bounds();
+        Self::new([lo[0] - margin_m, lo[1] - margin_m], [hi[0] + margin_m, hi[1] + margin_m], px_per_m)
+    }
+
+    /// A white canvas covering the box `[lo, hi]` (metres) at `px_per_m` pixels per metre (the
+    /// image is capped at 8192 pixels on a side; the scale shrinks to fit).
+    pub fn new(lo: Point, hi: Point, px_per_m: f64) -> Self {
+        let w_m = (hi[0] - lo[0]).max(1e-3);
+        let h_m = (hi[1] - lo[1]).max(1e-3);
+        let mut s = if px_per_m.is_finite() && px_per_m > 0.0 { px_per_m } else { 40.0 };
+        s = s.min(8192.0 / w_m).min(8192.0 / h_m);
+        let w = ((w_m * s).ceil() as u32).max(1);
+        let h = ((h_m * s).ceil() as u32).max(1);
+        Self { image: RgbImage::from_pixel(w, h, Rgb(palette::PAPER)), x0: lo[0], y1: hi[1], px_per_m: s }
+    }
+
+    /// The image drawn so far.
+    pub fn image(&self) -> &RgbImage {
+        &self.image
+    }
+
+    /// Pixels per metre.
+    pub fn px_per_m(&self) -> f64 {
+        self.px_per_m
+    }
+
+    /// Pixel coordinates (x right, y down, fractional) of a world point.
+    pub fn to_px(&self, p: Point) -> [f64; 2] {
+        [(p[0] - self.x0) * self.px_per_m, (self.y1 - p[1]) * self.px_per_m]
+    }
+
+    /// The world point at the centre of pixel (u, v).
+    pub fn to_world(&self, u: u32, v: u32) -> Point {
+        [self.x0 + (u as f64 + 0.5) / self.px_per_m, self.y1 - (v as f64 + 0.5) / self.px_per_m]
+    }
+
+    fn blend(&mut self, u: i64, v: i64, c: Color, alpha: f64) {
+        if u < 0 || v < 0 || u >= self.image.width() as i64 || v >= self.image.height() as i64 {
+            return;
+        }
+        let px = self.image.get_pixel_mut(u as u32, v as u32);
+        for k in 0..3 {
+            px.0[k] = (px.0[k] as f64 * (1.0 - alpha) + c[k] as f64 * alpha).round() as u8;
+        }
+    }
+
+    /// A filled disc of radius `r_px` pixels at world point `p`.
+    pub fn disc(&mut self, p: Point, r_px: f64, c: Color) {
+        let q = self.to_px(p);
+        let r = r_px.max(0.5);
+        for v in (q[1] - r).floor() as i64..=(q[1] + r).ceil() as i64 {
+            for u in (q[0] - r).floor() as i64..=(q[0] + r).ceil() as i64 {
+                let d = ((u as f64 + 0.5 - q[0]).powi(2) + (v as f64 + 0.5 - q[1]).powi(2)).sqrt();
+                if d <= r {
+                    self.blend(u, v, c, 1.0);
+                }
+            }
+        }
+    }
+
+    /// A segment `width_px` pixels wide between world points.
+    pub fn line(&mut self, a: Point, b: Point, width_px: f64, c: Color) {
+        let (pa, pb) = (self.to_px(a), self.to_px(b));
+        let r = (width_px * 0.5).max(0.5);
+        let u0 = (pa[0].min(pb[0]) - r).floor() as i64;
+        let u1 = (pa[0].max(pb[0]) + r).ceil() as i64;
+        let v0 = (pa[1].min(pb[1]) - r).floor() as i64;
+        let v1 = (pa[1].max(pb[1]) + r).ceil() as i64;
+        for v in v0..=v1 {
+            for u in u0..=u1 {
+                if geom::dist_to_segment([u as f64 + 0.5, v as f64 + 0.5], pa, pb) <= r {
+                    self.blend(u, v, c, 1.0);
+                }
+            }
+        }
+    }
+
+    /// A polyline through world points.
+    pub fn polyline(&mut self, points: &[Point], width_px: f64, c: Color) {
+        for w in points.windows(2) {
+            self.line(w[0], w[1], width_px, c);
+        }
+    }
+
+    /// A cross marker.
+    pub fn cross(&mut self, p: Point, size_px: f64, width_px: f64, c: Color) {
+        let h = size_px / self.px_per_m * 0.5;
+        self.line([p[0] - h, p[1] - h], [p[0] + h, p[1] + h], width_px, c);
+        self.line([p[0] - h, p[1] + h], [p[0] + h, p[1] - h], width_px, c);
+    }
+
+    /// A grid of values (row-major on `spec`) as a heat map blended over the canvas: zero is
+    /// transparent, the maximum fully coloured (black → red → yellow).
+    pub fn heatmap(&mut self, spec: &GridSpec, values: &[f32], opacity: f64) {
+        let max = values.iter().copied().filter(|v| v.is_finite()).fold(0.0f32, f32::max);
+        if max <= 0.0 || values.len() != spec.len() {
+            return;
+        }
+        for v in 0..self.image.height() {
+            for u in 0..self.image.width() {
+                let p = self.to_world(u, v);
+                let Some((i, j)) = spec.locate(p) else { continue };
+                let x = values[spec.index(i, j)];
+                if x.is_nan() || x <= 0.0 {
+                    continue;
+                }
+                let t = (x / max) as f64;
+                let c = [(255.0 * (t * 2.0).min(1.0)) as u8, (255.0 * (t * 2.0 - 1.0).max(0.0)) as u8, 0];
+                self.blend(u as i64, v as i64, c, opacity * (0.25 + 0.75 * t));
+            }
+        }
+    }
+
+    /// Tints every room of `building` with its colour from [`palette::room_tint`].
+    pub fn rooms(&mut self, building: &Building) {
+        let spec = *building.spec();
+        for v in 0..self.image.height() {
+            for u in 0..self.image.width() {
+                let p = self.to_world(u, v);
+                if let Some((i, j)) = spec.locate(p)
+                    && let Some(r) = building.room_of_cell(spec.index(i, j))
+                {
+                    self.blend(u as i64, v as i64, palette::room_tint(r), 1.0);
+                }
+            }
+        }
+    }
+
+    /// Draws walls, windows and doors (open doors as a thin line on the opening).
+    pub fn plan(&mut self, plan: &FloorPlan) {
+        for slab in geom::slabs(plan) {
+            let width = (2.0 * slab.half_thickness * self.px_per_m).max(1.5);
+            match slab.kind {
+                SlabKind::Wall => self.line(slab.a, slab.b, width, palette::WALL),
+                SlabKind::Window => self.line(slab.a, slab.b, width, palette::WINDOW),
+                SlabKind::Door if plan.doors[slab.index].open => {
+                    self.line(slab.a, slab.b, (width * 0.35).max(1.5), palette::DOOR);
+                }
+                SlabKind::Door => self.line(slab.a, slab.b, width, palette::DOOR_CLOSED),
+            }
+        }
+    }
+
+    /// Writes the image as PNG.
+    pub fn save(&self, path: impl AsRef<Path>) -> Result<()> {
+        let path = path.as_ref();
+        self.image
+            .save_with_format(path, image::ImageFormat::Png)
+            .map_err(|e| FloorPlanError::Image { path: path.to_path_buf(), message: e.to_string() })
+    }
+}
+
+/// The standard picture of a building: rooms tinted, then the plan, at `px_per_m`.
+pub fn draw_building(building: &Building, px_per_m: f64) -> Canvas {
+    let mut c = Canvas::for_plan(building.plan(), px_per_m, 0.5);
+    c.rooms(building);
+    c.plan(building.plan());
+    c
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{Door, Wall};
+
+    #[test]
+    fn draws_walls_where_they_are() {
+        let plan = FloorPlan {
+            name: "t".into(),
+            walls: vec![Wall { a: [0.0, 0.0], b: [2.0, 0.0], thickness: 0.1 }],
+            doors: vec![Door { a: [0.5, 0.0], b: [1.0, 0.0], open: true }],
+            windows: vec![],
+            rooms: vec![],
+        };
+        let mut c = Canvas::for_plan(&plan, 50.0, 0.5);
+        c.plan(&plan);
+        let img = c.image();
+        let at = |p: Point| {
+            let q = c.to_px(p);
+            img.get_pixel(q[0] as u32, q[1] as u32).0
+        };
+        assert_eq!(at([1.5, 0.0]), palette::WALL);
+        assert_eq!(at([0.75, 0.0]), palette::DOOR);
+        assert_eq!(at([1.5, 0.3]), palette::PAPER);
+        let w = c.to_world(0, 0);
+        assert!((w[0] + 0.5).abs() < 0.02 && (w[1] - 0.5).abs() < 0.02);
+    }
+}

@@ -1,0 +1,342 @@
+//! The floor plan model and its `vfnav-floorplan/1` JSON form (see `docs/FORMATS.md`).
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{FloorPlanError, Result};
+use crate::geom::{self, Point};
+
+/// The format tag this crate reads and writes.
+pub const FORMAT: &str = "vfnav-floorplan/1";
+/// Wall thickness when the JSON omits it, in metres.
+pub const DEFAULT_WALL_THICKNESS_M: f64 = 0.1;
+/// The largest side of a plan's bounding box the format accepts, in metres.
+pub const MAX_EXTENT_M: f64 = 500.0;
+/// Segments shorter than this are refused as zero-length, in metres.
+pub(crate) const MIN_SEGMENT_M: f64 = 1e-6;
+
+fn default_thickness() -> f64 {
+    DEFAULT_WALL_THICKNESS_M
+}
+
+fn default_open() -> bool {
+    true
+}
+
+/// A wall: its centre line from `a` to `b` and its thickness, metres.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Wall {
+    /// One end of the centre line.
+    pub a: Point,
+    /// The other end.
+    pub b: Point,
+    /// Full thickness across the centre line.
+    #[serde(default = "default_thickness")]
+    pub thickness: f64,
+}
+
+/// A door on a wall line; where it overlaps a wall the door wins (the span is an opening).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Door {
+    /// One end of the opening.
+    pub a: Point,
+    /// The other end.
+    pub b: Point,
+    /// An open door can be passed and seen through; a closed one blocks both.
+    #[serde(default = "default_open")]
+    pub open: bool,
+}
+
+/// A window on a wall line: a wall for motion, with a different look.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Window {
+    /// One end.
+    pub a: Point,
+    /// The other end.
+    pub b: Point,
+}
+
+/// A room label placed somewhere inside a room (informational; rooms come from geometry).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RoomLabel {
+    /// What the room is, as `kitchen`.
+    pub label: String,
+    /// A point inside the room.
+    pub at: Point,
+}
+
+/// A building floor: walls, doors, windows and optional room labels, in metres.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FloorPlan {
+    /// A short name, as `house-017`.
+    pub name: String,
+    /// Wall centre lines.
+    pub walls: Vec<Wall>,
+    /// Doors.
+    pub doors: Vec<Door>,
+    /// Windows.
+    pub windows: Vec<Window>,
+    /// Room labels.
+    pub rooms: Vec<RoomLabel>,
+}
+
+/// The document as it is on disk; `format` is checked before anything else.
+#[derive(Deserialize)]
+struct Document {
+    #[serde(default)]
+    name: String,
+    walls: Vec<Wall>,
+    #[serde(default)]
+    doors: Vec<Door>,
+    #[serde(default)]
+    windows: Vec<Window>,
+    #[serde(default)]
+    rooms: Vec<RoomLabel>,
+}
+
+#[derive(Deserialize)]
+struct FormatOnly {
+    format: Option<serde_json::Value>,
+}
+
+impl FloorPlan {
+    /// Reads a plan from `vfnav-floorplan/1` JSON text and validates it.
+    ///
+    /// Never panics: any input that is not a valid plan gives an error naming the field.
+    pub fn from_json(text: &str) -> Result<Self> {
+        let tag: FormatOnly = serde_json::from_str(text)
+            .map_err(|e| FloorPlanError::Json { path: ".".into(), message: e.to_string() })?;
+        match tag.format {
+            Some(serde_json::Value::String(s)) if s == FORMAT => {}
+            Some(serde_json::Value::String(s)) => {
+                return Err(FloorPlanError::Format { found: s, expected: FORMAT });
+            }
+            Some(other) => {
+                return Err(FloorPlanError::Format { found: other.to_string(), expected: FORMAT });
+            }
+            None => return Err(FloorPlanError::Format { found: String::new(), expected: FORMAT }),
+        }
+        let mut de = serde_json::Deserializer::from_str(text);
+        let doc: Document = serde_path_to_error::deserialize(&mut de).map_err(|e| FloorPlanError::Json {
+            path: e.path().to_string(),
+            message: e.inner().to_string(),
+        })?;
+        let plan = FloorPlan {
+            name: doc.name,
+            walls: doc.walls,
+            doors: doc.doors,
+            windows: doc.windows,
+            rooms: doc.rooms,
+        };
+        plan.validate()?;
+        Ok(plan)
+    }
+
+    /// Reads and validates a plan file.
+    pub fn read(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| FloorPlanError::Io { path: path.to_path_buf(), source })?;
+        Self::from_json(&text)
+    }
+
+    /// Writes the plan as `vfnav-floorplan/1` JSON: one element per line, stable bytes
+    /// (writing what was read gives the same bytes back).
+    pub fn to_json(&self) -> String {
+        fn list<T: Serialize>(out: &mut String, key: &str, items: &[T], last: bool) {
+            out.push_str(&format!("  \"{key}\": ["));
+            for (i, item) in items.iter().enumerate() {
+                out.push_str(if i == 0 { "\n    " } else { ",\n    " });
+                // Serializing these plain structs cannot fail.
+                out.push_str(&serde_json::to_string(item).unwrap_or_default());
+            }
+            if !items.is_empty() {
+                out.push_str("\n  ");
+            }
+            out.push(']');
+            out.push_str(if last { "\n" } else { ",\n" });
+        }
+        let mut out = String::from("{\n");
+        out.push_str(&format!("  \"format\": \"{FORMAT}\",\n"));
+        out.push_str(&format!("  \"name\": {},\n", serde_json::to_string(&self.name).unwrap_or_default()));
+        list(&mut out, "walls", &self.walls, false);
+        list(&mut out, "doors", &self.doors, false);
+        list(&mut out, "windows", &self.windows, false);
+        list(&mut out, "rooms", &self.rooms, true);
+        out.push_str("}\n");
+        out
+    }
+
+    /// Writes the plan to a file.
+    pub fn write(&self, path: impl AsRef<Path>) -> Result<()> {
+        let path = path.as_ref();
+        std::fs::write(path, self.to_json())
+            .map_err(|source| FloorPlanError::Io { path: path.to_path_buf(), source })
+    }
+
+    /// Checks every rule of the format: finite coordinates, no zero-length segments, positive
+    /// thickness, at least one wall, and an extent within [`MAX_EXTENT_M`].
+    pub fn validate(&self) -> Result<()> {
+        if self.walls.is_empty() {
+            return Err(FloorPlanError::NoWalls);
+        }
+        let segment = |kind: &str, i: usize, a: Point, b: Point| -> Result<()> {
+            for (end, p) in [("a", a), ("b", b)] {
+                if !(p[0].is_finite() && p[1].is_finite()) {
+                    return Err(FloorPlanError::Invalid {
+                        field: format!("{kind}[{i}].{end}"),
+                        reason: format!("has a non-finite coordinate {p:?}"),
+                    });
+                }
+            }
+            if geom::dist(a, b) < MIN_SEGMENT_M {
+                return Err(FloorPlanError::Invalid {
+                    field: format!("{kind}[{i}]"),
+                    reason: format!("is a zero-length segment at {a:?}"),
+                });
+            }
+            Ok(())
+        };
+        for (i, w) in self.walls.iter().enumerate() {
+            segment("walls", i, w.a, w.b)?;
+            if !(w.thickness.is_finite() && w.thickness > 0.0 && w.thickness <= 5.0) {
+                return Err(FloorPlanError::Invalid {
+                    field: format!("walls[{i}].thickness"),
+                    reason: format!("is {}; it must be in (0, 5] m", w.thickness),
+                });
+            }
+        }
+        for (i, d) in self.doors.iter().enumerate() {
+            segment("doors", i, d.a, d.b)?;
+        }
+        for (i, w) in self.windows.iter().enumerate() {
+            segment("windows", i, w.a, w.b)?;
+        }
+        for (i, r) in self.rooms.iter().enumerate() {
+            if !(r.at[0].is_finite() && r.at[1].is_finite()) {
+                return Err(FloorPlanError::Invalid {
+                    field: format!("rooms[{i}].at"),
+                    reason: format!("has a non-finite coordinate {:?}", r.at),
+                });
+            }
+        }
+        let (lo, hi) = self.bounds();
+        let extent_m = (hi[0] - lo[0]).max(hi[1] - lo[1]);
+        if extent_m > MAX_EXTENT_M {
+            return Err(FloorPlanError::TooLarge { extent_m, limit_m: MAX_EXTENT_M });
+        }
+        Ok(())
+    }
+
+    /// The bounding box `(min, max)` of walls, doors and windows (thickness not included).
+    pub fn bounds(&self) -> (Point, Point) {
+        let mut lo = [f64::INFINITY; 2];
+        let mut hi = [f64::NEG_INFINITY; 2];
+        let points = self
+            .walls
+            .iter()
+            .flat_map(|w| [w.a, w.b])
+            .chain(self.doors.iter().flat_map(|d| [d.a, d.b]))
+            .chain(self.windows.iter().flat_map(|w| [w.a, w.b]));
+        for p in points {
+            for k in 0..2 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        (lo, hi)
+    }
+
+    /// The largest wall thickness, metres.
+    pub fn max_thickness(&self) -> f64 {
+        self.walls.iter().map(|w| w.thickness).fold(DEFAULT_WALL_THICKNESS_M, f64::max)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SAMPLE: &str = r#"{
+  "format": "vfnav-floorplan/1",
+  "name": "house-017",
+  "walls":   [{"a": [0.0, 0.0], "b": [6.0, 0.0], "thickness": 0.1}],
+  "doors":   [{"a": [2.0, 0.0], "b": [2.9, 0.0], "open": true}],
+  "windows": [{"a": [4.0, 0.0], "b": [5.2, 0.0]}],
+  "rooms":   [{"label": "kitchen", "at": [1.0, 1.5]}]
+}"#;
+
+    #[test]
+    fn reads_the_brief_example() {
+        let plan = FloorPlan::from_json(SAMPLE).unwrap();
+        assert_eq!(plan.name, "house-017");
+        assert_eq!(plan.walls.len(), 1);
+        assert_eq!(plan.doors[0].b, [2.9, 0.0]);
+        assert_eq!(plan.rooms[0].label, "kitchen");
+    }
+
+    #[test]
+    fn defaults_and_unknown_fields() {
+        let text = r#"{"format": "vfnav-floorplan/1", "extra": 3,
+            "walls": [{"a": [0, 0], "b": [1, 0], "colour": "red"}],
+            "doors": [{"a": [0.2, 0], "b": [0.8, 0]}]}"#;
+        let plan = FloorPlan::from_json(text).unwrap();
+        assert_eq!(plan.walls[0].thickness, DEFAULT_WALL_THICKNESS_M);
+        assert!(plan.doors[0].open);
+        assert!(plan.rooms.is_empty() && plan.windows.is_empty());
+        assert_eq!(plan.name, "");
+    }
+
+    #[test]
+    fn round_trip_bytes() {
+        let plan = FloorPlan::from_json(SAMPLE).unwrap();
+        let text = plan.to_json();
+        let again = FloorPlan::from_json(&text).unwrap();
+        assert_eq!(again, plan);
+        assert_eq!(again.to_json(), text);
+    }
+
+    fn err(text: &str) -> String {
+        FloorPlan::from_json(text).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn errors_name_field_and_index() {
+        let e = err(r#"{"format": "vfnav-floorplan/2", "walls": []}"#);
+        assert!(e.contains("vfnav-floorplan/2"), "{e}");
+        let e = err(r#"{"walls": []}"#);
+        assert!(e.contains("unsupported format"), "{e}");
+        let e = err(r#"{"format": "vfnav-floorplan/1", "walls": []}"#);
+        assert!(e.contains("walls"), "{e}");
+        let e = err(
+            r#"{"format": "vfnav-floorplan/1", "walls": [{"a": [0,0], "b": [1,0]}, {"a": [2,2], "b": [2,2]}]}"#,
+        );
+        assert!(e.contains("walls[1]") && e.contains("zero-length"), "{e}");
+        let e =
+            err(r#"{"format": "vfnav-floorplan/1", "walls": [{"a": [0,0], "b": [1,0], "thickness": "x"}]}"#);
+        assert!(e.contains("walls[0].thickness"), "{e}");
+        let e =
+            err(r#"{"format": "vfnav-floorplan/1", "walls": [{"a": [0,0], "b": [1,0], "thickness": -1}]}"#);
+        assert!(e.contains("walls[0].thickness"), "{e}");
+        let e = err(r#"{"format": "vfnav-floorplan/1", "walls": [{"a": [0,0], "b": [501,0]}]}"#);
+        assert!(e.contains("exceeds"), "{e}");
+        let e = err(
+            r#"{"format": "vfnav-floorplan/1", "walls": [{"a": [0,0], "b": [1,0]}], "doors": [{"a": [0], "b": [1,0]}]}"#,
+        );
+        assert!(e.contains("doors[0].a"), "{e}");
+        let e = err(r#"{"format": "vfnav-floorplan/1", "walls": [{"a": [0,0], "b": [1e999,0]}]}"#);
+        assert!(e.contains("walls[0].b"), "{e}");
+    }
+
+    #[test]
+    fn non_finite_values_built_in_code_are_refused() {
+        let mut plan = FloorPlan::from_json(SAMPLE).unwrap();
+        plan.doors[0].a[1] = f64::NAN;
+        let e = plan.validate().unwrap_err().to_string();
+        assert!(e.contains("doors[0].a") && e.contains("non-finite"), "{e}");
+        plan.doors[0].a[1] = 0.0;
+        plan.rooms[0].at[0] = f64::INFINITY;
+        assert!(plan.validate().unwrap_err().to_string().contains("rooms[0].at"));
+    }
+}

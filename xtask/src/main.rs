@@ -1,0 +1,162 @@
+//! `cargo xtask …`: project automation. Set-up of a fresh machine (Python venv with torch for
+//! tch), the full test run, the demo, and the checks CI relies on. Dependencies: std and anyhow
+//! only; avoid adding more to this crate.
+
+#![allow(clippy::print_stdout, clippy::print_stderr)]
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use anyhow::{Context, bail};
+
+/// The PyTorch release tch 0.27 is built against.
+const TORCH_VERSION: &str = "2.15.0";
+/// Crates that must never link libtorch.
+const NO_TORCH_CRATES: &[&str] = &["vfnav-floorplan"];
+/// The real plan the demo imports.
+const DEMO_R2V: &str = "fixtures/plans/r2v/plans/03/b1/679c72ca802a4390dc1b2d60f792/0004.txt";
+
+const HELP: &str = "\
+cargo xtask <command>
+
+  setup   install what the project needs on a fresh machine (idempotent): a Python venv in
+          .venv with torch==2.15.0 from PyPI, and the .libtorch link that tch builds against
+  test    setup, then cargo fmt --check, clippy -D warnings, every test, and the check that
+          the libtorch-free crates do not link libtorch
+  demo    setup, build the release binary, and run the main job; writes out/demo/
+  help    this text
+";
+
+fn main() -> anyhow::Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let root = root();
+    std::env::set_current_dir(&root).with_context(|| format!("entering {}", root.display()))?;
+    match args.first().map(String::as_str) {
+        Some("setup") => setup(&root),
+        Some("test") => test(&root),
+        Some("demo") => demo(&root),
+        None | Some("help" | "--help" | "-h") => {
+            print!("{HELP}");
+            Ok(())
+        }
+        Some(other) => bail!("unknown command `{other}`\n\n{HELP}"),
+    }
+}
+
+/// The workspace root: the parent of this crate's folder.
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from("."))
+}
+
+fn say(msg: &str) {
+    eprintln!("xtask: {msg}");
+}
+
+/// Runs a command, failing with its command line if it fails.
+fn run(cmd: &mut Command) -> anyhow::Result<()> {
+    let line = format!("{cmd:?}");
+    say(&format!("running {line}"));
+    let status = cmd.status().with_context(|| format!("starting {line}"))?;
+    if !status.success() {
+        bail!("{line} failed ({status})");
+    }
+    Ok(())
+}
+
+fn output(cmd: &mut Command) -> anyhow::Result<String> {
+    let line = format!("{cmd:?}");
+    let out = cmd.output().with_context(|| format!("starting {line}"))?;
+    if !out.status.success() {
+        bail!("{line} failed: {}", String::from_utf8_lossy(&out.stderr).trim());
+    }
+    Ok(String::from_utf8_lossy(&out.stdout).trim().to_string())
+}
+
+fn cargo() -> Command {
+    Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
+}
+
+/// Whether `.libtorch` already points at a torch of the right version.
+fn libtorch_ready(root: &Path) -> bool {
+    std::fs::read_to_string(root.join(".libtorch/version.py"))
+        .is_ok_and(|v| v.contains(&format!("__version__ = '{TORCH_VERSION}")))
+        && root.join(".libtorch/lib").is_dir()
+        && root.join(".libtorch/include").is_dir()
+}
+
+fn setup(root: &Path) -> anyhow::Result<()> {
+    if libtorch_ready(root) {
+        say(&format!("libtorch {TORCH_VERSION} ready in .libtorch"));
+        return Ok(());
+    }
+    let venv = root.join(".venv");
+    let python = venv.join("bin/python");
+    if !python.exists() {
+        let system_python = ["python3", "python"]
+            .into_iter()
+            .find(|p| Command::new(p).arg("--version").output().is_ok_and(|o| o.status.success()))
+            .context("no python3 on PATH: install Python 3.10+ (with venv) first")?;
+        run(Command::new(system_python).args(["-m", "venv"]).arg(&venv))?;
+    }
+    let have = output(Command::new(&python).args(["-c", "import torch; print(torch.__version__)"])).ok();
+    if !have.as_deref().is_some_and(|v| v.starts_with(TORCH_VERSION)) {
+        say(&format!("installing torch=={TORCH_VERSION} into .venv (about 5 GB, a few minutes)"));
+        run(Command::new(&python)
+            .args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check"])
+            .arg(format!("torch=={TORCH_VERSION}")))?;
+    }
+    let torch_dir = output(Command::new(&python).args([
+        "-c",
+        "import os, importlib.util; print(os.path.dirname(importlib.util.find_spec('torch').origin))",
+    ]))?;
+    let torch_dir = PathBuf::from(torch_dir);
+    let target = torch_dir.strip_prefix(root).map(Path::to_path_buf).unwrap_or(torch_dir);
+    let link = root.join(".libtorch");
+    if link.symlink_metadata().is_ok() {
+        std::fs::remove_file(&link).with_context(|| format!("removing stale {}", link.display()))?;
+    }
+    std::os::unix::fs::symlink(&target, &link)
+        .with_context(|| format!("linking {} -> {}", link.display(), target.display()))?;
+    if !libtorch_ready(root) {
+        bail!(".libtorch -> {} does not hold torch {TORCH_VERSION} with lib/ and include/", target.display());
+    }
+    say(&format!("libtorch {TORCH_VERSION} ready: .libtorch -> {}", target.display()));
+    Ok(())
+}
+
+fn test(root: &Path) -> anyhow::Result<()> {
+    setup(root)?;
+    run(cargo().args(["fmt", "--all", "--check"]))?;
+    run(cargo().args(["clippy", "--workspace", "--all-targets", "--", "-D", "warnings"]))?;
+    run(cargo().args(["test", "--workspace"]))?;
+    for krate in NO_TORCH_CRATES {
+        let out = cargo().args(["tree", "-p", krate, "-i", "torch-sys", "--edges", "all"]).output()?;
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        if out.status.success() || !stderr.contains("did not match any packages") {
+            bail!(
+                "{krate} links libtorch (or cargo tree failed): {}{stderr}",
+                String::from_utf8_lossy(&out.stdout)
+            );
+        }
+        say(&format!("{krate} does not link libtorch"));
+    }
+    say("all checks passed");
+    Ok(())
+}
+
+fn demo(root: &Path) -> anyhow::Result<()> {
+    setup(root)?;
+    run(cargo().args(["build", "--release", "-p", "vfnav-app"]))?;
+    let vfnav = root.join("target/release/vfnav");
+    let out = root.join("out/demo");
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    let plan = out.join("plan.json");
+    run(Command::new(&vfnav).args(["import", "r2v", DEMO_R2V, "--out"]).arg(&plan))?;
+    run(Command::new(&vfnav).arg("render-plan").arg(&plan).arg("--out").arg(out.join("plan.png")))?;
+    run(Command::new(&vfnav).arg("doctor"))?;
+    say(&format!("demo done: {}", out.display()));
+    Ok(())
+}
