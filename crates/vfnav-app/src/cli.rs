@@ -19,10 +19,13 @@ pub enum Command {
     /// Import a floor plan from another format into `vfnav-floorplan/1` JSON.
     #[command(subcommand)]
     Import(ImportCmd),
-    /// Draw a floor plan (rooms tinted, walls, doors, windows) to PNG.
+    /// Draw a floor plan (rooms tinted, walls, doors, windows; furniture with --scene) to PNG.
     RenderPlan {
-        /// The plan (`vfnav-floorplan/1` JSON).
-        plan: PathBuf,
+        /// The plan (`vfnav-floorplan/1` JSON); ignored with --scene.
+        plan: Option<PathBuf>,
+        /// A scene (`vfnav-scene/1`): draw its plan and furniture.
+        #[arg(long)]
+        scene: Option<PathBuf>,
         /// The PNG to write.
         #[arg(long)]
         out: PathBuf,
@@ -30,6 +33,62 @@ pub enum Command {
         #[arg(long, default_value_t = 40.0)]
         px_per_m: f64,
     },
+    /// Write procedural houses (seeds SEED..SEED+COUNT) as plans.
+    GenerateHouses {
+        /// How many.
+        #[arg(long)]
+        count: usize,
+        /// First seed (training range 0..1000000, evaluation 1000000..2000000).
+        #[arg(long)]
+        seed: u64,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Furnish a plan: furniture and materials from a seed, written as a `vfnav-scene/1` file.
+    Furnish {
+        /// The plan.
+        plan: PathBuf,
+        /// Seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Pieces per 10 m².
+        #[arg(long, default_value_t = 1.2)]
+        density: f64,
+        /// The scene to write.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Render the panorama (and the forward view) at a pose.
+    Render {
+        /// A plan, furnished from --seed.
+        #[arg(long, conflicts_with = "scene")]
+        plan: Option<PathBuf>,
+        /// A scene.
+        #[arg(long)]
+        scene: Option<PathBuf>,
+        /// Furnishing seed with --plan.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// X,Y,YAW_DEG.
+        #[arg(long, allow_hyphen_values = true)]
+        pose: String,
+        /// Panorama PNG.
+        #[arg(long)]
+        out: PathBuf,
+        /// Forward view PNG (64 × 64, 90°).
+        #[arg(long)]
+        forward: Option<PathBuf>,
+        /// Panorama width.
+        #[arg(long, default_value_t = 256)]
+        width: usize,
+        /// Panorama height.
+        #[arg(long, default_value_t = 64)]
+        height: usize,
+    },
+    /// Benchmarks.
+    #[command(subcommand)]
+    Bench(BenchCmd),
     /// Report libtorch's version and device, run a TorchScript round trip, list committed models.
     Doctor,
 }
@@ -53,13 +112,50 @@ pub enum ImportCmd {
     },
 }
 
+/// `vfnav bench …`.
+#[derive(Debug, Subcommand)]
+pub enum BenchCmd {
+    /// Panorama and forward-view rendering speed on one core.
+    Render {
+        /// The plan.
+        #[arg(long)]
+        plan: PathBuf,
+        /// Panorama width.
+        #[arg(long, default_value_t = 256)]
+        width: usize,
+        /// Panorama height.
+        #[arg(long, default_value_t = 64)]
+        height: usize,
+        /// Seconds per measurement.
+        #[arg(long, default_value_t = 2.0)]
+        seconds: f64,
+        /// Print one JSON line.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
 /// Runs one parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Import(ImportCmd::R2v { input, out, m_per_px, name }) => {
             crate::plan_cmds::import_r2v(&input, &out, m_per_px, name)
         }
-        Command::RenderPlan { plan, out, px_per_m } => crate::plan_cmds::render_plan(&plan, &out, px_per_m),
+        Command::RenderPlan { plan, scene, out, px_per_m } => {
+            crate::plan_cmds::render_plan(plan.as_deref(), scene.as_deref(), &out, px_per_m)
+        }
+        Command::GenerateHouses { count, seed, out } => crate::sim_cmds::generate_houses(count, seed, &out),
+        Command::Furnish { plan, seed, density, out } => {
+            crate::sim_cmds::furnish_cmd(&plan, seed, density, &out)
+        }
+        Command::Render { plan, scene, seed, pose, out, forward, width, height } => {
+            let pose = crate::sim_cmds::parse_pose(&pose)?;
+            let scene = crate::sim_cmds::load_scene(plan.as_deref(), scene.as_deref(), seed)?;
+            crate::sim_cmds::render(scene, pose, (width, height), &out, forward)
+        }
+        Command::Bench(BenchCmd::Render { plan, width, height, seconds, json }) => {
+            crate::sim_cmds::bench_render(&plan, (width, height), seconds, json)
+        }
         Command::Doctor => crate::doctor::run(),
     }
 }

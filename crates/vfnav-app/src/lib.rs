@@ -12,3 +12,4 @@
 pub mod cli;
 pub mod doctor;
 pub mod plan_cmds;
+pub mod sim_cmds;

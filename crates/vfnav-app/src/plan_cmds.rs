@@ -37,14 +37,30 @@ pub fn read_plan(path: &Path) -> anyhow::Result<FloorPlan> {
     FloorPlan::read(path).with_context(|| format!("reading plan {}", path.display()))
 }
 
-/// Draws a plan to PNG.
-pub fn render_plan(plan: &Path, out: &Path, px_per_m: f64) -> anyhow::Result<()> {
+/// Draws a plan, or a scene's plan and furniture, to PNG.
+pub fn render_plan(
+    plan: Option<&Path>,
+    scene: Option<&Path>,
+    out: &Path,
+    px_per_m: f64,
+) -> anyhow::Result<()> {
     if !(px_per_m.is_finite() && px_per_m > 0.0 && px_per_m <= 1000.0) {
         bail!("--px-per-m must be in (0, 1000], got {px_per_m}");
     }
-    let plan = read_plan(plan)?;
+    let scene = match scene {
+        Some(s) => Some(vfnav_sim::Scene::read(s).with_context(|| format!("reading scene {}", s.display()))?),
+        None => None,
+    };
+    let plan = match (&scene, plan) {
+        (Some(s), _) => s.plan.clone(),
+        (None, Some(p)) => read_plan(p)?,
+        (None, None) => bail!("give PLAN.json or --scene SCENE.json"),
+    };
     let building = Building::new(plan, BuildingParams::default())?;
-    let canvas = draw_building(&building, px_per_m);
+    let mut canvas = draw_building(&building, px_per_m);
+    if let Some(s) = &scene {
+        vfnav_sim::draw_furniture(&mut canvas, s);
+    }
     canvas.save(out)?;
     println!(
         "{}: {} × {} px, {} rooms",

@@ -43,3 +43,69 @@ fn bad_input_exits_non_zero_with_one_line() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/plan.txt"));
 }
+
+#[test]
+fn generate_furnish_render() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let out = vfnav()
+        .args(["generate-houses", "--count", "2", "--seed", "5", "--out"])
+        .arg(d.join("h"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let plan = d.join("h/house-5.json");
+    assert!(plan.exists() && d.join("h/house-6.json").exists());
+    let out = vfnav()
+        .arg("furnish")
+        .arg(&plan)
+        .args(["--seed", "3", "--out"])
+        .arg(d.join("s.json"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let scene = std::fs::read_to_string(d.join("s.json")).unwrap();
+    assert!(scene.contains("\"format\": \"vfnav-scene/1\""));
+    let out = vfnav()
+        .args(["render-plan", "--scene"])
+        .arg(d.join("s.json"))
+        .arg("--out")
+        .arg(d.join("p.png"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    // A pose inside the first room: its label point.
+    let plan_json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&plan).unwrap()).unwrap();
+    let at = &plan_json["rooms"][0]["at"];
+    let pose = format!("{},{},-30", at[0], at[1]);
+    let out = vfnav()
+        .args(["render", "--scene"])
+        .arg(d.join("s.json"))
+        .args(["--pose", &pose, "--out"])
+        .arg(d.join("pano.png"))
+        .arg("--forward")
+        .arg(d.join("fwd.png"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(d.join("pano.png").exists() && d.join("fwd.png").exists());
+    let out = vfnav()
+        .args(["render", "--plan"])
+        .arg(&plan)
+        .args(["--pose", "-50,0,0", "--out"])
+        .arg(d.join("x.png"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not inside the building"));
+    let out = vfnav()
+        .args(["render", "--plan"])
+        .arg(&plan)
+        .args(["--pose", "1,2", "--out"])
+        .arg(d.join("x.png"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("X,Y,YAW_DEG"));
+}

@@ -147,6 +147,35 @@ impl Canvas {
         }
     }
 
+    /// A filled polygon (world points, any winding), blended with `alpha`.
+    pub fn polygon(&mut self, points: &[Point], c: Color, alpha: f64) {
+        if points.len() < 3 {
+            return;
+        }
+        let px: Vec<[f64; 2]> = points.iter().map(|p| self.to_px(*p)).collect();
+        let u0 = px.iter().map(|p| p[0]).fold(f64::INFINITY, f64::min).floor() as i64;
+        let u1 = px.iter().map(|p| p[0]).fold(f64::NEG_INFINITY, f64::max).ceil() as i64;
+        let v0 = px.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min).floor() as i64;
+        let v1 = px.iter().map(|p| p[1]).fold(f64::NEG_INFINITY, f64::max).ceil() as i64;
+        for v in v0..=v1 {
+            for u in u0..=u1 {
+                let (x, y) = (u as f64 + 0.5, v as f64 + 0.5);
+                let mut inside = false;
+                let mut j = px.len() - 1;
+                for i in 0..px.len() {
+                    let (a, b) = (px[i], px[j]);
+                    if (a[1] > y) != (b[1] > y) && x < (b[0] - a[0]) * (y - a[1]) / (b[1] - a[1]) + a[0] {
+                        inside = !inside;
+                    }
+                    j = i;
+                }
+                if inside {
+                    self.blend(u, v, c, alpha);
+                }
+            }
+        }
+    }
+
     /// A cross marker.
     pub fn cross(&mut self, p: Point, size_px: f64, width_px: f64, c: Color) {
         let h = size_px / self.px_per_m * 0.5;
@@ -247,6 +276,12 @@ mod tests {
         assert_eq!(at([1.5, 0.0]), palette::WALL);
         assert_eq!(at([0.75, 0.0]), palette::DOOR);
         assert_eq!(at([1.5, 0.3]), palette::PAPER);
+        let mut c2 = c.clone();
+        c2.polygon(&[[0.2, 0.2], [0.4, 0.2], [0.4, 0.4]], [0, 200, 0], 1.0);
+        let q = c2.to_px([0.35, 0.25]);
+        assert_eq!(c2.image().get_pixel(q[0] as u32, q[1] as u32).0, [0, 200, 0]);
+        let q = c2.to_px([0.25, 0.35]);
+        assert_eq!(c2.image().get_pixel(q[0] as u32, q[1] as u32).0, palette::PAPER);
         let w = c.to_world(0, 0);
         assert!((w[0] + 0.5).abs() < 0.02 && (w[1] - 0.5).abs() < 0.02);
     }

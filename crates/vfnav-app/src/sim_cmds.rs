@@ -1,0 +1,170 @@
+//! `vfnav generate-houses`, `vfnav furnish`, `vfnav render`, and `vfnav bench render`.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use vfnav_sim::{
+    CameraParams, FurnishParams, HouseParams, Image, NavParams, Pose, Renderer, Scene, World, furnish,
+    generate_house,
+};
+
+use crate::plan_cmds::read_plan;
+
+/// Parses `X,Y,YAW_DEG` into a pose (yaw converted to radians).
+pub fn parse_pose(s: &str) -> anyhow::Result<Pose> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|t| t.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .with_context(|| format!("--pose `{s}`: expected X,Y,YAW_DEG (numbers)"))?;
+    if v.len() != 3 || v.iter().any(|x| !x.is_finite()) {
+        bail!("--pose `{s}`: expected three finite numbers X,Y,YAW_DEG");
+    }
+    Ok(Pose { x: v[0], y: v[1], yaw: v[2].to_radians() })
+}
+
+/// Writes `count` procedural houses with seeds `seed..seed + count` into `out`.
+pub fn generate_houses(count: usize, seed: u64, out: &Path) -> anyhow::Result<()> {
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let params = HouseParams::default();
+    for s in seed..seed + count as u64 {
+        let plan = generate_house(&params, s)?;
+        let path = out.join(format!("{}.json", plan.name));
+        plan.write(&path)?;
+        println!(
+            "{}: {} rooms, {} doors, {} windows",
+            path.display(),
+            plan.rooms.len(),
+            plan.doors.len(),
+            plan.windows.len()
+        );
+    }
+    if (vfnav_sim::EVAL_SEEDS.start..vfnav_sim::EVAL_SEEDS.end).contains(&seed) {
+        println!("(seeds in the evaluation range: do not train on these houses)");
+    }
+    Ok(())
+}
+
+/// Furnishes a plan and writes the scene.
+pub fn furnish_cmd(plan: &Path, seed: u64, density: f64, out: &Path) -> anyhow::Result<()> {
+    let plan = read_plan(plan)?;
+    let scene = furnish(&plan, &FurnishParams { density, ..FurnishParams::default() }, seed)?;
+    scene.write(out)?;
+    println!(
+        "{}: {} pieces of furniture in {} rooms",
+        out.display(),
+        scene.furniture.len(),
+        scene.materials.rooms.len()
+    );
+    Ok(())
+}
+
+/// The scene from `--scene`, or `--plan` furnished from `--seed`.
+pub fn load_scene(plan: Option<&Path>, scene: Option<&Path>, seed: u64) -> anyhow::Result<Scene> {
+    match (plan, scene) {
+        (_, Some(s)) => Scene::read(s).with_context(|| format!("reading scene {}", s.display())),
+        (Some(p), None) => Ok(furnish(&read_plan(p)?, &FurnishParams::default(), seed)?),
+        (None, None) => bail!("give --plan PLAN.json (with --seed) or --scene SCENE.json"),
+    }
+}
+
+/// Renders a panorama (and optionally the forward view) at a pose.
+pub fn render(
+    scene: Scene,
+    pose: Pose,
+    size: (usize, usize),
+    out: &Path,
+    forward: Option<PathBuf>,
+) -> anyhow::Result<()> {
+    let world = World::new(scene, NavParams::default(), CameraParams::default())?;
+    if world.building().room_near([pose.x, pose.y], 0.3).is_none() {
+        bail!("pose ({:.2}, {:.2}) is not inside the building", pose.x, pose.y);
+    }
+    if size.0 == 0 || size.1 == 0 || size.0 > 8192 || size.1 > 8192 {
+        bail!("image size {}x{} must be 1..=8192 on each side", size.0, size.1);
+    }
+    let mut img = Image::new(size.0, size.1);
+    world.renderer().panorama(pose, size.0, size.1, &mut img);
+    img.save_png(out)?;
+    println!("{}: panorama {}x{}", out.display(), size.0, size.1);
+    if let Some(f) = forward {
+        let mut fwd = Image::new(64, 64);
+        world.renderer().forward(pose, 64, 64, &mut fwd);
+        fwd.save_png(&f)?;
+        println!("{}: forward view 64x64", f.display());
+    }
+    Ok(())
+}
+
+/// Measures single-thread rendering speed on a plan; prints one JSON object.
+pub fn bench_render(plan: &Path, size: (usize, usize), seconds: f64, json: bool) -> anyhow::Result<()> {
+    let plan = read_plan(plan)?;
+    let world = World::furnished(&plan, 0)?;
+    let poses: Vec<Pose> = world
+        .building()
+        .rooms()
+        .iter()
+        .map(|r| Pose { x: r.anchor[0], y: r.anchor[1], yaw: 0.3 })
+        .filter(|p| world.nav().is_free([p.x, p.y]))
+        .collect();
+    if poses.is_empty() {
+        bail!("no room of {} has space for the robot", plan.name);
+    }
+    let measure = |r: &Renderer, panoramic: bool, w: usize, h: usize| {
+        let mut img = Image::new(w, h);
+        let start = Instant::now();
+        let mut n = 0usize;
+        while start.elapsed().as_secs_f64() < seconds || n < 10 {
+            let p = poses[n % poses.len()];
+            let p = Pose { yaw: p.yaw + n as f64 * 0.1, ..p };
+            if panoramic {
+                r.panorama(p, w, h, &mut img);
+            } else {
+                r.forward(p, w, h, &mut img);
+            }
+            n += 1;
+        }
+        n as f64 / start.elapsed().as_secs_f64()
+    };
+    let pano = measure(world.renderer(), true, size.0, size.1);
+    let fwd = measure(world.renderer(), false, 64, 64);
+    // Environment steps (forward camera only, as in policy training), random actions.
+    let world = std::sync::Arc::new(world);
+    let cfg = vfnav_sim::EnvConfig { panorama: None, ..vfnav_sim::EnvConfig::default() };
+    let mut env = vfnav_sim::Env::new(world.clone(), cfg, 0);
+    let params = vfnav_sim::EpisodeParams::short_goals();
+    let start = Instant::now();
+    let mut steps = 0usize;
+    let mut episode = 0u64;
+    while start.elapsed().as_secs_f64() < seconds || steps < 10 {
+        if env.is_done() {
+            env.reset(vfnav_sim::sample_episode(&world, 0, episode, &params)?)?;
+            episode += 1;
+        }
+        let a = [
+            vfnav_sim::Action::Forward,
+            vfnav_sim::Action::Left,
+            vfnav_sim::Action::Forward,
+            vfnav_sim::Action::Right,
+        ];
+        env.step(a[steps % 4])?;
+        steps += 1;
+    }
+    let env_rate = steps as f64 / start.elapsed().as_secs_f64();
+    let report = serde_json::json!({
+        "env_steps_per_second_per_core": env_rate.round(),
+        "plan": plan.name,
+        "width": size.0,
+        "height": size.1,
+        "panoramas_per_second_per_core": pano.round(),
+        "forward_64x64_per_second_per_core": fwd.round(),
+        "furniture": world.scene().furniture.len(),
+    });
+    if json {
+        println!("{report}");
+    } else {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    }
+    Ok(())
+}

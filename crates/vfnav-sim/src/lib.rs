@@ -1,0 +1,40 @@
+//! The vfnav simulator, standing in for the paper's Unity houses (§5.1): furnished scenes,
+//! procedural houses, a 2.5D panoramic and forward renderer, a robot with actuation and odometry
+//! noise that stops at contact, episodes, geodesic distances, and an environment API for learning.
+//!
+//! ```
+//! use std::sync::Arc;
+//! use vfnav_sim::{Action, Env, EnvConfig, EpisodeParams, HouseParams, World, generate_house, sample_episode};
+//!
+//! let plan = generate_house(&HouseParams::default(), 1_000_000)?; // an evaluation seed
+//! let world = Arc::new(World::furnished(&plan, 0)?);
+//! let episode = sample_episode(&world, 0, 0, &EpisodeParams::evaluation())?;
+//! let mut env = Env::new(world, EnvConfig::default(), 0);
+//! let obs = env.reset(episode)?;
+//! assert_eq!(obs.panorama.as_ref().map(|p| (p.width, p.height)), Some((256, 64)));
+//! let step = env.step(Action::Forward)?;
+//! assert!(!step.done);
+//! # Ok::<(), vfnav_sim::SimError>(())
+//! ```
+
+mod env;
+mod error;
+mod furnish;
+mod house;
+mod navgrid;
+mod render;
+mod robot;
+mod scene;
+
+pub use env::{
+    BatchEnv, Env, EnvConfig, Episode, EpisodeParams, Observation, StepResult, World, sample_episode,
+};
+pub use error::{Result, SimError};
+pub use furnish::{FurnishParams, furnish, stable_hash};
+pub use house::{EVAL_SEEDS, HouseParams, TRAIN_SEEDS, generate_house};
+pub use navgrid::{DistanceField, NavGrid, NavParams};
+pub use render::{CameraParams, Image, Photometric, Renderer};
+pub use robot::{Action, Motion, Odometry, Pose, RobotParams, step, wrap_angle};
+pub use scene::{
+    Furniture, FurnitureKind, Look, Materials, Rgb, SCENE_FORMAT, Scene, Shape, Texture, draw_furniture,
+};
