@@ -86,6 +86,27 @@ pub enum Command {
         #[arg(long, default_value_t = 64)]
         height: usize,
     },
+    /// Train the control module (resumes from OUT.ckpt/), export TorchScript, report and curve.
+    TrainPolicy {
+        /// The model to write (TorchScript), e.g. fixtures/models/policy.pt.
+        #[arg(long)]
+        out: PathBuf,
+        /// Configuration.
+        #[arg(long, value_enum, default_value_t = crate::train_cmds::TrainPreset::Default)]
+        preset: crate::train_cmds::TrainPreset,
+        /// Override the DAgger warm-start steps.
+        #[arg(long)]
+        bc_steps: Option<u64>,
+        /// Override the PPO steps.
+        #[arg(long)]
+        ppo_steps: Option<u64>,
+        /// Seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Checkpoint folder (default: OUT.ckpt/ beside the model).
+        #[arg(long)]
+        ckpt: Option<PathBuf>,
+    },
     /// Benchmarks.
     #[command(subcommand)]
     Bench(BenchCmd),
@@ -152,6 +173,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             let pose = crate::sim_cmds::parse_pose(&pose)?;
             let scene = crate::sim_cmds::load_scene(plan.as_deref(), scene.as_deref(), seed)?;
             crate::sim_cmds::render(scene, pose, (width, height), &out, forward)
+        }
+        Command::TrainPolicy { out, preset, bc_steps, ppo_steps, seed, ckpt } => {
+            crate::train_cmds::train_policy(&out, preset, bc_steps, ppo_steps, seed, ckpt)
         }
         Command::Bench(BenchCmd::Render { plan, width, height, seconds, json }) => {
             crate::sim_cmds::bench_render(&plan, (width, height), seconds, json)

@@ -12,4 +12,6 @@
 pub mod cli;
 pub mod doctor;
 pub mod plan_cmds;
+pub mod plot;
 pub mod sim_cmds;
+pub mod train_cmds;

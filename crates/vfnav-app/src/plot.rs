@@ -1,0 +1,139 @@
+//! Small plots and text on images (learning curves, result figures), with an embedded 8 × 8
+//! bitmap font.
+
+use std::path::Path;
+
+use anyhow::Context;
+use image::{Rgb, RgbImage};
+
+/// Draws `text` with its top-left corner at (x, y), each font pixel `scale` pixels.
+pub fn text(img: &mut RgbImage, x: i64, y: i64, text: &str, color: [u8; 3], scale: u32) {
+    let mut cx = x;
+    for ch in text.chars() {
+        let code = ch as usize;
+        let glyph = if code < 128 {
+            font8x8::legacy::BASIC_LEGACY[code]
+        } else {
+            font8x8::legacy::BASIC_LEGACY[b'?' as usize]
+        };
+        for (row, bits) in glyph.iter().enumerate() {
+            for col in 0..8 {
+                if bits & (1 << col) != 0 {
+                    for dy in 0..scale {
+                        for dx in 0..scale {
+                            let px = cx + (col * scale + dx) as i64;
+                            let py = y + (row as u32 * scale + dy) as i64;
+                            if px >= 0 && py >= 0 && (px as u32) < img.width() && (py as u32) < img.height() {
+                                img.put_pixel(px as u32, py as u32, Rgb(color));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        cx += 8 * scale as i64;
+    }
+}
+
+fn line(img: &mut RgbImage, a: (f64, f64), b: (f64, f64), color: [u8; 3]) {
+    let n = ((b.0 - a.0).abs().max((b.1 - a.1).abs()).ceil() as usize).max(1);
+    for k in 0..=n {
+        let t = k as f64 / n as f64;
+        let (x, y) = (a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1));
+        for (dx, dy) in [(0, 0), (1, 0), (0, 1)] {
+            let (px, py) = (x.round() as i64 + dx, y.round() as i64 + dy);
+            if px >= 0 && py >= 0 && (px as u32) < img.width() && (py as u32) < img.height() {
+                img.put_pixel(px as u32, py as u32, Rgb(color));
+            }
+        }
+    }
+}
+
+/// One line of a chart.
+#[derive(Clone, Debug)]
+pub struct Series {
+    /// Legend text.
+    pub name: String,
+    /// Colour.
+    pub color: [u8; 3],
+    /// (x, y) points, in order of x.
+    pub points: Vec<(f64, f64)>,
+}
+
+/// A line chart with axes, tick values, a title and a legend, written as PNG.
+pub fn line_chart(
+    title: &str,
+    x_label: &str,
+    series: &[Series],
+    y_range: Option<(f64, f64)>,
+    path: &Path,
+) -> anyhow::Result<()> {
+    let (w, h) = (900u32, 520u32);
+    let (left, right, top, bottom) = (70.0, 20.0, 40.0, 60.0);
+    let mut img = RgbImage::from_pixel(w, h, Rgb([255, 255, 255]));
+    let all: Vec<(f64, f64)> = series
+        .iter()
+        .flat_map(|s| s.points.iter().copied())
+        .filter(|p| p.0.is_finite() && p.1.is_finite())
+        .collect();
+    let (x0, x1) = all.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| (a.0.min(p.0), a.1.max(p.0)));
+    let (mut y0, mut y1) = y_range.unwrap_or_else(|| {
+        all.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| (a.0.min(p.1), a.1.max(p.1)))
+    });
+    let (x0, x1) = if x0.is_finite() && x1 > x0 { (x0, x1) } else { (0.0, 1.0) };
+    if !(y0.is_finite() && y1 > y0) {
+        (y0, y1) = (0.0, 1.0);
+    }
+    let pw = w as f64 - left - right;
+    let ph = h as f64 - top - bottom;
+    let to_px = |x: f64, y: f64| (left + (x - x0) / (x1 - x0) * pw, top + (1.0 - (y - y0) / (y1 - y0)) * ph);
+    let grey = [200, 200, 200];
+    let black = [0, 0, 0];
+    for k in 0..=4 {
+        let fy = y0 + (y1 - y0) * k as f64 / 4.0;
+        let (_, py) = to_px(x0, fy);
+        line(&mut img, (left, py), (left + pw, py), grey);
+        text(&mut img, 4, py as i64 - 4, &format!("{fy:>7.2}"), black, 1);
+        let fx = x0 + (x1 - x0) * k as f64 / 4.0;
+        let (px, _) = to_px(fx, y0);
+        line(&mut img, (px, top), (px, top + ph), grey);
+        let label = if x1.abs() >= 1e4 { format!("{:.0}k", fx / 1e3) } else { format!("{fx:.1}") };
+        text(&mut img, px as i64 - 16, (top + ph + 8.0) as i64, &label, black, 1);
+    }
+    line(&mut img, (left, top + ph), (left + pw, top + ph), black);
+    line(&mut img, (left, top), (left, top + ph), black);
+    text(&mut img, left as i64, 12, title, black, 2);
+    text(&mut img, (left + pw / 2.0) as i64 - 40, h as i64 - 22, x_label, black, 1);
+    for (k, s) in series.iter().enumerate() {
+        for p in s.points.windows(2) {
+            line(&mut img, to_px(p[0].0, p[0].1), to_px(p[1].0, p[1].1), s.color);
+        }
+        if s.points.len() == 1 {
+            let (px, py) = to_px(s.points[0].0, s.points[0].1);
+            line(&mut img, (px - 3.0, py), (px + 3.0, py), s.color);
+        }
+        let ly = top as i64 + 8 + 14 * k as i64;
+        let lx = (left + pw) as i64 - 220;
+        line(&mut img, (lx as f64, ly as f64 + 4.0), (lx as f64 + 20.0, ly as f64 + 4.0), s.color);
+        text(&mut img, lx + 26, ly, &s.name, black, 1);
+    }
+    img.save_with_format(path, image::ImageFormat::Png).with_context(|| format!("writing {}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn chart_draws_series_and_text() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("c.png");
+        let s = Series { name: "a".into(), color: [255, 0, 0], points: vec![(0.0, 0.0), (1.0, 1.0)] };
+        line_chart("T", "x", &[s], Some((0.0, 1.0)), &p).unwrap();
+        let img = image::open(&p).unwrap().to_rgb8();
+        let red = img.pixels().filter(|px| px.0 == [255, 0, 0]).count();
+        assert!(red > 500, "{red} red pixels");
+        let black = img.pixels().filter(|px| px.0 == [0, 0, 0]).count();
+        assert!(black > 1000, "axes and text: {black}");
+    }
+}

@@ -1,0 +1,149 @@
+//! `vfnav train-policy`: trains the control module (DAgger warm start, then PPO), resumable, and
+//! writes the TorchScript model, its report (JSON) and its learning curve (PNG).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use indicatif::{ProgressBar, ProgressStyle};
+use vfnav_policy::export::export_policy;
+use vfnav_policy::train::checkpoint_dir;
+use vfnav_policy::{TrainConfig, Trainer};
+
+use crate::plot::{Series, line_chart};
+
+/// Which training configuration.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum TrainPreset {
+    /// The committed model's configuration.
+    Default,
+    /// A few steps on a tiny network: proves the code path.
+    Smoke,
+}
+
+/// Episodes of the final evaluation of the default preset.
+pub const FINAL_EVAL_EPISODES: usize = 256;
+
+/// Trains, checkpointing next to `out` (`OUT.ckpt/`), and exports to `out`.
+pub fn train_policy(
+    out: &Path,
+    preset: TrainPreset,
+    bc_steps: Option<u64>,
+    ppo_steps: Option<u64>,
+    seed: u64,
+    ckpt: Option<PathBuf>,
+) -> anyhow::Result<()> {
+    let mut cfg = match preset {
+        TrainPreset::Default => TrainConfig::default(),
+        TrainPreset::Smoke => TrainConfig::smoke(),
+    };
+    cfg.seed = seed;
+    if let Some(s) = bc_steps {
+        cfg.bc_steps = s;
+    }
+    if let Some(s) = ppo_steps {
+        cfg.ppo_steps = s;
+    }
+    let ckpt = ckpt.unwrap_or_else(|| checkpoint_dir(out));
+    let mut trainer = Trainer::resume_or_new(cfg.clone(), &ckpt)
+        .with_context(|| format!("checkpoint {}", ckpt.display()))?;
+    let total = cfg.bc_steps + cfg.ppo_steps;
+    let bar = ProgressBar::new(total);
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} steps ({eta} left) {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_position(trainer.progress.bc_steps + trainer.progress.ppo_steps);
+    trainer.run(&ckpt, 10, &mut |p, prog| {
+        bar.set_position(prog.bc_steps + prog.ppo_steps);
+        let eval = p
+            .eval
+            .as_ref()
+            .map(|e| format!(" eval SR {:.2} SPL {:.2}", e.success, e.spl))
+            .unwrap_or_default();
+        bar.set_message(format!(
+            "{} SR {:.2} SPL {:.2} r {:.3}{eval}",
+            p.phase, p.train_success, p.train_spl, p.reward
+        ));
+        if p.eval.is_some() {
+            bar.println(format!("{} steps: {}{eval}", p.env_steps, p.phase));
+        }
+        // Without a terminal the bar is hidden: log a line now and then instead.
+        if bar.is_hidden() && (prog.log.len() % 20 == 0 || p.eval.is_some()) {
+            println!(
+                "{} steps ({:.0} s): {} SR {:.2} SPL {:.2} reward {:.3} loss {:.3}{eval}",
+                p.env_steps, prog.seconds, p.phase, p.train_success, p.train_spl, p.reward, p.update.loss
+            );
+        }
+    })?;
+    bar.finish();
+    let final_episodes = if preset == TrainPreset::Smoke { cfg.eval_episodes } else { FINAL_EVAL_EPISODES };
+    println!("evaluating on {final_episodes} short-goal episodes in unseen houses (ground-truth pose)...");
+    let eval = trainer.evaluate(final_episodes)?;
+    println!("success {:.3}, SPL {:.3} over {} episodes", eval.success, eval.spl, eval.episodes);
+    let report = serde_json::json!({
+        "config": cfg,
+        "final_eval": eval,
+        "bc_env_steps": trainer.progress.bc_steps,
+        "ppo_env_steps": trainer.progress.ppo_steps,
+        "ppo_updates": trainer.progress.ppo_updates,
+        "train_seconds": trainer.progress.seconds,
+        "method": "DAgger warm start from the shortest-path expert (beta from 1 to 0 over the first half), \
+                   then PPO; the exported weights are those after the last PPO update",
+    });
+    export_policy(trainer.var_store(), &cfg.policy, out, report.clone())?;
+    let stem = out.with_extension("");
+    let report_path = PathBuf::from(format!("{}_report.json", stem.display()));
+    let mut full = report;
+    full["curve"] = serde_json::to_value(&trainer.progress.log)?;
+    std::fs::write(&report_path, serde_json::to_string_pretty(&full)?)
+        .with_context(|| format!("writing {}", report_path.display()))?;
+    let curve = PathBuf::from(format!("{}_curve.png", stem.display()));
+    let pts = |f: &dyn Fn(&vfnav_policy::LogPoint) -> Option<f64>| -> Vec<(f64, f64)> {
+        trainer.progress.log.iter().filter_map(|p| f(p).map(|v| (p.env_steps as f64, v))).collect()
+    };
+    let smooth = |v: Vec<(f64, f64)>| -> Vec<(f64, f64)> {
+        let k = 10usize;
+        (0..v.len())
+            .map(|i| {
+                let lo = i.saturating_sub(k);
+                let s: f64 = v[lo..=i].iter().map(|p| p.1).sum();
+                (v[i].0, s / (i - lo + 1) as f64)
+            })
+            .collect()
+    };
+    line_chart(
+        "policy training",
+        "environment steps",
+        &[
+            Series {
+                name: "train success".into(),
+                color: [30, 120, 220],
+                points: smooth(pts(&|p| Some(p.train_success))),
+            },
+            Series {
+                name: "train SPL".into(),
+                color: [30, 170, 80],
+                points: smooth(pts(&|p| Some(p.train_spl))),
+            },
+            Series {
+                name: "reward/step x10".into(),
+                color: [220, 120, 20],
+                points: smooth(pts(&|p| Some(10.0 * p.reward))),
+            },
+            Series {
+                name: "eval success".into(),
+                color: [200, 30, 30],
+                points: pts(&|p| p.eval.as_ref().map(|e| e.success)),
+            },
+            Series {
+                name: "eval SPL".into(),
+                color: [120, 30, 160],
+                points: pts(&|p| p.eval.as_ref().map(|e| e.spl)),
+            },
+        ],
+        Some((-0.2, 1.0)),
+        &curve,
+    )?;
+    println!("wrote {}, {}, {}", out.display(), report_path.display(), curve.display());
+    Ok(())
+}

@@ -1,0 +1,191 @@
+//! What the navigator needs from a control module: the [`Controller`] trait, its input, and the
+//! TorchScript-backed implementation.
+
+use std::path::{Path, PathBuf};
+
+use tch::{CModule, Device, Kind, Tensor};
+use vfnav_floorplan::Point;
+use vfnav_sim::{Action, Image, Pose};
+
+use crate::error::{PolicyError, Result};
+use crate::net::{NUM_ACTIONS, PolicyConfig, START_TOKEN};
+
+/// The goal relative to the robot, in polar form.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PolarGoal {
+    /// Distance, metres.
+    pub rho_m: f64,
+    /// Bearing relative to the heading, radians (counter-clockwise).
+    pub phi_rad: f64,
+}
+
+impl PolarGoal {
+    /// The goal `goal` seen from `pose`.
+    pub fn from_pose(pose: Pose, goal: Point) -> Self {
+        let (dx, dy) = (goal[0] - pose.x, goal[1] - pose.y);
+        Self { rho_m: dx.hypot(dy), phi_rad: vfnav_sim::wrap_angle(dy.atan2(dx) - pose.yaw) }
+    }
+
+    /// The network input `[ρ, cos φ, sin φ]`.
+    pub fn features(&self) -> [f32; 3] {
+        [self.rho_m as f32, self.phi_rad.cos() as f32, self.phi_rad.sin() as f32]
+    }
+}
+
+/// One control step's input.
+#[derive(Clone, Copy, Debug)]
+pub struct ControlInput<'a> {
+    /// The forward camera image.
+    pub image: &'a Image,
+    /// The (short-term) goal relative to the estimated pose.
+    pub goal: PolarGoal,
+}
+
+/// A control module: observation in, action out, with recurrent state.
+pub trait Controller: Send {
+    /// Forgets the episode (recurrent state and previous action).
+    fn reset(&mut self);
+    /// The next action.
+    fn act(&mut self, input: &ControlInput<'_>) -> Result<Action>;
+}
+
+/// Converts images (RGB u8, all the same size) to a float tensor `[B, 3, H, W]` of 0–255.
+pub fn images_to_tensor(images: &[&Image]) -> Result<Tensor> {
+    let Some(first) = images.first() else {
+        return Err(PolicyError::Input { what: "images", reason: "empty batch".into() });
+    };
+    let (w, h) = (first.width as i64, first.height as i64);
+    let mut data = Vec::with_capacity(images.len() * first.data.len());
+    for img in images {
+        if img.width != first.width
+            || img.height != first.height
+            || img.data.len() != img.width * img.height * 3
+        {
+            return Err(PolicyError::Input {
+                what: "images",
+                reason: "images of different sizes in one batch".into(),
+            });
+        }
+        data.extend_from_slice(&img.data);
+    }
+    Ok(Tensor::from_slice(&data)
+        .view([images.len() as i64, h, w, 3])
+        .permute([0, 3, 1, 2])
+        .to_kind(Kind::Float))
+}
+
+/// The sidecar file next to a TorchScript policy, holding its [`PolicyConfig`].
+pub fn sidecar(model: &Path) -> PathBuf {
+    model.with_extension("json")
+}
+
+/// A policy exported by [`crate::export::export_policy`], run with `tch::CModule`; greedy
+/// (highest-probability action) by default.
+#[derive(Debug)]
+pub struct TorchController {
+    module: CModule,
+    config: PolicyConfig,
+    h: Tensor,
+    c: Tensor,
+    prev: i64,
+    mask: f32,
+}
+
+impl TorchController {
+    /// Loads `model` (TorchScript) and its sidecar `.json`; checks that it runs and gives outputs of
+    /// the right width. Errors name the file.
+    pub fn load(model: &Path) -> Result<Self> {
+        if !model.is_file() {
+            return Err(PolicyError::Model {
+                path: model.to_path_buf(),
+                reason: "not found (run `cargo xtask fixtures` to train and export it)".into(),
+            });
+        }
+        let side = sidecar(model);
+        let text = std::fs::read_to_string(&side).map_err(|e| PolicyError::Model {
+            path: side.clone(),
+            reason: format!("cannot read the policy's config: {e}"),
+        })?;
+        let config: PolicyConfig = serde_json::from_str::<serde_json::Value>(&text)
+            .ok()
+            .and_then(|v| serde_json::from_value(v.get("policy").cloned().unwrap_or(v)).ok())
+            .ok_or_else(|| PolicyError::Model { path: side.clone(), reason: "not a policy config".into() })?;
+        let module = CModule::load_on_device(model, Device::Cpu).map_err(|e| PolicyError::Model {
+            path: model.to_path_buf(),
+            reason: format!("not a TorchScript module: {e}"),
+        })?;
+        let mut ctl = Self {
+            module,
+            h: Tensor::zeros([1, 2 * config.hidden], (Kind::Float, Device::Cpu)),
+            c: Tensor::zeros([1, 2 * config.hidden], (Kind::Float, Device::Cpu)),
+            config,
+            prev: START_TOKEN,
+            mask: 0.0,
+        };
+        let probe = Image::new(ctl.config.image_size as usize, ctl.config.image_size as usize);
+        let out = ctl.forward(&probe, PolarGoal { rho_m: 1.0, phi_rad: 0.0 }).map_err(|e| {
+            PolicyError::Model { path: model.to_path_buf(), reason: format!("does not run: {e}") }
+        })?;
+        if out.size() != [1, ctl.config.packed_width()] {
+            return Err(PolicyError::Model {
+                path: model.to_path_buf(),
+                reason: format!("output shape {:?}, expected [1, {}]", out.size(), ctl.config.packed_width()),
+            });
+        }
+        ctl.reset();
+        Ok(ctl)
+    }
+
+    /// The network's sizes.
+    pub fn config(&self) -> &PolicyConfig {
+        &self.config
+    }
+
+    fn forward(&self, image: &Image, goal: PolarGoal) -> Result<Tensor> {
+        let s = self.config.image_size as usize;
+        if image.width != s || image.height != s {
+            return Err(PolicyError::Input {
+                what: "image",
+                reason: format!("is {}x{}, the policy takes {s}x{s}", image.width, image.height),
+            });
+        }
+        let img = images_to_tensor(&[image])?;
+        let g = Tensor::from_slice(&goal.features()).view([1, 3]);
+        let prev = Tensor::from_slice(&[self.prev]);
+        let mask = Tensor::from_slice(&[self.mask]);
+        Ok(tch::no_grad(|| {
+            self.module.forward_ts(&[img, g, prev, mask, self.h.shallow_clone(), self.c.shallow_clone()])
+        })?)
+    }
+
+    /// Logits and value of the next step without advancing the state.
+    pub fn peek(&self, input: &ControlInput<'_>) -> Result<([f32; 4], f32)> {
+        let out = self.forward(input.image, input.goal)?;
+        let v: Vec<f32> = Vec::<f32>::try_from(out.narrow(1, 0, NUM_ACTIONS + 1).flatten(0, -1))?;
+        Ok(([v[0], v[1], v[2], v[3]], v[4]))
+    }
+}
+
+impl Controller for TorchController {
+    fn reset(&mut self) {
+        self.h = self.h.zeros_like();
+        self.c = self.c.zeros_like();
+        self.prev = START_TOKEN;
+        self.mask = 0.0;
+    }
+
+    fn act(&mut self, input: &ControlInput<'_>) -> Result<Action> {
+        let out = self.forward(input.image, input.goal)?;
+        let hid = self.config.hidden;
+        let logits = out.narrow(1, 0, NUM_ACTIONS);
+        let a = logits.argmax(1, false).int64_value(&[0]);
+        self.h = out.narrow(1, NUM_ACTIONS + 1, 2 * hid);
+        self.c = out.narrow(1, NUM_ACTIONS + 1 + 2 * hid, 2 * hid);
+        self.prev = a;
+        self.mask = 1.0;
+        Action::from_index(a as usize).ok_or_else(|| PolicyError::Input {
+            what: "action",
+            reason: format!("policy returned action {a}"),
+        })
+    }
+}

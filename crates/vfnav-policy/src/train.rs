@@ -1,0 +1,813 @@
+//! Training: rollouts from the batched simulator, a DAgger warm start from the shortest-path
+//! expert, then recurrent PPO (whole sequences with stored LSTM states and episode masks).
+//! Checkpoints and resumes.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use tch::{Device, Kind, Tensor, nn, nn::OptimizerConfig};
+use vfnav_sim::{
+    Action, BatchEnv, DistanceField, EVAL_SEEDS, Env, EnvConfig, EpisodeParams, HouseParams, TRAIN_SEEDS,
+    World, generate_house, sample_episode,
+};
+
+use crate::controller::{PolarGoal, images_to_tensor};
+use crate::error::{PolicyError, Result};
+use crate::expert::expert_action;
+use crate::net::{NUM_ACTIONS, PolicyConfig, PolicyNet, START_TOKEN, State, entropy, log_prob};
+use crate::ppo::{PpoParams, gae, ppo_loss};
+
+/// A rollout of `t` steps in `n` environments, row-major `[step][env]`.
+#[derive(Debug)]
+pub struct Rollout {
+    /// Steps.
+    pub t: usize,
+    /// Environments.
+    pub n: usize,
+    /// Images `[t, n, 3, s, s]`, floats 0–255.
+    pub images: Tensor,
+    /// Goals `[t, n, 3]`.
+    pub goals: Vec<f32>,
+    /// Previous actions (START_TOKEN after a reset).
+    pub prev_actions: Vec<i64>,
+    /// 0 where a new episode starts at this step (the state is reset), else 1.
+    pub masks: Vec<f32>,
+    /// Actions taken.
+    pub actions: Vec<i64>,
+    /// Their log-probabilities when taken.
+    pub log_probs: Vec<f32>,
+    /// Value estimates.
+    pub values: Vec<f32>,
+    /// Rewards.
+    pub rewards: Vec<f32>,
+    /// 0 where the step ended the episode.
+    pub not_done: Vec<f32>,
+    /// Values after the last step, per environment.
+    pub last_values: Vec<f32>,
+    /// Expert actions (DAgger labels).
+    pub labels: Vec<i64>,
+    /// LSTM state before the first step.
+    pub init_state: State,
+}
+
+impl Rollout {
+    fn select(&self, envs: &[i64], device: Device) -> Batch {
+        let (t, n) = (self.t as i64, self.n as i64);
+        let idx = Tensor::from_slice(envs);
+        let pick_f =
+            |v: &[f32], w: i64| Tensor::from_slice(v).view([t, n, w]).index_select(1, &idx).to_device(device);
+        let pick_i = |v: &[i64]| Tensor::from_slice(v).view([t, n]).index_select(1, &idx).to_device(device);
+        let images = self.images.index_select(1, &idx).to_device(device);
+        Batch {
+            images,
+            goals: pick_f(&self.goals, 3),
+            prev: pick_i(&self.prev_actions),
+            masks: pick_f(&self.masks, 1).squeeze_dim(2),
+            actions: pick_i(&self.actions),
+            labels: pick_i(&self.labels),
+            log_probs: pick_f(&self.log_probs, 1).squeeze_dim(2),
+            values: pick_f(&self.values, 1).squeeze_dim(2),
+            state: (
+                self.init_state
+                    .0
+                    .index_select(1, &idx.to_device(self.init_state.0.device()))
+                    .to_device(device),
+                self.init_state
+                    .1
+                    .index_select(1, &idx.to_device(self.init_state.1.device()))
+                    .to_device(device),
+            ),
+        }
+    }
+}
+
+struct Batch {
+    images: Tensor,
+    goals: Tensor,
+    prev: Tensor,
+    masks: Tensor,
+    actions: Tensor,
+    labels: Tensor,
+    log_probs: Tensor,
+    values: Tensor,
+    state: State,
+}
+
+/// Figures of one update.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct UpdateStats {
+    /// Mean total loss.
+    pub loss: f64,
+    /// Mean policy loss (PPO) or cross-entropy (BC).
+    pub policy: f64,
+    /// Mean value loss.
+    pub value: f64,
+    /// Mean entropy.
+    pub entropy: f64,
+}
+
+fn env_groups(n: usize, minibatches: usize, rng: &mut ChaCha8Rng) -> Vec<Vec<i64>> {
+    let mut order: Vec<i64> = (0..n as i64).collect();
+    for i in (1..order.len()).rev() {
+        let j = rng.random_range(0..=i);
+        order.swap(i, j);
+    }
+    let m = minibatches.clamp(1, n.max(1));
+    (0..m).map(|k| order.iter().skip(k).step_by(m).copied().collect()).collect()
+}
+
+/// PPO epochs over a rollout: GAE, normalized advantages, clipped surrogate and value loss,
+/// entropy bonus, gradient-norm clipping. With `value_only` the policy term is left out (critic
+/// warm-up after behaviour cloning).
+pub fn ppo_update(
+    net: &PolicyNet,
+    opt: &mut nn::Optimizer,
+    ro: &Rollout,
+    p: &PpoParams,
+    value_only: bool,
+    rng: &mut ChaCha8Rng,
+    device: Device,
+) -> UpdateStats {
+    let (adv, ret) = gae(&ro.rewards, &ro.values, &ro.not_done, &ro.last_values, ro.n, p.gamma, p.lambda);
+    let mean = adv.iter().map(|&a| a as f64).sum::<f64>() / adv.len().max(1) as f64;
+    let var = adv.iter().map(|&a| (a as f64 - mean).powi(2)).sum::<f64>() / adv.len().max(1) as f64;
+    let std = var.sqrt().max(1e-8);
+    let adv: Vec<f32> = adv.iter().map(|&a| ((a as f64 - mean) / std) as f32).collect();
+    let (t, n) = (ro.t as i64, ro.n as i64);
+    let adv_t = Tensor::from_slice(&adv).view([t, n]);
+    let ret_t = Tensor::from_slice(&ret).view([t, n]);
+    let mut stats = UpdateStats::default();
+    let mut count = 0.0;
+    for _ in 0..p.epochs {
+        for envs in env_groups(ro.n, p.minibatches, rng) {
+            let b = ro.select(&envs, device);
+            let idx = Tensor::from_slice(&envs);
+            let a = adv_t.index_select(1, &idx).to_device(device);
+            let r = ret_t.index_select(1, &idx).to_device(device);
+            let (logits, values) = net.sequence(&b.images, &b.goals, &b.prev, &b.masks, &b.state);
+            let lp = log_prob(&logits, &b.actions);
+            let ent = entropy(&logits);
+            let loss = ppo_loss(
+                &lp.flatten(0, -1),
+                &b.log_probs.flatten(0, -1),
+                &a.flatten(0, -1),
+                &values.flatten(0, -1),
+                &b.values.flatten(0, -1),
+                &r.flatten(0, -1),
+                &ent.flatten(0, -1),
+                p,
+            );
+            let objective = if value_only { p.value_coef * &loss.value } else { loss.total.shallow_clone() };
+            opt.zero_grad();
+            objective.backward();
+            opt.clip_grad_norm(p.max_grad_norm);
+            opt.step();
+            stats.loss += objective.double_value(&[]);
+            stats.policy += loss.policy.double_value(&[]);
+            stats.value += loss.value.double_value(&[]);
+            stats.entropy += loss.entropy.double_value(&[]);
+            count += 1.0;
+        }
+    }
+    stats.loss /= count;
+    stats.policy /= count;
+    stats.value /= count;
+    stats.entropy /= count;
+    stats
+}
+
+/// Behaviour cloning on a rollout's expert labels (cross-entropy over whole sequences).
+pub fn bc_update(
+    net: &PolicyNet,
+    opt: &mut nn::Optimizer,
+    ro: &Rollout,
+    epochs: usize,
+    minibatches: usize,
+    rng: &mut ChaCha8Rng,
+    device: Device,
+) -> UpdateStats {
+    let mut stats = UpdateStats::default();
+    let mut count = 0.0;
+    for _ in 0..epochs {
+        for envs in env_groups(ro.n, minibatches, rng) {
+            let b = ro.select(&envs, device);
+            let (logits, _) = net.sequence(&b.images, &b.goals, &b.prev, &b.masks, &b.state);
+            let loss = logits.view([-1, NUM_ACTIONS]).cross_entropy_for_logits(&b.labels.view([-1]));
+            opt.zero_grad();
+            loss.backward();
+            opt.clip_grad_norm(1.0);
+            opt.step();
+            stats.policy += loss.double_value(&[]);
+            stats.entropy += entropy(&logits).mean(Kind::Float).double_value(&[]);
+            count += 1.0;
+        }
+    }
+    stats.policy /= count;
+    stats.loss = stats.policy;
+    stats.entropy /= count;
+    stats
+}
+
+/// Samples from categorical logits with `rng`; returns (action, its log-probability).
+pub fn sample(logits: &[f32], rng: &mut impl Rng) -> (usize, f32) {
+    let m = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    let exps: Vec<f64> = logits.iter().map(|&l| ((l - m) as f64).exp()).collect();
+    let z: f64 = exps.iter().sum();
+    let mut u = rng.random::<f64>() * z;
+    let mut a = exps.len() - 1;
+    for (k, e) in exps.iter().enumerate() {
+        if u < *e {
+            a = k;
+            break;
+        }
+        u -= e;
+    }
+    (a, ((exps[a] / z).ln()) as f32)
+}
+
+/// What the trainer does and how long.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainConfig {
+    /// Network sizes.
+    pub policy: PolicyConfig,
+    /// PPO knobs.
+    pub ppo: PpoParams,
+    /// Parallel environments.
+    pub envs: usize,
+    /// Steps per rollout.
+    pub rollout: usize,
+    /// Training houses (seeds from the start of the training range).
+    pub houses: usize,
+    /// Environment steps of DAgger warm start (0: pure PPO).
+    pub bc_steps: u64,
+    /// Learning rate of the warm start.
+    pub bc_lr: f64,
+    /// Environment steps of PPO.
+    pub ppo_steps: u64,
+    /// PPO updates at the start that train only the critic.
+    pub value_warmup_updates: usize,
+    /// Episode length limit in training.
+    pub max_episode_steps: usize,
+    /// Evaluate every this many updates (0: only at the end).
+    pub eval_every: usize,
+    /// Evaluation episodes (unseen houses from the evaluation range, ground-truth pose).
+    pub eval_episodes: usize,
+    /// Seed of everything.
+    pub seed: u64,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self {
+            policy: PolicyConfig::default(),
+            ppo: PpoParams::default(),
+            envs: 8,
+            rollout: 64,
+            houses: 48,
+            bc_steps: 200_000,
+            bc_lr: 1e-3,
+            ppo_steps: 800_000,
+            value_warmup_updates: 10,
+            max_episode_steps: 200,
+            eval_every: 150,
+            eval_episodes: 64,
+            seed: 0,
+        }
+    }
+}
+
+impl TrainConfig {
+    /// A tiny run that proves the code path (CI).
+    pub fn smoke() -> Self {
+        Self {
+            policy: PolicyConfig {
+                image_size: 32,
+                stem_stride: 1,
+                channels: vec![8, 8, 8],
+                visual_dim: 32,
+                goal_dim: 8,
+                action_dim: 8,
+                hidden: 32,
+                groups: 4,
+            },
+            envs: 2,
+            rollout: 8,
+            houses: 2,
+            bc_steps: 32,
+            ppo_steps: 32,
+            value_warmup_updates: 1,
+            max_episode_steps: 30,
+            eval_every: 0,
+            eval_episodes: 2,
+            ..Self::default()
+        }
+    }
+}
+
+/// One point of the learning curve.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct LogPoint {
+    /// `bc` or `ppo`.
+    pub phase: String,
+    /// Environment steps so far (both phases).
+    pub env_steps: u64,
+    /// Success rate of training episodes finished in this update's window.
+    pub train_success: f64,
+    /// Their SPL.
+    pub train_spl: f64,
+    /// Mean reward per step.
+    pub reward: f64,
+    /// The update's figures.
+    pub update: UpdateStats,
+    /// Evaluation in unseen houses, when run.
+    pub eval: Option<EvalResult>,
+    /// Seconds spent collecting the rollout and updating.
+    pub seconds: [f64; 2],
+}
+
+/// Evaluation figures.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct EvalResult {
+    /// Episodes.
+    pub episodes: usize,
+    /// Success rate.
+    pub success: f64,
+    /// SPL.
+    pub spl: f64,
+}
+
+/// Where a run is; saved with each checkpoint.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Progress {
+    /// DAgger steps done.
+    pub bc_steps: u64,
+    /// PPO steps done.
+    pub ppo_steps: u64,
+    /// PPO updates done.
+    pub ppo_updates: usize,
+    /// Episodes started (their sampling index).
+    pub episodes: u64,
+    /// The learning curve.
+    pub log: Vec<LogPoint>,
+    /// Wall-clock seconds spent, summed over resumed runs.
+    pub seconds: f64,
+}
+
+/// Images, goals, previous actions, masks.
+type Observed = (Tensor, Vec<f32>, Vec<i64>, Vec<f32>);
+
+struct Slot {
+    field: Arc<DistanceField>,
+    prev: i64,
+    mask: f32,
+}
+
+/// The trainer: a network, an optimizer, training worlds and a batch of environments.
+pub struct Trainer {
+    cfg: TrainConfig,
+    device: Device,
+    vs: nn::VarStore,
+    net: PolicyNet,
+    worlds: Vec<Arc<World>>,
+    batch: BatchEnv,
+    slots: Vec<Slot>,
+    state: State,
+    rng: ChaCha8Rng,
+    /// Progress (restored on resume).
+    pub progress: Progress,
+    window: Vec<(bool, f64)>,
+    timing: [f64; 2],
+}
+
+impl std::fmt::Debug for Trainer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Trainer").field("cfg", &self.cfg).field("progress", &self.progress).finish()
+    }
+}
+
+fn env_config(cfg: &TrainConfig) -> EnvConfig {
+    let s = cfg.policy.image_size as usize;
+    EnvConfig {
+        panorama: None,
+        forward: Some((s, s)),
+        max_steps: cfg.max_episode_steps,
+        jitter: true,
+        ..EnvConfig::default()
+    }
+}
+
+/// Furnished worlds of houses with seeds `first..first + count`.
+pub fn make_worlds(first: u64, count: usize) -> Result<Vec<Arc<World>>> {
+    (first..first + count as u64)
+        .map(|s| {
+            let plan = generate_house(&HouseParams::default(), s)?;
+            Ok(Arc::new(World::furnished(&plan, s)?))
+        })
+        .collect()
+}
+
+impl Trainer {
+    /// A fresh trainer (device: CUDA if available).
+    pub fn new(cfg: TrainConfig) -> Result<Self> {
+        if cfg.envs == 0 || cfg.rollout == 0 || cfg.houses == 0 {
+            return Err(PolicyError::Input {
+                what: "train config",
+                reason: "envs, rollout and houses must be > 0".into(),
+            });
+        }
+        tch::manual_seed(cfg.seed as i64);
+        let device = Device::cuda_if_available();
+        let vs = nn::VarStore::new(device);
+        let net = PolicyNet::new(&vs.root(), &cfg.policy);
+        let worlds = make_worlds(TRAIN_SEEDS.start + cfg.seed * 10_000, cfg.houses)?;
+        let ecfg = env_config(&cfg);
+        let envs = (0..cfg.envs)
+            .map(|k| Env::new(worlds[k % worlds.len()].clone(), ecfg, cfg.seed * 1000 + k as u64))
+            .collect();
+        let state = net.zero_state(cfg.envs as i64);
+        let mut t = Self {
+            rng: ChaCha8Rng::seed_from_u64(cfg.seed),
+            device,
+            vs,
+            net,
+            worlds,
+            batch: BatchEnv { envs },
+            slots: Vec::new(),
+            state,
+            progress: Progress::default(),
+            window: Vec::new(),
+            timing: [0.0; 2],
+            cfg,
+        };
+        for e in 0..t.cfg.envs {
+            let slot = t.new_episode(e)?;
+            t.slots.push(slot);
+        }
+        Ok(t)
+    }
+
+    /// The network.
+    pub fn net(&self) -> &PolicyNet {
+        &self.net
+    }
+
+    /// The variables.
+    pub fn var_store(&self) -> &nn::VarStore {
+        &self.vs
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &TrainConfig {
+        &self.cfg
+    }
+
+    fn new_episode(&mut self, e: usize) -> Result<Slot> {
+        let w = self.worlds[self.rng.random_range(0..self.worlds.len())].clone();
+        let idx = self.progress.episodes;
+        self.progress.episodes += 1;
+        let ep = sample_episode(&w, self.cfg.seed, idx, &EpisodeParams::short_goals())?;
+        let field = w.distance_field(ep.goal)?;
+        let env = &mut self.batch.envs[e];
+        env.set_world(w);
+        env.reset(ep)?;
+        Ok(Slot { field, prev: START_TOKEN, mask: 0.0 })
+    }
+
+    /// Images, goals, previous actions and masks of the current observations.
+    fn observe(&self) -> Result<Observed> {
+        let imgs: Vec<&vfnav_sim::Image> = self
+            .batch
+            .envs
+            .iter()
+            .map(|e| e.observation().forward.as_ref())
+            .collect::<Option<Vec<_>>>()
+            .ok_or_else(|| PolicyError::Input { what: "observation", reason: "no forward image".into() })?;
+        let images = images_to_tensor(&imgs)?;
+        let mut goals = Vec::with_capacity(3 * imgs.len());
+        for e in &self.batch.envs {
+            let o = e.observation();
+            goals.extend_from_slice(&PolarGoal::from_pose(o.pose, o.goal).features());
+        }
+        let prev = self.slots.iter().map(|s| s.prev).collect();
+        let masks = self.slots.iter().map(|s| s.mask).collect();
+        Ok((images, goals, prev, masks))
+    }
+
+    /// Collects one rollout. `beta`: probability of executing the expert's action (DAgger);
+    /// `None` for PPO (the policy's own samples).
+    pub fn collect(&mut self, beta: Option<f64>) -> Result<Rollout> {
+        let (t_len, n) = (self.cfg.rollout, self.cfg.envs);
+        let init_state = (self.state.0.shallow_clone(), self.state.1.shallow_clone());
+        let mut ro_images = Vec::with_capacity(t_len);
+        let mut ro = Rollout {
+            t: t_len,
+            n,
+            images: Tensor::zeros([1], (Kind::Float, Device::Cpu)),
+            goals: Vec::new(),
+            prev_actions: Vec::new(),
+            masks: Vec::new(),
+            actions: Vec::new(),
+            log_probs: Vec::new(),
+            values: Vec::new(),
+            rewards: Vec::new(),
+            not_done: Vec::new(),
+            last_values: Vec::new(),
+            labels: Vec::new(),
+            init_state,
+        };
+        let dev = self.device;
+        for _ in 0..t_len {
+            let (images, goals, prev, masks) = self.observe()?;
+            let (logits, values, new_state) = tch::no_grad(|| {
+                self.net.step(
+                    &images.to_device(dev),
+                    &Tensor::from_slice(&goals).view([n as i64, 3]).to_device(dev),
+                    &Tensor::from_slice(&prev).to_device(dev),
+                    &Tensor::from_slice(&masks).to_device(dev),
+                    &self.state,
+                )
+            });
+            let logits: Vec<f32> = Vec::<f32>::try_from(logits.to_device(Device::Cpu).flatten(0, -1))?;
+            let values: Vec<f32> = Vec::<f32>::try_from(values.to_device(Device::Cpu))?;
+            let mut actions = Vec::with_capacity(n);
+            for e in 0..n {
+                let row = &logits[e * 4..e * 4 + 4];
+                let (mut a, mut lp) = sample(row, &mut self.rng);
+                let env = &self.batch.envs[e];
+                let label =
+                    expert_action(&self.slots[e].field, env.world().nav(), env.observation().pose, 0.2)
+                        as usize;
+                if let Some(b) = beta
+                    && self.rng.random::<f64>() < b
+                {
+                    a = label;
+                    let m = row.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+                    let z: f32 = row.iter().map(|l| (l - m).exp()).sum();
+                    lp = row[a] - m - z.ln();
+                }
+                actions.push(Action::ALL[a]);
+                ro.actions.push(a as i64);
+                ro.log_probs.push(lp);
+                ro.labels.push(label as i64);
+            }
+            ro_images.push(images);
+            ro.goals.extend_from_slice(&goals);
+            ro.prev_actions.extend_from_slice(&prev);
+            ro.masks.extend_from_slice(&masks);
+            ro.values.extend_from_slice(&values);
+            let results = self.batch.step(&actions)?;
+            self.state = new_state;
+            for (e, r) in results.iter().enumerate() {
+                ro.rewards.push(r.reward as f32);
+                ro.not_done.push(if r.done { 0.0 } else { 1.0 });
+                if r.done {
+                    let env = &self.batch.envs[e];
+                    let geo = env.episode().map_or(0.0, |ep| ep.geodesic_m);
+                    let spl = if r.success { geo / env.path_m().max(geo).max(1e-9) } else { 0.0 };
+                    self.window.push((r.success, spl));
+                    self.slots[e] = self.new_episode(e)?;
+                } else {
+                    self.slots[e].prev = ro.actions[ro.actions.len() - n + e];
+                    self.slots[e].mask = 1.0;
+                }
+            }
+        }
+        let (images, goals, prev, masks) = self.observe()?;
+        let (_, last, _) = tch::no_grad(|| {
+            self.net.step(
+                &images.to_device(dev),
+                &Tensor::from_slice(&goals).view([n as i64, 3]).to_device(dev),
+                &Tensor::from_slice(&prev).to_device(dev),
+                &Tensor::from_slice(&masks).to_device(dev),
+                &self.state,
+            )
+        });
+        ro.last_values = Vec::<f32>::try_from(last.to_device(Device::Cpu))?;
+        ro.images = Tensor::stack(&ro_images, 0);
+        Ok(ro)
+    }
+
+    fn log(&mut self, phase: &str, ro: &Rollout, update: UpdateStats, eval: Option<EvalResult>) -> LogPoint {
+        let k = self.window.len().max(1) as f64;
+        let point = LogPoint {
+            phase: phase.into(),
+            env_steps: self.progress.bc_steps + self.progress.ppo_steps,
+            train_success: self.window.iter().filter(|w| w.0).count() as f64 / k,
+            train_spl: self.window.iter().map(|w| w.1).sum::<f64>() / k,
+            reward: ro.rewards.iter().map(|&r| r as f64).sum::<f64>() / ro.rewards.len().max(1) as f64,
+            update,
+            eval,
+            seconds: self.timing,
+        };
+        self.window.clear();
+        self.progress.log.push(point.clone());
+        point
+    }
+
+    /// Runs (or resumes) training to the configured step counts, checkpointing into `ckpt` every
+    /// `ckpt_every` updates; `on_point` sees every learning-curve point.
+    pub fn run(
+        &mut self,
+        ckpt: &Path,
+        ckpt_every: usize,
+        on_point: &mut dyn FnMut(&LogPoint, &Progress),
+    ) -> Result<()> {
+        let per = (self.cfg.rollout * self.cfg.envs) as u64;
+        let start = std::time::Instant::now();
+        let base_seconds = self.progress.seconds;
+        let mut since = 0;
+        if self.progress.bc_steps < self.cfg.bc_steps {
+            let mut opt = nn::Adam::default().build(&self.vs, self.cfg.bc_lr)?;
+            while self.progress.bc_steps < self.cfg.bc_steps {
+                let frac = self.progress.bc_steps as f64 / self.cfg.bc_steps.max(1) as f64;
+                // Expert only at first, then less and less: the last half is the policy's own.
+                let beta = (1.0 - 2.0 * frac).max(0.0);
+                let t0 = std::time::Instant::now();
+                let ro = self.collect(Some(beta))?;
+                let t1 = std::time::Instant::now();
+                let stats = bc_update(
+                    &self.net,
+                    &mut opt,
+                    &ro,
+                    2,
+                    self.cfg.ppo.minibatches,
+                    &mut self.rng,
+                    self.device,
+                );
+                self.timing = [(t1 - t0).as_secs_f64(), t1.elapsed().as_secs_f64()];
+                self.progress.bc_steps += per;
+                self.progress.seconds = base_seconds + start.elapsed().as_secs_f64();
+                let p = self.log("bc", &ro, stats, None);
+                on_point(&p, &self.progress);
+                since += 1;
+                if since >= ckpt_every {
+                    self.save_checkpoint(ckpt)?;
+                    since = 0;
+                }
+            }
+            self.save_checkpoint(ckpt)?;
+        }
+        let mut opt = nn::Adam::default().build(&self.vs, self.cfg.ppo.lr)?;
+        while self.progress.ppo_steps < self.cfg.ppo_steps {
+            let t0 = std::time::Instant::now();
+            let ro = self.collect(None)?;
+            let t1 = std::time::Instant::now();
+            let warm = self.progress.ppo_updates < self.cfg.value_warmup_updates && self.cfg.bc_steps > 0;
+            let ppo = self.cfg.ppo.clone();
+            let stats = ppo_update(&self.net, &mut opt, &ro, &ppo, warm, &mut self.rng, self.device);
+            self.timing = [(t1 - t0).as_secs_f64(), t1.elapsed().as_secs_f64()];
+            self.progress.ppo_steps += per;
+            self.progress.ppo_updates += 1;
+            let eval =
+                if self.cfg.eval_every > 0 && self.progress.ppo_updates.is_multiple_of(self.cfg.eval_every) {
+                    Some(self.evaluate(self.cfg.eval_episodes)?)
+                } else {
+                    None
+                };
+            self.progress.seconds = base_seconds + start.elapsed().as_secs_f64();
+            let p = self.log("ppo", &ro, stats, eval);
+            on_point(&p, &self.progress);
+            since += 1;
+            if since >= ckpt_every {
+                self.save_checkpoint(ckpt)?;
+                since = 0;
+            }
+        }
+        self.save_checkpoint(ckpt)
+    }
+
+    /// Greedy evaluation with the ground-truth pose on short goals in unseen houses (evaluation
+    /// seeds), `episodes` episodes over 8 houses.
+    pub fn evaluate(&self, episodes: usize) -> Result<EvalResult> {
+        evaluate_net(&self.net, &self.cfg, episodes, self.device)
+    }
+
+    /// Saves the variables and the progress into `dir`.
+    pub fn save_checkpoint(&self, dir: &Path) -> Result<()> {
+        std::fs::create_dir_all(dir).map_err(|source| PolicyError::Io { path: dir.to_path_buf(), source })?;
+        let tmp = dir.join("policy.ot.tmp");
+        self.vs.save(&tmp)?;
+        std::fs::rename(&tmp, dir.join("policy.ot"))
+            .map_err(|source| PolicyError::Io { path: dir.join("policy.ot"), source })?;
+        let doc = serde_json::json!({ "config": self.cfg, "progress": self.progress });
+        let path = dir.join("progress.json");
+        std::fs::write(&path, serde_json::to_string(&doc).unwrap_or_default())
+            .map_err(|source| PolicyError::Io { path, source })
+    }
+
+    /// Resumes from `dir` if it holds a checkpoint of the same configuration; else a fresh start.
+    pub fn resume_or_new(cfg: TrainConfig, dir: &Path) -> Result<Self> {
+        let mut t = Self::new(cfg)?;
+        let path = dir.join("progress.json");
+        if let Ok(text) = std::fs::read_to_string(&path) {
+            let doc: serde_json::Value = serde_json::from_str(&text).map_err(|e| PolicyError::Model {
+                path: path.clone(),
+                reason: format!("corrupt checkpoint: {e}"),
+            })?;
+            let same =
+                serde_json::from_value::<TrainConfig>(doc["config"].clone()).ok() == Some(t.cfg.clone());
+            if same {
+                let progress: Progress = serde_json::from_value(doc["progress"].clone()).map_err(|e| {
+                    PolicyError::Model { path: path.clone(), reason: format!("corrupt checkpoint: {e}") }
+                })?;
+                t.vs.load(dir.join("policy.ot"))?;
+                t.rng = ChaCha8Rng::seed_from_u64(t.cfg.seed ^ progress.episodes.wrapping_mul(0x9e37_79b9));
+                t.progress = progress;
+            }
+        }
+        Ok(t)
+    }
+}
+
+/// Greedy ground-truth-pose evaluation of `net` on short goals in 8 unseen houses.
+pub fn evaluate_net(
+    net: &PolicyNet,
+    cfg: &TrainConfig,
+    episodes: usize,
+    device: Device,
+) -> Result<EvalResult> {
+    let worlds = make_worlds(EVAL_SEEDS.start + 900_000, 8)?;
+    let ecfg = EnvConfig { jitter: false, max_steps: 500, ..env_config(cfg) };
+    let n = 8.min(episodes.max(1));
+    let mut envs: Vec<Env> =
+        (0..n).map(|k| Env::new(worlds[k % worlds.len()].clone(), ecfg, 7_000 + k as u64)).collect();
+    let (mut done_eps, mut started) = (Vec::new(), 0usize);
+    let mut active = vec![false; n];
+    let mut prev = vec![START_TOKEN; n];
+    let mut mask = vec![0.0f32; n];
+    let mut state = net.zero_state(n as i64);
+    for (e, env) in envs.iter_mut().enumerate() {
+        if started < episodes {
+            let w = worlds[started % worlds.len()].clone();
+            let ep = sample_episode(&w, 99, started as u64, &EpisodeParams::short_goals())?;
+            env.set_world(w);
+            env.reset(ep)?;
+            active[e] = true;
+            started += 1;
+        }
+    }
+    while active.iter().any(|&a| a) {
+        let imgs: Vec<&vfnav_sim::Image> =
+            envs.iter().filter_map(|e| e.observation().forward.as_ref()).collect();
+        let images = images_to_tensor(&imgs)?;
+        let goals: Vec<f32> = envs
+            .iter()
+            .flat_map(|e| {
+                let o = e.observation();
+                PolarGoal::from_pose(o.pose, o.goal).features()
+            })
+            .collect();
+        let (logits, _, ns) = tch::no_grad(|| {
+            net.step(
+                &images.to_device(device),
+                &Tensor::from_slice(&goals).view([n as i64, 3]).to_device(device),
+                &Tensor::from_slice(&prev).to_device(device),
+                &Tensor::from_slice(&mask).to_device(device),
+                &state,
+            )
+        });
+        state = ns;
+        let acts: Vec<i64> = Vec::<i64>::try_from(logits.argmax(1, false).to_device(Device::Cpu))?;
+        for e in 0..n {
+            if !active[e] {
+                continue;
+            }
+            let r = envs[e].step(Action::ALL[acts[e] as usize])?;
+            prev[e] = acts[e];
+            mask[e] = 1.0;
+            if r.done {
+                let env = &envs[e];
+                let geo = env.episode().map_or(0.0, |ep| ep.geodesic_m);
+                done_eps
+                    .push((r.success, if r.success { geo / env.path_m().max(geo).max(1e-9) } else { 0.0 }));
+                if started < episodes {
+                    let w = worlds[started % worlds.len()].clone();
+                    let ep = sample_episode(&w, 99, started as u64, &EpisodeParams::short_goals())?;
+                    envs[e].set_world(w);
+                    envs[e].reset(ep)?;
+                    started += 1;
+                    prev[e] = START_TOKEN;
+                    mask[e] = 0.0;
+                } else {
+                    active[e] = false;
+                }
+            }
+        }
+    }
+    let k = done_eps.len().max(1) as f64;
+    Ok(EvalResult {
+        episodes: done_eps.len(),
+        success: done_eps.iter().filter(|d| d.0).count() as f64 / k,
+        spl: done_eps.iter().map(|d| d.1).sum::<f64>() / k,
+    })
+}
+
+/// The default checkpoint folder for a model file: `<model>.ckpt/`.
+pub fn checkpoint_dir(model: &Path) -> PathBuf {
+    let mut s = model.as_os_str().to_owned();
+    s.push(".ckpt");
+    PathBuf::from(s)
+}

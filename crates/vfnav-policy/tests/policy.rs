@@ -1,0 +1,175 @@
+//! The policy network, PPO and export, end to end on small problems.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use tch::nn::OptimizerConfig;
+use tch::{Device, Kind, Tensor, nn};
+use vfnav_policy::net::{PolicyConfig, PolicyNet, START_TOKEN};
+use vfnav_policy::ppo::PpoParams;
+use vfnav_policy::train::{Rollout, TrainConfig, Trainer, ppo_update, sample};
+use vfnav_policy::{ControlInput, PolarGoal, TorchController, export::export_policy};
+
+fn tiny() -> PolicyConfig {
+    PolicyConfig {
+        image_size: 8,
+        stem_stride: 1,
+        channels: vec![4, 4],
+        visual_dim: 8,
+        goal_dim: 8,
+        action_dim: 8,
+        hidden: 16,
+        groups: 2,
+    }
+}
+
+#[test]
+fn lstm_state_resets_at_episode_boundaries() {
+    tch::manual_seed(0);
+    let vs = nn::VarStore::new(Device::Cpu);
+    let net = PolicyNet::new(&vs.root(), &tiny());
+    let images = Tensor::rand([3, 2, 3, 8, 8], (Kind::Float, Device::Cpu)) * 255.0;
+    let goals = Tensor::rand([3, 2, 3], (Kind::Float, Device::Cpu));
+    let prev = Tensor::from_slice(&[START_TOKEN, START_TOKEN, 1, 2, 3, 1]).view([3, 2]);
+    // Environment 0 starts a new episode at t = 2; environment 1 does not.
+    let masks = Tensor::from_slice(&[0.0f32, 0.0, 1.0, 1.0, 0.0, 1.0]).view([3, 2]);
+    let (logits, _) = net.sequence(&images, &goals, &prev, &masks, &net.zero_state(2));
+    // Env 0 at t = 2 equals a fresh run of that single step.
+    let (fresh, _, _) = net.step(
+        &images.get(2),
+        &goals.get(2),
+        &prev.get(2),
+        &Tensor::zeros([2], (Kind::Float, Device::Cpu)),
+        &net.zero_state(2),
+    );
+    let d0 = (logits.get(2).get(0) - fresh.get(0)).abs().max().double_value(&[]);
+    assert!(d0 < 1e-6, "reset state: {d0}");
+    // Env 1 at t = 2 remembers: it differs from the fresh run.
+    let d1 = (logits.get(2).get(1) - fresh.get(1)).abs().max().double_value(&[]);
+    assert!(d1 > 1e-7, "kept state must matter: {d1}");
+}
+
+/// A bandit through the real update path: the goal's bearing says which of FORWARD / LEFT / RIGHT
+/// pays 1; every step is a one-step episode.
+#[test]
+fn ppo_solves_a_bandit() {
+    tch::manual_seed(1);
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let vs = nn::VarStore::new(Device::Cpu);
+    let net = PolicyNet::new(&vs.root(), &tiny());
+    let mut opt = nn::Adam::default().build(&vs, 3e-3).unwrap();
+    let p = PpoParams { epochs: 4, minibatches: 2, ..PpoParams::default() };
+    let (t, n) = (4usize, 16usize);
+    let bearing = [0.0f32, std::f32::consts::FRAC_PI_2, -std::f32::consts::FRAC_PI_2];
+    let mut accuracy = 0.0;
+    for update in 0..300 {
+        let mut ro = Rollout {
+            t,
+            n,
+            images: Tensor::zeros([t as i64, n as i64, 3, 8, 8], (Kind::Float, Device::Cpu)),
+            goals: vec![],
+            prev_actions: vec![START_TOKEN; t * n],
+            masks: vec![0.0; t * n],
+            actions: vec![],
+            log_probs: vec![],
+            values: vec![],
+            rewards: vec![],
+            not_done: vec![0.0; t * n],
+            last_values: vec![0.0; n],
+            labels: vec![0; t * n],
+            init_state: net.zero_state(n as i64),
+        };
+        let mut correct = 0;
+        for _ in 0..t {
+            let targets: Vec<usize> = (0..n).map(|_| rand::Rng::random_range(&mut rng, 0..3)).collect();
+            let goals: Vec<f32> =
+                targets.iter().flat_map(|&k| [1.0, bearing[k].cos(), bearing[k].sin()]).collect();
+            let (logits, values, _) = tch::no_grad(|| {
+                net.step(
+                    &Tensor::zeros([n as i64, 3, 8, 8], (Kind::Float, Device::Cpu)),
+                    &Tensor::from_slice(&goals).view([n as i64, 3]),
+                    &Tensor::from_slice(&vec![START_TOKEN; n]),
+                    &Tensor::zeros([n as i64], (Kind::Float, Device::Cpu)),
+                    &net.zero_state(n as i64),
+                )
+            });
+            let logits: Vec<f32> = Vec::<f32>::try_from(logits.flatten(0, -1)).unwrap();
+            let values: Vec<f32> = Vec::<f32>::try_from(values).unwrap();
+            for e in 0..n {
+                let row = &logits[e * 4..e * 4 + 4];
+                let (a, lp) = sample(row, &mut rng);
+                let greedy = (0..4).max_by(|&x, &y| row[x].total_cmp(&row[y])).unwrap();
+                correct += usize::from(greedy == targets[e] + 1);
+                ro.actions.push(a as i64);
+                ro.log_probs.push(lp);
+                ro.rewards.push(if a == targets[e] + 1 { 1.0 } else { 0.0 });
+            }
+            ro.goals.extend(goals);
+            ro.values.extend(values);
+        }
+        accuracy = correct as f64 / (t * n) as f64;
+        if accuracy > 0.95 {
+            eprintln!("solved after {update} updates");
+            break;
+        }
+        ppo_update(&net, &mut opt, &ro, &p, false, &mut rng, Device::Cpu);
+    }
+    assert!(accuracy > 0.95, "greedy accuracy {accuracy}");
+}
+
+#[test]
+fn torchscript_export_equals_the_training_network() {
+    tch::manual_seed(2);
+    let cfg = tiny();
+    let vs = nn::VarStore::new(Device::Cpu);
+    let net = PolicyNet::new(&vs.root(), &cfg);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("policy.pt");
+    export_policy(&vs, &cfg, &path, serde_json::json!({})).unwrap();
+    let ctl = TorchController::load(&path).unwrap();
+    let mut image = vfnav_sim::Image::new(8, 8);
+    for (k, b) in image.data.iter_mut().enumerate() {
+        *b = (k * 37 % 251) as u8;
+    }
+    let goal = PolarGoal { rho_m: 2.5, phi_rad: 0.7 };
+    let (logits, value) = ctl.peek(&ControlInput { image: &image, goal }).unwrap();
+    let img_t = vfnav_policy::images_to_tensor(&[&image]).unwrap();
+    let (want_l, want_v, _) = net.step(
+        &img_t,
+        &Tensor::from_slice(&goal.features()).view([1, 3]),
+        &Tensor::from_slice(&[START_TOKEN]),
+        &Tensor::zeros([1], (Kind::Float, Device::Cpu)),
+        &net.zero_state(1),
+    );
+    let want_l: Vec<f32> = Vec::<f32>::try_from(want_l.flatten(0, -1)).unwrap();
+    for k in 0..4 {
+        assert!((logits[k] - want_l[k]).abs() < 1e-5, "logit {k}: {} vs {}", logits[k], want_l[k]);
+    }
+    assert!((value - want_v.double_value(&[0]) as f32).abs() < 1e-5);
+    // A corrupt model file is refused with its name.
+    std::fs::write(&path, b"not a model").unwrap();
+    let e = TorchController::load(&path).unwrap_err().to_string();
+    assert!(e.contains("policy.pt"), "{e}");
+    let e = TorchController::load(&dir.path().join("missing.pt")).unwrap_err().to_string();
+    assert!(e.contains("missing.pt") && e.contains("not found"), "{e}");
+}
+
+#[test]
+fn trainer_smoke_run_checkpoints_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = TrainConfig::smoke();
+    let mut t = Trainer::resume_or_new(cfg.clone(), dir.path()).unwrap();
+    let mut points = 0;
+    t.run(dir.path(), 1, &mut |_, _| points += 1).unwrap();
+    assert!(points >= 4, "{points} learning-curve points");
+    assert!(dir.path().join("policy.ot").exists());
+    let done = t.progress.clone();
+    assert!(done.bc_steps >= cfg.bc_steps && done.ppo_steps >= cfg.ppo_steps);
+    // Resuming a finished run does nothing more.
+    let mut again = Trainer::resume_or_new(cfg, dir.path()).unwrap();
+    assert_eq!(again.progress, done);
+    let mut more = 0;
+    again.run(dir.path(), 1, &mut |_, _| more += 1).unwrap();
+    assert_eq!(more, 0);
+    let e = again.evaluate(2).unwrap();
+    assert_eq!(e.episodes, 2);
+}
