@@ -107,6 +107,24 @@ pub enum Command {
         #[arg(long)]
         ckpt: Option<PathBuf>,
     },
+    /// Train the image and map encoders (triplet loss), export TorchScript, evaluate matching.
+    TrainDescriptors {
+        /// Folder for image_encoder.pt, map_encoder.pt, descriptor.json and the report.
+        #[arg(long, default_value = "fixtures/models")]
+        out_dir: PathBuf,
+        /// Optimizer steps (default 4000).
+        #[arg(long)]
+        steps: Option<usize>,
+        /// Seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Checkpoint folder (default OUT_DIR/descriptor.ckpt).
+        #[arg(long)]
+        ckpt: Option<PathBuf>,
+        /// A tiny run that proves the code path.
+        #[arg(long)]
+        smoke: bool,
+    },
     /// Benchmarks.
     #[command(subcommand)]
     Bench(BenchCmd),
@@ -176,6 +194,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::TrainPolicy { out, preset, bc_steps, ppo_steps, seed, ckpt } => {
             crate::train_cmds::train_policy(&out, preset, bc_steps, ppo_steps, seed, ckpt)
+        }
+        Command::TrainDescriptors { out_dir, steps, seed, ckpt, smoke } => {
+            crate::train_cmds::train_descriptors(&out_dir, steps, seed, ckpt, smoke)
         }
         Command::Bench(BenchCmd::Render { plan, width, height, seconds, json }) => {
             crate::sim_cmds::bench_render(&plan, (width, height), seconds, json)

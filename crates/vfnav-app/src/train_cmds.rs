@@ -147,3 +147,113 @@ pub fn train_policy(
     println!("wrote {}, {}, {}", out.display(), report_path.display(), curve.display());
     Ok(())
 }
+
+/// Trains both descriptor encoders (resumable from `ckpt`, default `OUT_DIR/descriptor.ckpt`),
+/// exports them into `out_dir`, evaluates single-panorama matching in unseen houses and on R2V
+/// plans, and writes `descriptor_report.json` and `descriptor_curve.png`.
+pub fn train_descriptors(
+    out_dir: &Path,
+    steps: Option<usize>,
+    seed: u64,
+    ckpt: Option<PathBuf>,
+    smoke: bool,
+) -> anyhow::Result<()> {
+    use vfnav_descriptor::torch::{
+        EncoderConfig, Encoders, TrainConfig as DescConfig, Trainer as DescTrainer, evaluate_matching,
+    };
+    let mut cfg = if smoke {
+        DescConfig { encoder: EncoderConfig::tiny(), batch: 4, houses: 2, steps: 4, ..DescConfig::default() }
+    } else {
+        DescConfig::default()
+    };
+    cfg.seed = seed;
+    if let Some(s) = steps {
+        cfg.steps = s;
+    }
+    let ckpt = ckpt.unwrap_or_else(|| out_dir.join("descriptor.ckpt"));
+    let mut t = DescTrainer::resume_or_new(cfg.clone(), &ckpt)
+        .with_context(|| format!("checkpoint {}", ckpt.display()))?;
+    let bar = ProgressBar::new(cfg.steps as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} steps ({eta} left) {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_position(t.progress.steps as u64);
+    let mut recent = Vec::new();
+    t.run(&ckpt, &mut |step, loss| {
+        bar.set_position(step as u64);
+        recent.push(loss);
+        if recent.len() >= 50 {
+            let m = recent.iter().sum::<f64>() / recent.len() as f64;
+            bar.set_message(format!("loss {m:.3}"));
+            if bar.is_hidden() && step % 200 == 0 {
+                println!("step {step}: loss {m:.3}");
+            }
+            recent.clear();
+        }
+    })?;
+    bar.finish();
+    t.export(
+        out_dir,
+        serde_json::json!({ "config": cfg, "steps": t.progress.steps, "train_seconds": t.progress.seconds }),
+    )?;
+    let enc = Encoders::load(out_dir)?;
+    let (houses, per) = if smoke { (1, 2) } else { (8, 40) };
+    let eval_worlds = vfnav_policy::train::make_worlds(vfnav_sim::EVAL_SEEDS.start + 800_000, houses)?;
+    println!("evaluating single-panorama matching in {houses} unseen houses...");
+    let cache = vfnav_descriptor::torch::default_cache_dir();
+    let houses_eval = evaluate_matching(&enc, &eval_worlds, per, 1, Some(&cache))?;
+    println!("unseen houses: {houses_eval:?}");
+    let r2v_root = Path::new("fixtures/plans/r2v/plans");
+    let mut r2v_worlds = Vec::new();
+    if r2v_root.is_dir() {
+        let mut files = Vec::new();
+        collect_txt(r2v_root, &mut files);
+        files.sort();
+        for f in files.iter().step_by((files.len() / houses.max(1)).max(1)).take(houses) {
+            let text = std::fs::read_to_string(f)?;
+            let plan = vfnav_floorplan::import_r2v(
+                &text,
+                &vfnav_floorplan::R2vParams { m_per_px: None, name: f.display().to_string() },
+            )?
+            .plan;
+            r2v_worlds.push(std::sync::Arc::new(vfnav_sim::World::furnished(&plan, 0)?));
+        }
+    }
+    let r2v_eval = evaluate_matching(&enc, &r2v_worlds, per, 2, Some(&cache))?;
+    println!("R2V plans: {r2v_eval:?}");
+    let report = serde_json::json!({
+        "config": cfg,
+        "steps": t.progress.steps,
+        "train_seconds": t.progress.seconds,
+        "matching_unseen_houses": houses_eval,
+        "matching_r2v": r2v_eval,
+        "loss_curve": t.progress.loss,
+    });
+    let rp = out_dir.join("descriptor_report.json");
+    std::fs::write(&rp, serde_json::to_string_pretty(&report)?)
+        .with_context(|| format!("writing {}", rp.display()))?;
+    let pts: Vec<(f64, f64)> = t.progress.loss.iter().map(|&(s, l)| (s as f64, l)).collect();
+    line_chart(
+        "descriptor triplet loss (Eq. 4)",
+        "optimizer steps",
+        &[Series { name: "loss (mean of 50)".into(), color: [30, 120, 220], points: pts }],
+        None,
+        &out_dir.join("descriptor_curve.png"),
+    )?;
+    println!("wrote {} and the encoders in {}", rp.display(), out_dir.display());
+    Ok(())
+}
+
+fn collect_txt(dir: &Path, out: &mut Vec<PathBuf>) {
+    if let Ok(rd) = std::fs::read_dir(dir) {
+        for e in rd.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                collect_txt(&p, out);
+            } else if p.extension().is_some_and(|x| x == "txt") {
+                out.push(p);
+            }
+        }
+    }
+}

@@ -34,7 +34,7 @@ pub fn expert_action(field: &DistanceField, nav: &NavGrid, pose: Pose, stop_m: f
         return Action::Left;
     }
     let err = wrap_angle(best.1 - pose.yaw);
-    let half_turn = 7.5f64.to_radians();
+    let half_turn = 10f64.to_radians();
     // Forward only if the move along the actual heading is free (the best direction may pass an
     // obstacle corner that the heading, a few degrees off, does not).
     let (c, s) = (pose.yaw.cos(), pose.yaw.sin());

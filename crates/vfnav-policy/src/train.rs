@@ -53,7 +53,34 @@ pub struct Rollout {
     pub init_state: State,
 }
 
+/// Rollouts kept for DAgger's aggregated data set.
+const BC_BUFFER: usize = 8;
+/// Older rollouts trained on per new one.
+const BC_REPLAYS: usize = 3;
+/// Minibatches per rollout pass in behaviour cloning.
+const BC_MINIBATCHES: usize = 4;
+
 impl Rollout {
+    /// A copy sharing the image tensor.
+    fn shallow(&self) -> Self {
+        Self {
+            t: self.t,
+            n: self.n,
+            images: self.images.shallow_clone(),
+            goals: self.goals.clone(),
+            prev_actions: self.prev_actions.clone(),
+            masks: self.masks.clone(),
+            actions: self.actions.clone(),
+            log_probs: self.log_probs.clone(),
+            values: self.values.clone(),
+            rewards: self.rewards.clone(),
+            not_done: self.not_done.clone(),
+            last_values: self.last_values.clone(),
+            labels: self.labels.clone(),
+            init_state: (self.init_state.0.shallow_clone(), self.init_state.1.shallow_clone()),
+        }
+    }
+
     fn select(&self, envs: &[i64], device: Device) -> Batch {
         let (t, n) = (self.t as i64, self.n as i64);
         let idx = Tensor::from_slice(envs);
@@ -267,9 +294,9 @@ impl Default for TrainConfig {
             envs: 8,
             rollout: 64,
             houses: 48,
-            bc_steps: 200_000,
-            bc_lr: 1e-3,
-            ppo_steps: 800_000,
+            bc_steps: 100_000,
+            bc_lr: 2e-3,
+            ppo_steps: 200_000,
             value_warmup_updates: 10,
             max_episode_steps: 200,
             eval_every: 150,
@@ -621,6 +648,7 @@ impl Trainer {
         let mut since = 0;
         if self.progress.bc_steps < self.cfg.bc_steps {
             let mut opt = nn::Adam::default().build(&self.vs, self.cfg.bc_lr)?;
+            let mut buffer: Vec<Rollout> = Vec::new();
             while self.progress.bc_steps < self.cfg.bc_steps {
                 let frac = self.progress.bc_steps as f64 / self.cfg.bc_steps.max(1) as f64;
                 // Expert only at first, then less and less: the last half is the policy's own.
@@ -628,15 +656,22 @@ impl Trainer {
                 let t0 = std::time::Instant::now();
                 let ro = self.collect(Some(beta))?;
                 let t1 = std::time::Instant::now();
-                let stats = bc_update(
-                    &self.net,
-                    &mut opt,
-                    &ro,
-                    2,
-                    self.cfg.ppo.minibatches,
-                    &mut self.rng,
-                    self.device,
-                );
+                // DAgger aggregates: train on the new rollout and on older ones from a buffer.
+                let mut stats =
+                    bc_update(&self.net, &mut opt, &ro, 1, BC_MINIBATCHES, &mut self.rng, self.device);
+                for _ in 0..BC_REPLAYS.min(buffer.len()) {
+                    let old = &buffer[self.rng.random_range(0..buffer.len())];
+                    let s =
+                        bc_update(&self.net, &mut opt, old, 1, BC_MINIBATCHES, &mut self.rng, self.device);
+                    stats.policy = 0.5 * (stats.policy + s.policy);
+                }
+                stats.loss = stats.policy;
+                let ro_log = ro.shallow();
+                if buffer.len() >= BC_BUFFER {
+                    buffer.remove(0);
+                }
+                buffer.push(ro);
+                let ro = ro_log;
                 self.timing = [(t1 - t0).as_secs_f64(), t1.elapsed().as_secs_f64()];
                 self.progress.bc_steps += per;
                 self.progress.seconds = base_seconds + start.elapsed().as_secs_f64();
@@ -698,7 +733,8 @@ impl Trainer {
             .map_err(|source| PolicyError::Io { path, source })
     }
 
-    /// Resumes from `dir` if it holds a checkpoint of the same configuration; else a fresh start.
+    /// Resumes from `dir` if it holds a checkpoint of the same configuration (the step counts may
+    /// differ: a run can be extended or shortened); else a fresh start.
     pub fn resume_or_new(cfg: TrainConfig, dir: &Path) -> Result<Self> {
         let mut t = Self::new(cfg)?;
         let path = dir.join("progress.json");
@@ -707,8 +743,10 @@ impl Trainer {
                 path: path.clone(),
                 reason: format!("corrupt checkpoint: {e}"),
             })?;
-            let same =
-                serde_json::from_value::<TrainConfig>(doc["config"].clone()).ok() == Some(t.cfg.clone());
+            // The same run: equal configuration except for how long each phase lasts.
+            let neutral = |c: &TrainConfig| TrainConfig { bc_steps: 0, ppo_steps: 0, ..c.clone() };
+            let saved = serde_json::from_value::<TrainConfig>(doc["config"].clone()).ok();
+            let same = saved.as_ref().map(neutral) == Some(neutral(&t.cfg));
             if same {
                 let progress: Progress = serde_json::from_value(doc["progress"].clone()).map_err(|e| {
                     PolicyError::Model { path: path.clone(), reason: format!("corrupt checkpoint: {e}") }
