@@ -24,6 +24,10 @@ cargo xtask <command>
   test    setup, then cargo fmt --check, clippy -D warnings, every test, and the check that
           the libtorch-free crates do not link libtorch
   demo    setup, build the release binary, and run the main job; writes out/demo/
+  fixtures [--check]
+          train and export the committed models into fixtures/models/ (resumable: rerun
+          after an interruption): the descriptor encoders, then the policy. With --check,
+          only verify that every committed model and its report are present
   help    this text
 ";
 
@@ -35,6 +39,7 @@ fn main() -> anyhow::Result<()> {
         Some("setup") => setup(&root),
         Some("test") => test(&root),
         Some("demo") => demo(&root),
+        Some("fixtures") => fixtures(&root, args.iter().any(|a| a == "--check")),
         None | Some("help" | "--help" | "-h") => {
             print!("{HELP}");
             Ok(())
@@ -158,5 +163,34 @@ fn demo(root: &Path) -> anyhow::Result<()> {
     run(Command::new(&vfnav).arg("render-plan").arg(&plan).arg("--out").arg(out.join("plan.png")))?;
     run(Command::new(&vfnav).arg("doctor"))?;
     say(&format!("demo done: {}", out.display()));
+    Ok(())
+}
+
+/// The committed model files, by producer.
+const MODELS: &[&str] = &[
+    "fixtures/models/image_encoder.pt",
+    "fixtures/models/map_encoder.pt",
+    "fixtures/models/descriptor.json",
+    "fixtures/models/descriptor_report.json",
+    "fixtures/models/policy.pt",
+    "fixtures/models/policy.json",
+    "fixtures/models/policy_report.json",
+];
+
+fn fixtures(root: &Path, check: bool) -> anyhow::Result<()> {
+    if check {
+        let missing: Vec<&str> = MODELS.iter().copied().filter(|m| !root.join(m).is_file()).collect();
+        if !missing.is_empty() {
+            bail!("missing {}: run `cargo xtask fixtures` and commit", missing.join(", "));
+        }
+        say("all committed models are present");
+        return Ok(());
+    }
+    setup(root)?;
+    run(cargo().args(["build", "--release", "-p", "vfnav-app"]))?;
+    let vfnav = root.join("target/release/vfnav");
+    run(Command::new(&vfnav).args(["train-descriptors", "--out-dir", "fixtures/models"]))?;
+    run(Command::new(&vfnav).args(["train-policy", "--out", "fixtures/models/policy.pt"]))?;
+    say("models written to fixtures/models/: commit them");
     Ok(())
 }
