@@ -523,6 +523,26 @@ impl Trainer {
         Ok((images, goals, prev, masks))
     }
 
+    /// One step of the network on the current observations, without gradients.
+    fn forward(
+        &self,
+        images: &Tensor,
+        goals: &[f32],
+        prev: &[i64],
+        masks: &[f32],
+    ) -> (Tensor, Tensor, State) {
+        let dev = self.device;
+        tch::no_grad(|| {
+            self.net.step(
+                &images.to_device(dev),
+                &Tensor::from_slice(goals).view([prev.len() as i64, 3]).to_device(dev),
+                &Tensor::from_slice(prev).to_device(dev),
+                &Tensor::from_slice(masks).to_device(dev),
+                &self.state,
+            )
+        })
+    }
+
     /// Collects one rollout. `beta`: probability of executing the expert's action (DAgger);
     /// `None` for PPO (the policy's own samples).
     pub fn collect(&mut self, beta: Option<f64>) -> Result<Rollout> {
@@ -545,18 +565,9 @@ impl Trainer {
             labels: Vec::new(),
             init_state,
         };
-        let dev = self.device;
         for _ in 0..t_len {
             let (images, goals, prev, masks) = self.observe()?;
-            let (logits, values, new_state) = tch::no_grad(|| {
-                self.net.step(
-                    &images.to_device(dev),
-                    &Tensor::from_slice(&goals).view([n as i64, 3]).to_device(dev),
-                    &Tensor::from_slice(&prev).to_device(dev),
-                    &Tensor::from_slice(&masks).to_device(dev),
-                    &self.state,
-                )
-            });
+            let (logits, values, new_state) = self.forward(&images, &goals, &prev, &masks);
             let logits: Vec<f32> = Vec::<f32>::try_from(logits.to_device(Device::Cpu).flatten(0, -1))?;
             let values: Vec<f32> = Vec::<f32>::try_from(values.to_device(Device::Cpu))?;
             let mut actions = Vec::with_capacity(n);
@@ -603,15 +614,7 @@ impl Trainer {
             }
         }
         let (images, goals, prev, masks) = self.observe()?;
-        let (_, last, _) = tch::no_grad(|| {
-            self.net.step(
-                &images.to_device(dev),
-                &Tensor::from_slice(&goals).view([n as i64, 3]).to_device(dev),
-                &Tensor::from_slice(&prev).to_device(dev),
-                &Tensor::from_slice(&masks).to_device(dev),
-                &self.state,
-            )
-        });
+        let (_, last, _) = self.forward(&images, &goals, &prev, &masks);
         ro.last_values = Vec::<f32>::try_from(last.to_device(Device::Cpu))?;
         ro.images = Tensor::stack(&ro_images, 0);
         Ok(ro)

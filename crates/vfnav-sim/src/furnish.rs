@@ -79,14 +79,7 @@ fn materials(building: &Building, seed: u64) -> Materials {
 /// and it keeps clear of the room's doors.
 fn fits(building: &Building, room: usize, shape: &Shape, taken: &[bool], clearance: f64) -> bool {
     let s = building.spec();
-    let outline = shape.outline();
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for p in &outline {
-        for k in 0..2 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
-        }
-    }
+    let (lo, hi) = shape.bounds();
     let (Some((i0, j0)), Some((i1, j1))) = (s.locate(lo), s.locate(hi)) else { return false };
     for j in j0.saturating_sub(1)..=(j1 + 1).min(s.ny - 1) {
         for i in i0.saturating_sub(1)..=(i1 + 1).min(s.nx - 1) {

@@ -81,14 +81,7 @@ impl NavGrid {
     fn mark_shape(&mut self, shape: &Shape) {
         let s = self.spec;
         let half_diag = s.res * std::f64::consts::FRAC_1_SQRT_2;
-        let outline = shape.outline();
-        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-        for p in &outline {
-            for k in 0..2 {
-                lo[k] = lo[k].min(p[k]);
-                hi[k] = hi[k].max(p[k]);
-            }
-        }
+        let (lo, hi) = shape.bounds();
         let Some((i0, j0)) = s.locate([lo[0].max(s.x0), lo[1].max(s.y0)]) else { return };
         let top =
             [hi[0].min(s.x0 + (s.nx as f64 - 0.5) * s.res), hi[1].min(s.y0 + (s.ny as f64 - 0.5) * s.res)];
@@ -134,15 +127,9 @@ impl NavGrid {
     pub fn add_obstacle(&mut self, shape: &Shape) {
         self.mark_shape(shape);
         let s = self.spec;
-        let outline = shape.outline();
         let margin = self.params.robot_radius_m + 2.0 * s.res;
-        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-        for p in &outline {
-            for k in 0..2 {
-                lo[k] = lo[k].min(p[k] - margin);
-                hi[k] = hi[k].max(p[k] + margin);
-            }
-        }
+        let (lo, hi) = shape.bounds();
+        let (lo, hi) = ([lo[0] - margin, lo[1] - margin], [hi[0] + margin, hi[1] + margin]);
         let clampi = |v: f64, n: usize| ((v / s.res).floor().max(0.0) as usize).min(n - 1);
         let (i0, i1) = (clampi(lo[0] - s.x0, s.nx), clampi(hi[0] - s.x0, s.nx));
         let (j0, j1) = (clampi(lo[1] - s.y0, s.ny), clampi(hi[1] - s.y0, s.ny));

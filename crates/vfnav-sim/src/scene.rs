@@ -93,6 +93,18 @@ impl Shape {
         }
     }
 
+    /// The bounding box `(min, max)` of the outline.
+    pub fn bounds(&self) -> (Point, Point) {
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for p in self.outline() {
+            for k in 0..2 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        (lo, hi)
+    }
+
     /// The centre.
     pub fn center(&self) -> Point {
         match *self {
