@@ -109,6 +109,7 @@ pub struct PolicyNet {
     stem_gn: nn::GroupNorm,
     blocks: Vec<Block>,
     visual: nn::Linear,
+    visual_norm: nn::LayerNorm,
     goal: nn::Linear,
     action: nn::Embedding,
     lstm: nn::LSTM,
@@ -139,6 +140,7 @@ impl PolicyNet {
         let side = (config.image_size / config.stem_stride) >> stages;
         let flat = config.channels[config.channels.len() - 1] * side * side;
         let visual = nn::linear(p / "visual", flat, config.visual_dim, Default::default());
+        let visual_norm = nn::layer_norm(p / "visual_norm", vec![config.visual_dim], Default::default());
         let goal = nn::linear(p / "goal", 3, config.goal_dim, Default::default());
         let action = nn::embedding(p / "prev_action", NUM_ACTIONS + 1, config.action_dim, Default::default());
         let input = config.visual_dim + config.goal_dim + config.action_dim;
@@ -174,7 +176,19 @@ impl PolicyNet {
                 bias: true,
             },
         );
-        Self { config: config.clone(), stem, stem_gn, blocks, visual, goal, action, lstm, actor, critic }
+        Self {
+            config: config.clone(),
+            stem,
+            stem_gn,
+            blocks,
+            visual,
+            visual_norm,
+            goal,
+            action,
+            lstm,
+            actor,
+            critic,
+        }
     }
 
     /// The sizes.
@@ -195,7 +209,8 @@ impl PolicyNet {
         for b in &self.blocks {
             x = b.forward(&x);
         }
-        let v = x.flatten(1, -1).apply(&self.visual).relu();
+        // LayerNorm keeps the visual embedding from swamping the goal early in training.
+        let v = x.flatten(1, -1).apply(&self.visual).apply(&self.visual_norm).relu();
         let g = goals.apply(&self.goal);
         let a = prev_actions.apply(&self.action);
         Tensor::cat(&[v, g, a], 1)
