@@ -227,11 +227,16 @@ impl PolicyNet {
         state: &State,
     ) -> (Tensor, Tensor, State) {
         let f = self.features(images, goals, prev_actions);
+        let (out, state) = self.core(&f, masks, state);
+        (out.apply(&self.actor), out.apply(&self.critic).squeeze_dim(1), state)
+    }
+
+    /// One LSTM step on features `[B, F]`; the state is zeroed first where `masks` is 0.
+    fn core(&self, features: &Tensor, masks: &Tensor, state: &State) -> (Tensor, State) {
         let m = masks.view([1, -1, 1]);
         let s = nn::LSTMState((&state.0 * &m, &state.1 * &m));
-        let (out, nn::LSTMState((h, c))) = self.lstm.seq_init(&f.unsqueeze(1), &s);
-        let out = out.squeeze_dim(1);
-        (out.apply(&self.actor), out.apply(&self.critic).squeeze_dim(1), (h, c))
+        let (out, nn::LSTMState((h, c))) = self.lstm.seq_init(&features.unsqueeze(1), &s);
+        (out.squeeze_dim(1), (h, c))
     }
 
     /// A whole sequence for a batch of environments: tensors `[T, B, ...]`, masks `[T, B]`, from
@@ -254,15 +259,12 @@ impl PolicyNet {
             x.reshape(shape)
         };
         let f = self.features(&flat(images), &flat(goals), &prev_actions.reshape([t * b])).view([t, b, -1]);
-        let (mut h, mut c) = (state.0.shallow_clone(), state.1.shallow_clone());
+        let mut s = (state.0.shallow_clone(), state.1.shallow_clone());
         let mut outs = Vec::with_capacity(t as usize);
         for k in 0..t {
-            let m = masks.get(k).view([1, -1, 1]);
-            let s = nn::LSTMState((&h * &m, &c * &m));
-            let (o, nn::LSTMState((nh, nc))) = self.lstm.seq_init(&f.get(k).unsqueeze(1), &s);
-            h = nh;
-            c = nc;
-            outs.push(o.squeeze_dim(1));
+            let (o, next) = self.core(&f.get(k), &masks.get(k), &s);
+            s = next;
+            outs.push(o);
         }
         let out = Tensor::stack(&outs, 0);
         (out.apply(&self.actor), out.apply(&self.critic).squeeze_dim(2))
