@@ -59,6 +59,10 @@ const BC_BUFFER: usize = 8;
 const BC_REPLAYS: usize = 3;
 /// Minibatches per rollout pass in behaviour cloning.
 const BC_MINIBATCHES: usize = 4;
+/// Greedy evaluation every this many DAgger updates (when evaluation is on).
+const BC_EVAL_EVERY: u64 = 40;
+/// Episodes of those evaluations.
+const BC_EVAL_EPISODES: usize = 32;
 
 impl Rollout {
     /// A copy sharing the image tensor.
@@ -253,6 +257,19 @@ pub fn sample(logits: &[f32], rng: &mut impl Rng) -> (usize, f32) {
         u -= e;
     }
     (a, ((exps[a] / z).ln()) as f32)
+}
+
+/// The most likely action of categorical logits and its log-probability.
+pub fn greedy(logits: &[f32]) -> (usize, f32) {
+    let mut a = 0;
+    for (k, &l) in logits.iter().enumerate() {
+        if l > logits[a] {
+            a = k;
+        }
+    }
+    let m = logits[a];
+    let z: f32 = logits.iter().map(|l| (l - m).exp()).sum();
+    (a, -z.ln())
 }
 
 /// What the trainer does and how long.
@@ -573,7 +590,10 @@ impl Trainer {
             let mut actions = Vec::with_capacity(n);
             for e in 0..n {
                 let row = &logits[e * 4..e * 4 + 4];
-                let (mut a, mut lp) = sample(row, &mut self.rng);
+                // PPO samples; DAgger executes the policy's greedy choice (sampling a
+                // high-entropy early policy would end episodes by random STOPs and visit states
+                // the final greedy policy never sees).
+                let (mut a, mut lp) = if beta.is_some() { greedy(row) } else { sample(row, &mut self.rng) };
                 let env = &self.batch.envs[e];
                 let label =
                     expert_action(&self.slots[e].field, env.world().nav(), env.observation().pose, 0.2)
@@ -677,8 +697,14 @@ impl Trainer {
                 let ro = ro_log;
                 self.timing = [(t1 - t0).as_secs_f64(), t1.elapsed().as_secs_f64()];
                 self.progress.bc_steps += per;
+                let updates = self.progress.bc_steps / per;
+                let eval = if self.cfg.eval_every > 0 && updates.is_multiple_of(BC_EVAL_EVERY) {
+                    Some(self.evaluate(BC_EVAL_EPISODES.min(self.cfg.eval_episodes))?)
+                } else {
+                    None
+                };
                 self.progress.seconds = base_seconds + start.elapsed().as_secs_f64();
-                let p = self.log("bc", &ro, stats, None);
+                let p = self.log("bc", &ro, stats, eval);
                 on_point(&p, &self.progress);
                 since += 1;
                 if since >= ckpt_every {

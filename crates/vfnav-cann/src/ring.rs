@@ -1,0 +1,258 @@
+//! The head-direction network: a circular 1D continuous attractor network (§4.2.3). Cell c stands
+//! for heading `2πc/n`; shift by the turn (1D Eq. 8–11 with wrap-around), activation from the
+//! heading scores of Eq. 17 interpolated onto the ring, and the dynamics of Eq. 15–16 in 1D.
+
+use std::f64::consts::TAU;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Result, param};
+use crate::kernel::{Kernel, convolve_ring};
+
+/// Parameters of the head-direction ring.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HeadDirectionParams {
+    /// Cells on the ring (heading resolution `360° / cells`).
+    pub cells: usize,
+    /// Excitation σ, cells (as the grid cells: 1.5).
+    pub excitation_sigma_cells: f32,
+    /// Inhibition σ, cells (2).
+    pub inhibition_sigma_cells: f32,
+    /// Total weight of the inhibition kernel (the excitation's is 1).
+    pub inhibition_gain: f32,
+    /// Global inhibition subtracted from every cell.
+    pub global_inhibition: f32,
+    /// The heading scores are added to the activity times this gain (paper: 1; 0.2 by the sweep in `docs/LOCALIZATION.md`).
+    pub input_gain: f32,
+    /// Subtract the smallest heading score before adding (only the contrast between headings is
+    /// evidence; a uniform offset would flatten the ring). Paper: silent.
+    pub subtract_min: bool,
+    /// Kernel truncation, a fraction of the centre tap.
+    pub kernel_cutoff: f32,
+}
+
+impl Default for HeadDirectionParams {
+    fn default() -> Self {
+        Self {
+            cells: 72,
+            excitation_sigma_cells: 1.5,
+            inhibition_sigma_cells: 2.0,
+            inhibition_gain: 0.5,
+            global_inhibition: 0.015,
+            input_gain: 0.2,
+            subtract_min: true,
+            kernel_cutoff: 1e-4,
+        }
+    }
+}
+
+impl HeadDirectionParams {
+    pub(crate) fn check(&self) -> Result<()> {
+        param("hd.cells", self.cells >= 8, || format!("{} (must be ≥ 8)", self.cells))?;
+        let pos = |v: f32| v.is_finite() && v > 0.0;
+        let nonneg = |v: f32| v.is_finite() && v >= 0.0;
+        param("hd.excitation_sigma_cells", pos(self.excitation_sigma_cells), || "must be > 0".into())?;
+        param("hd.inhibition_sigma_cells", pos(self.inhibition_sigma_cells), || "must be > 0".into())?;
+        param("hd.inhibition_gain", nonneg(self.inhibition_gain), || "must be ≥ 0".into())?;
+        param("hd.global_inhibition", nonneg(self.global_inhibition), || "must be ≥ 0".into())?;
+        param("hd.input_gain", nonneg(self.input_gain), || "must be ≥ 0".into())?;
+        param("hd.kernel_cutoff", self.kernel_cutoff > 0.0 && self.kernel_cutoff < 1.0, || {
+            "must be in (0, 1)".into()
+        })?;
+        let k = Kernel::gaussian(self.inhibition_sigma_cells, 1.0, self.kernel_cutoff, 1);
+        param("hd.cells", 2 * k.radius < self.cells, || {
+            format!("{} cells cannot hold a kernel of radius {}", self.cells, k.radius)
+        })
+    }
+}
+
+/// The ring's state and scratch.
+#[derive(Clone, Debug)]
+pub struct HeadDirection {
+    params: HeadDirectionParams,
+    exc: Kernel,
+    inh: Kernel,
+    p: Vec<f32>,
+    tmp: Vec<f32>,
+    e: Vec<f32>,
+    collapses: u64,
+}
+
+impl HeadDirection {
+    /// A ring with zero activity until initialized.
+    pub fn new(params: HeadDirectionParams) -> Result<Self> {
+        params.check()?;
+        let n = params.cells;
+        Ok(Self {
+            exc: Kernel::gaussian(params.excitation_sigma_cells, 1.0, params.kernel_cutoff, 1),
+            inh: Kernel::gaussian(
+                params.inhibition_sigma_cells,
+                params.inhibition_gain,
+                params.kernel_cutoff,
+                1,
+            ),
+            params,
+            p: vec![0.0; n],
+            tmp: vec![0.0; n],
+            e: vec![0.0; n],
+            collapses: 0,
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &HeadDirectionParams {
+        &self.params
+    }
+
+    /// The activity (sums to 1).
+    pub fn activity(&self) -> &[f32] {
+        &self.p
+    }
+
+    /// Dynamics steps that silenced the ring and fell back.
+    pub fn collapses(&self) -> u64 {
+        self.collapses
+    }
+
+    fn cells_per_rad(&self) -> f64 {
+        self.params.cells as f64 / TAU
+    }
+
+    /// A bump at `yaw`.
+    pub fn set_bump(&mut self, yaw_rad: f64) {
+        let n = self.params.cells;
+        let c = yaw_rad.rem_euclid(TAU) * self.cells_per_rad();
+        let s = f64::from(self.params.excitation_sigma_cells);
+        for k in 0..n {
+            let d = (k as f64 - c).rem_euclid(n as f64);
+            let d = d.min(n as f64 - d);
+            self.p[k] = (-d * d / (2.0 * s * s)).exp() as f32;
+        }
+        self.normalize_or_uniform();
+    }
+
+    /// Uniform activity (no prior).
+    pub fn set_uniform(&mut self) {
+        let n = self.params.cells;
+        self.p.iter_mut().for_each(|v| *v = 1.0 / n as f32);
+    }
+
+    /// Shifts the activity by `theta_rad` (1D residual scheme, wrap-around).
+    pub fn shift(&mut self, theta_rad: f64) {
+        let n = self.params.cells;
+        let d = theta_rad.rem_euclid(TAU) * self.cells_per_rad();
+        let s = d.floor();
+        let f = (d - s) as f32;
+        let s = s as usize % n;
+        for c in 0..n {
+            let a = (c + 2 * n - s) % n;
+            let b = (c + 2 * n - s - 1) % n;
+            self.tmp[c] = (1.0 - f) * self.p[a] + f * self.p[b];
+        }
+        std::mem::swap(&mut self.p, &mut self.tmp);
+    }
+
+    /// Activation: adds the heading scores (`v` values, rotation k = heading `2πk/v`),
+    /// interpolated linearly onto the ring, less their minimum if configured, times the gain.
+    /// Scores must be finite (the caller checks).
+    pub fn activate(&mut self, heading_scores: &[f32]) {
+        let v = heading_scores.len();
+        if v == 0 {
+            return;
+        }
+        let n = self.params.cells;
+        let lo = if self.params.subtract_min {
+            heading_scores.iter().copied().fold(f32::INFINITY, f32::min)
+        } else {
+            0.0
+        };
+        for c in 0..n {
+            let u = c as f64 * v as f64 / n as f64;
+            let k0 = u.floor() as usize % v;
+            let w = (u - u.floor()) as f32;
+            let s = (1.0 - w) * heading_scores[k0] + w * heading_scores[(k0 + 1) % v];
+            let x = self.p[c] + self.params.input_gain * (s - lo);
+            self.p[c] = x.max(0.0);
+        }
+    }
+
+    /// Excitation minus inhibition (circular), minus the global inhibition, clamp, normalize;
+    /// on collapse the activity before the dynamics is kept.
+    pub fn dynamics(&mut self) {
+        let n = self.params.cells;
+        convolve_ring(&self.p, &self.exc, &mut self.e);
+        convolve_ring(&self.p, &self.inh, &mut self.tmp);
+        let phi = self.params.global_inhibition;
+        for c in 0..n {
+            self.tmp[c] = (self.e[c] - self.tmp[c] - phi).max(0.0);
+        }
+        let sum: f64 = self.tmp.iter().map(|&v| f64::from(v)).sum();
+        if sum > 0.0 && sum.is_finite() {
+            std::mem::swap(&mut self.p, &mut self.tmp);
+            let inv = (1.0 / sum) as f32;
+            self.p.iter_mut().for_each(|v| *v *= inv);
+        } else {
+            self.collapses += 1;
+            self.normalize_or_uniform();
+        }
+    }
+
+    fn normalize_or_uniform(&mut self) {
+        let sum: f64 = self.p.iter().map(|&v| f64::from(v)).sum();
+        if sum > 0.0 && sum.is_finite() {
+            let inv = (1.0 / sum) as f32;
+            self.p.iter_mut().for_each(|v| *v *= inv);
+        } else {
+            self.set_uniform();
+        }
+    }
+
+    /// The decoded heading (radians in [0, 2π)): the peak refined by the circular mean of the
+    /// cells within `radius` of it, and the share of the activity in that window.
+    pub fn decode(&self, radius: usize) -> (f64, f64) {
+        let n = self.params.cells;
+        let mut peak = 0;
+        for c in 0..n {
+            if self.p[c] > self.p[peak] {
+                peak = c;
+            }
+        }
+        let (mut sx, mut sy, mut s) = (0.0f64, 0.0f64, 0.0f64);
+        let r = radius.min(n / 2 - 1) as isize;
+        for o in -r..=r {
+            let c = (peak as isize + o).rem_euclid(n as isize) as usize;
+            let a = c as f64 / self.cells_per_rad();
+            let v = f64::from(self.p[c]);
+            sx += v * a.cos();
+            sy += v * a.sin();
+            s += v;
+        }
+        if s > 0.0 { (sy.atan2(sx).rem_euclid(TAU), s) } else { (peak as f64 / self.cells_per_rad(), 0.0) }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bump_decodes_to_its_heading_and_shifts() {
+        let mut h = HeadDirection::new(HeadDirectionParams::default()).unwrap();
+        h.set_bump(1.0);
+        assert!((h.decode(4).0 - 1.0).abs() < 0.01, "{}", h.decode(4).0);
+        h.shift(-2.0);
+        let want = (1.0f64 - 2.0).rem_euclid(TAU);
+        assert!((h.decode(4).0 - want).abs() < 0.01, "{}", h.decode(4).0);
+    }
+
+    #[test]
+    fn activation_pulls_the_heading() {
+        let mut h = HeadDirection::new(HeadDirectionParams::default()).unwrap();
+        h.set_uniform();
+        let mut s = vec![0.5f32; 16];
+        s[4] = 0.9; // heading π/2
+        h.activate(&s);
+        h.dynamics();
+        assert!((h.decode(4).0 - std::f64::consts::FRAC_PI_2).abs() < 0.05, "{}", h.decode(4).0);
+    }
+}
