@@ -125,6 +125,34 @@ pub enum Command {
         #[arg(long)]
         smoke: bool,
     },
+    /// Build the topological graph of a plan (rooms, doors): JSON, and a picture with --png.
+    Topo {
+        /// The plan.
+        plan: PathBuf,
+        /// The graph to write (`vfnav-topo/1` JSON).
+        #[arg(long)]
+        out: PathBuf,
+        /// A picture of the graph over the plan.
+        #[arg(long)]
+        png: Option<PathBuf>,
+    },
+    /// Plan a path between two points of a plan: door sequence (topo) or A* on the plan's grid.
+    PlanPath {
+        /// The plan.
+        plan: PathBuf,
+        /// Start X,Y (metres).
+        #[arg(long, allow_hyphen_values = true)]
+        from: String,
+        /// Goal X,Y (metres).
+        #[arg(long, allow_hyphen_values = true)]
+        to: String,
+        /// Method.
+        #[arg(long, value_enum, default_value_t = crate::topo_cmds::PathMethod::Topo)]
+        method: crate::topo_cmds::PathMethod,
+        /// A picture of the path.
+        #[arg(long)]
+        png: Option<PathBuf>,
+    },
     /// Benchmarks.
     #[command(subcommand)]
     Bench(BenchCmd),
@@ -172,6 +200,22 @@ pub enum BenchCmd {
         #[arg(long)]
         json: bool,
     },
+    /// A* from scratch against D* Lite repair after a blocked path, on a plan's grid.
+    Plan(BenchPlanArgs),
+}
+
+/// `vfnav bench plan`.
+#[derive(Debug, clap::Args)]
+pub struct BenchPlanArgs {
+    /// The plan.
+    #[arg(long)]
+    pub plan: PathBuf,
+    /// Seconds per measurement.
+    #[arg(long, default_value_t = 1.0)]
+    pub seconds: f64,
+    /// Print one JSON line.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Runs one parsed command.
@@ -201,6 +245,13 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Bench(BenchCmd::Render { plan, width, height, seconds, json }) => {
             crate::sim_cmds::bench_render(&plan, (width, height), seconds, json)
         }
+        Command::Topo { plan, out, png } => crate::topo_cmds::topo(&plan, &out, png.as_deref()),
+        Command::PlanPath { plan, from, to, method, png } => {
+            let from = crate::topo_cmds::parse_point("--from", &from)?;
+            let to = crate::topo_cmds::parse_point("--to", &to)?;
+            crate::topo_cmds::plan_path(&plan, from, to, method, png.as_deref())
+        }
+        Command::Bench(BenchCmd::Plan(a)) => crate::topo_cmds::bench_plan(&a.plan, a.seconds, a.json),
         Command::Doctor => crate::doctor::run(),
     }
 }

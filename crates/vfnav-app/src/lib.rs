@@ -14,4 +14,5 @@ pub mod doctor;
 pub mod plan_cmds;
 pub mod plot;
 pub mod sim_cmds;
+pub mod topo_cmds;
 pub mod train_cmds;

@@ -2,49 +2,50 @@
 
 use vfnav_sim::{Action, DistanceField, NavGrid, Pose, wrap_angle};
 
-/// The expert's action at `pose` towards the goal of `field`: STOP within `stop_m` of the goal
-/// (geodesic), else turn towards (or move along) the free direction 0.4 m ahead that lowers the
-/// geodesic distance most.
+/// Turn step of the robot the expert plans with (the simulator's nominal turn).
+const TURN_RAD: f64 = 10.0 * std::f64::consts::PI / 180.0;
+
+/// The expert's action at `pose` towards the goal of `field`: STOP within `stop_m` of the goal,
+/// else the first move towards the best heading among those the robot can face by whole turns
+/// (the current heading ± k·10°): the one whose forward step is free and whose point 0.4 m ahead
+/// has the lowest geodesic distance. Planning over reachable headings keeps the expert from
+/// dithering left-right around a direction it cannot face exactly.
 pub fn expert_action(field: &DistanceField, nav: &NavGrid, pose: Pose, stop_m: f64) -> Action {
     let p = [pose.x, pose.y];
     let goal = field.goal();
-    if vfnav_floorplan::dist(p, goal) <= stop_m {
+    let to_goal = vfnav_floorplan::dist(p, goal);
+    if to_goal <= stop_m {
         return Action::Stop;
     }
-    let mut best = (f64::INFINITY, pose.yaw);
-    const DIRS: usize = 72;
-    for k in 0..DIRS {
-        let a = k as f64 * std::f64::consts::TAU / DIRS as f64;
+    let reach = 0.4f64.min(to_goal.max(0.05));
+    let free_along = |a: f64, len: f64| {
         let (c, s) = (a.cos(), a.sin());
-        let reach = 0.4f64.min(vfnav_floorplan::dist(p, goal));
-        let free = (1..=40).all(|m| {
-            let t = reach * m as f64 / 40.0;
+        (1..=40).all(|m| {
+            let t = len * m as f64 / 40.0;
             nav.is_free([p[0] + t * c, p[1] + t * s])
-        });
-        if !free {
+        })
+    };
+    // k = 0, +1, −1, +2, −2, …: on equal values the smaller turn (and then left) wins.
+    let mut best: Option<(f64, i32)> = None;
+    for n in 0..36 {
+        let k: i32 = if n % 2 == 1 { (n + 1) / 2 } else { -(n / 2) };
+        let a = wrap_angle(pose.yaw + f64::from(k) * TURN_RAD);
+        if !free_along(a, reach.max(0.3)) {
             continue;
         }
-        let v = field.at([p[0] + reach * c, p[1] + reach * s]);
-        if v < best.0 {
-            best = (v, a);
+        let v = field.at([p[0] + reach * a.cos(), p[1] + reach * a.sin()]);
+        // Each turn costs a step: a small penalty prefers fewer turns among near-equal headings.
+        let v = v + 0.005 * f64::from(k.abs());
+        if v.is_finite() && best.is_none_or(|(bv, _)| v < bv) {
+            best = Some((v, k));
         }
     }
-    if !best.0.is_finite() {
+    match best {
+        Some((_, 0)) => Action::Forward,
+        Some((_, k)) if k > 0 => Action::Left,
+        Some(_) => Action::Right,
         // Boxed in: turn in place.
-        return Action::Left;
-    }
-    let err = wrap_angle(best.1 - pose.yaw);
-    let half_turn = 10f64.to_radians();
-    // Forward only if the move along the actual heading is free (the best direction may pass an
-    // obstacle corner that the heading, a few degrees off, does not).
-    let (c, s) = (pose.yaw.cos(), pose.yaw.sin());
-    let ahead_free = (1..=30).all(|m| nav.is_free([p[0] + 0.01 * m as f64 * c, p[1] + 0.01 * m as f64 * s]));
-    if err.abs() <= half_turn && ahead_free {
-        Action::Forward
-    } else if err > 2f64.to_radians() || (err.abs() <= 2f64.to_radians() && !ahead_free) {
-        Action::Left
-    } else {
-        Action::Right
+        None => Action::Left,
     }
 }
 

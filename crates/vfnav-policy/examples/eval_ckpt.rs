@@ -1,0 +1,86 @@
+//! Diagnostic: greedy episodes of a checkpoint (`policy.ot` + `progress.json` in a folder) in
+//! unseen houses; prints per-episode outcome and action counts.
+//!
+//! `cargo run --release -p vfnav-policy --example eval_ckpt -- CKPT_DIR [EPISODES]`
+#![allow(clippy::print_stdout)]
+use std::sync::Arc;
+
+use tch::{Device, Tensor, nn};
+use vfnav_policy::net::{PolicyNet, START_TOKEN};
+use vfnav_policy::train::{TrainConfig, make_worlds};
+use vfnav_policy::{PolarGoal, images_to_tensor};
+use vfnav_sim::{Action, EVAL_SEEDS, Env, EnvConfig, EpisodeParams, sample_episode};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().collect();
+    let dir = std::path::PathBuf::from(args.get(1).ok_or("usage: eval_ckpt CKPT_DIR [EPISODES]")?);
+    let episodes: usize = args.get(2).map_or(Ok(16), |s| s.parse())?;
+    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("progress.json"))?)?;
+    let cfg: TrainConfig = serde_json::from_value(doc["config"].clone())?;
+    let mut vs = nn::VarStore::new(Device::Cpu);
+    let net = PolicyNet::new(&vs.root(), &cfg.policy);
+    vs.load(dir.join("policy.ot"))?;
+    let worlds = make_worlds(EVAL_SEEDS.start + 900_000, 8)?;
+    let s = cfg.policy.image_size as usize;
+    let ecfg = EnvConfig {
+        panorama: None,
+        forward: Some((s, s)),
+        max_steps: 500,
+        jitter: false,
+        ..EnvConfig::default()
+    };
+    let (mut succ, mut total) = (0, 0);
+    for k in 0..episodes {
+        let w = worlds[k % worlds.len()].clone();
+        let ep = sample_episode(&w, 99, k as u64, &EpisodeParams::short_goals())?;
+        let geo = ep.geodesic_m;
+        let mut env = Env::new(Arc::clone(&w), ecfg, 7_000 + k as u64);
+        env.reset(ep)?;
+        let mut state = net.zero_state(1);
+        let mut prev = START_TOKEN;
+        let mut mask = 0.0f32;
+        let mut counts = [0usize; 4];
+        let mut agree = 0usize;
+        let mut confusion = [[0usize; 4]; 4];
+        let field = w.distance_field(env.episode().ok_or("no episode")?.goal)?;
+        let mut steps = 0;
+        let r = loop {
+            let o = env.observation();
+            let img = o.forward.as_ref().ok_or("no image")?;
+            let images = images_to_tensor(&[img])?;
+            let g = PolarGoal::from_pose(o.pose, o.goal).features();
+            let (logits, _, ns) = tch::no_grad(|| {
+                net.step(
+                    &images,
+                    &Tensor::from_slice(&g).view([1, 3]),
+                    &Tensor::from_slice(&[prev]),
+                    &Tensor::from_slice(&[mask]),
+                    &state,
+                )
+            });
+            state = ns;
+            let a = logits.argmax(1, false).int64_value(&[0]);
+            counts[a as usize] += 1;
+            let label = vfnav_policy::expert::expert_action(&field, w.nav(), o.pose, 0.2) as usize;
+            agree += usize::from(label == a as usize);
+            confusion[label][a as usize] += 1;
+            let r = env.step(Action::ALL[a as usize])?;
+            steps += 1;
+            prev = a;
+            mask = 1.0;
+            if r.done {
+                break r;
+            }
+        };
+        total += 1;
+        succ += usize::from(r.success);
+        println!(
+            "ep {k}: geo {geo:.2} m, {steps} steps, success {}, final d {:.2} m, collisions {}, actions [stop fwd left right] {counts:?}, agree {agree}, confusion label->act {confusion:?}",
+            r.success,
+            env.distance_to_goal(),
+            env.collisions()
+        );
+    }
+    println!("success {succ}/{total}");
+    Ok(())
+}

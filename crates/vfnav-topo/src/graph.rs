@@ -1,0 +1,472 @@
+//! The topological graph of §4.3: rooms as nodes, doors as edges, built from a
+//! [`vfnav_floorplan::Building`] (rooms = connected free space with doors closed).
+
+use std::cmp::Ordering;
+use std::collections::{BinaryHeap, HashMap};
+use std::path::Path;
+
+use petgraph::graph::{EdgeIndex, NodeIndex, UnGraph};
+use serde::Serialize;
+use vfnav_floorplan::{Building, BuildingParams, FloorPlan, Point, dist};
+
+use crate::error::{Result, TopoError, finite};
+
+/// Format tag of the JSON export.
+pub const FORMAT: &str = "vfnav-topo/1";
+
+/// A node: one room.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RoomNode {
+    /// Room index in the building.
+    pub id: usize,
+    /// Floor area, m².
+    pub area_m2: f64,
+    /// Mean of the room's cell centres (may lie outside a non-convex room).
+    pub centroid: Point,
+    /// The room cell nearest the centroid (inside the room).
+    pub anchor: Point,
+    /// The plan's label for it, if any.
+    pub label: Option<String>,
+    /// Its doors that are edges (open, joining it to another room), plan door indices.
+    pub doors: Vec<usize>,
+    /// Geodesic distances (m) inside the room between those doors' centres, row per door.
+    pub door_distances_m: Vec<Vec<f64>>,
+}
+
+/// An edge: an open door between two rooms.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct DoorEdge {
+    /// Plan door index.
+    pub id: usize,
+    /// Door centre.
+    pub center: Point,
+    /// Width of the opening, m.
+    pub width_m: f64,
+    /// The two rooms, smaller index first.
+    pub rooms: [usize; 2],
+}
+
+/// A door sequence between two positions.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TopoPath {
+    /// Room of the start (l2t).
+    pub from_room: usize,
+    /// Room of the goal (l2t).
+    pub to_room: usize,
+    /// The doors passed, in order (plan door indices).
+    pub doors: Vec<usize>,
+    /// The rooms visited: `from_room`, the room after each door, …, `to_room` (n + 1 entries).
+    pub rooms: Vec<usize>,
+    /// Their centres, p_1 … p_n of Algorithm 1.
+    pub points: Vec<Point>,
+    /// Length: start → p_1 → … → p_n → goal, each leg the geodesic inside its room.
+    pub cost_m: f64,
+}
+
+/// Rooms and doors as a petgraph graph, with geodesic door-to-door distances.
+#[derive(Clone, Debug)]
+pub struct TopoGraph {
+    building: Building,
+    graph: UnGraph<RoomNode, DoorEdge>,
+    /// Door graph for Dijkstra: a node per edge door, an edge per pair of doors sharing a room.
+    door_graph: UnGraph<usize, (f64, usize)>,
+    door_node: HashMap<usize, NodeIndex>,
+    door_edge: HashMap<usize, EdgeIndex>,
+    /// Per cell: which edge door it belongs to (door cells of open interior doors).
+    door_of_cell: Vec<u32>,
+}
+
+const NONE: u32 = u32::MAX;
+
+#[derive(PartialEq)]
+struct Entry(f64, usize);
+impl Eq for Entry {}
+impl PartialOrd for Entry {
+    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Entry {
+    fn cmp(&self, o: &Self) -> Ordering {
+        o.0.total_cmp(&self.0).then_with(|| o.1.cmp(&self.1))
+    }
+}
+
+impl TopoGraph {
+    /// Analyses `plan` on the default 0.1 m grid and builds its graph.
+    pub fn from_plan(plan: FloorPlan) -> Result<Self> {
+        Self::new(Building::new(plan, BuildingParams::default())?)
+    }
+
+    /// Builds the graph of an analysed building.
+    pub fn new(building: Building) -> Result<Self> {
+        let spec = *building.spec();
+        let mut graph = UnGraph::new_undirected();
+        for r in building.rooms() {
+            graph.add_node(RoomNode {
+                id: r.id,
+                area_m2: r.area_m2,
+                centroid: r.centroid,
+                anchor: r.anchor,
+                label: r.label().map(str::to_owned),
+                doors: Vec::new(),
+                door_distances_m: Vec::new(),
+            });
+        }
+        // The rooms each open door touches: the two sides the building found, and any other
+        // room whose cells border the door's cells (a wide door drawn past a closet).
+        let mut touching: Vec<Vec<usize>> = vec![Vec::new(); building.doors().len()];
+        for c in 0..spec.len() {
+            if let Some(d) = building.raster().door_at(c) {
+                for v in spec.neighbours4(c) {
+                    if let Some(r) = building.room_of_cell(v)
+                        && !touching[d].contains(&r)
+                    {
+                        touching[d].push(r);
+                    }
+                }
+            }
+        }
+        let mut door_of_cell = vec![NONE; spec.len()];
+        let mut edges = Vec::new();
+        let mut door_edge = HashMap::new();
+        for link in building.doors() {
+            if !link.open {
+                continue;
+            }
+            let mut rooms = touching[link.door].clone();
+            if let Some((a, b)) = link.rooms() {
+                for r in [a, b] {
+                    if !rooms.contains(&r) {
+                        rooms.push(r);
+                    }
+                }
+            }
+            rooms.sort_unstable();
+            if rooms.len() < 2 {
+                continue;
+            }
+            edges.push(link.door);
+            for (k, &a) in rooms.iter().enumerate() {
+                for &b in &rooms[k + 1..] {
+                    let e = graph.add_edge(
+                        NodeIndex::new(a),
+                        NodeIndex::new(b),
+                        DoorEdge { id: link.door, center: link.center, width_m: link.width_m, rooms: [a, b] },
+                    );
+                    door_edge.entry(link.door).or_insert(e);
+                }
+            }
+            for &r in &rooms {
+                graph[NodeIndex::new(r)].doors.push(link.door);
+            }
+        }
+        for (c, slot) in door_of_cell.iter_mut().enumerate() {
+            if let Some(d) = building.raster().door_at(c)
+                && edges.contains(&d)
+            {
+                *slot = d as u32;
+            }
+        }
+        let mut door_graph = UnGraph::new_undirected();
+        let mut door_node = HashMap::new();
+        for &d in &edges {
+            door_node.insert(d, door_graph.add_node(d));
+        }
+        let mut t = Self { building, graph, door_graph, door_node, door_edge, door_of_cell };
+        // Door-to-door geodesics inside each room.
+        for r in 0..t.graph.node_count() {
+            let doors = t.graph[NodeIndex::new(r)].doors.clone();
+            let mut m = vec![vec![0.0; doors.len()]; doors.len()];
+            for (a, &da) in doors.iter().enumerate() {
+                let field = t.room_field(r, t.door_center(da));
+                for (b, &db) in doors.iter().enumerate().skip(a + 1) {
+                    let d = t.field_at(&field, t.door_center(db)).unwrap_or_else(|| {
+                        // Not joined inside the room on the grid (a raster pinch): straight line.
+                        dist(t.door_center(da), t.door_center(db))
+                    });
+                    m[a][b] = d;
+                    m[b][a] = d;
+                }
+            }
+            for a in 0..doors.len() {
+                for b in a + 1..doors.len() {
+                    let (na, nb) = (t.door_node[&doors[a]], t.door_node[&doors[b]]);
+                    t.door_graph.add_edge(na, nb, (m[a][b], r));
+                }
+            }
+            t.graph[NodeIndex::new(r)].door_distances_m = m;
+        }
+        Ok(t)
+    }
+
+    /// The analysed building.
+    pub fn building(&self) -> &Building {
+        &self.building
+    }
+
+    /// The petgraph graph (node index = room index).
+    pub fn graph(&self) -> &UnGraph<RoomNode, DoorEdge> {
+        &self.graph
+    }
+
+    /// The rooms.
+    pub fn rooms(&self) -> impl Iterator<Item = &RoomNode> {
+        self.graph.node_weights()
+    }
+
+    /// The door edges.
+    pub fn doors(&self) -> impl Iterator<Item = &DoorEdge> {
+        self.graph.edge_weights()
+    }
+
+    fn door_center(&self, d: usize) -> Point {
+        self.building.doors()[d].center
+    }
+
+    /// Cells a path inside room `r` may use: the room's cells and the cells of its edge doors.
+    fn allowed(&self, r: usize, c: usize) -> bool {
+        if self.building.room_of_cell(c) == Some(r) {
+            return true;
+        }
+        let d = self.door_of_cell[c];
+        d != NONE && self.graph[NodeIndex::new(r)].doors.contains(&(d as usize))
+    }
+
+    /// Geodesic distance (m) from `p` to every cell, moving inside room `r` (8-connected, no
+    /// corner cutting). Cells within 0.3 m of `p` seed the search when `p`'s own cell is not
+    /// allowed (a point in a wall or doorway edge).
+    fn room_field(&self, r: usize, p: Point) -> Vec<f64> {
+        let spec = self.building.spec();
+        let mut d = vec![f64::INFINITY; spec.len()];
+        let mut heap = BinaryHeap::new();
+        let seed_r = (0.3 / spec.res).ceil() as i64;
+        let fi = ((p[0] - spec.x0) / spec.res).floor() as i64;
+        let fj = ((p[1] - spec.y0) / spec.res).floor() as i64;
+        let own = spec.locate(p).map(|(i, j)| spec.index(i, j)).filter(|&c| self.allowed(r, c));
+        let rr = if own.is_some() { 0 } else { seed_r };
+        for dj in -rr..=rr {
+            for di in -rr..=rr {
+                let (i, j) = (fi + di, fj + dj);
+                if i < 0 || j < 0 || i as usize >= spec.nx || j as usize >= spec.ny {
+                    continue;
+                }
+                let c = spec.index(i as usize, j as usize);
+                if self.allowed(r, c) {
+                    let e = dist(spec.center(i as usize, j as usize), p);
+                    if e < d[c] {
+                        d[c] = e;
+                        heap.push(Entry(e, c));
+                    }
+                }
+            }
+        }
+        let (nx, ny) = (spec.nx as i64, spec.ny as i64);
+        while let Some(Entry(du, u)) = heap.pop() {
+            if du > d[u] {
+                continue;
+            }
+            let (ui, uj) = ((u % spec.nx) as i64, (u / spec.nx) as i64);
+            for (di, dj) in [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)] {
+                let (vi, vj) = (ui + di, uj + dj);
+                if vi < 0 || vj < 0 || vi >= nx || vj >= ny {
+                    continue;
+                }
+                let v = (vj * nx + vi) as usize;
+                if !self.allowed(r, v) {
+                    continue;
+                }
+                let diag = di != 0 && dj != 0;
+                if diag
+                    && !(self.allowed(r, (uj * nx + vi) as usize) && self.allowed(r, (vj * nx + ui) as usize))
+                {
+                    continue;
+                }
+                let nd = du + if diag { spec.res * std::f64::consts::SQRT_2 } else { spec.res };
+                if nd < d[v] {
+                    d[v] = nd;
+                    heap.push(Entry(nd, v));
+                }
+            }
+        }
+        d
+    }
+
+    /// The field's value at `p`: its cell's, or the best over cells within 0.2 m plus the offset.
+    fn field_at(&self, field: &[f64], p: Point) -> Option<f64> {
+        let spec = self.building.spec();
+        let rr = (0.2 / spec.res).ceil() as i64;
+        let fi = ((p[0] - spec.x0) / spec.res).floor() as i64;
+        let fj = ((p[1] - spec.y0) / spec.res).floor() as i64;
+        let mut best = f64::INFINITY;
+        for dj in -rr..=rr {
+            for di in -rr..=rr {
+                let (i, j) = (fi + di, fj + dj);
+                if i < 0 || j < 0 || i as usize >= spec.nx || j as usize >= spec.ny {
+                    continue;
+                }
+                let (i, j) = (i as usize, j as usize);
+                let v = field[spec.index(i, j)];
+                if v.is_finite() {
+                    let off = dist(spec.center(i, j), p);
+                    if off <= 0.2 + 1e-9 {
+                        best = best.min(v + off);
+                    }
+                }
+            }
+        }
+        best.is_finite().then_some(best)
+    }
+
+    /// l2t of Algorithm 1: the room of a position. Inside a room: that room. In a doorway (a
+    /// passable door cell): the room reached first through free space. In a wall or just outside
+    /// (an estimate can be): the room of the nearest room cell within 2 m. Else an error.
+    pub fn l2t(&self, p: Point) -> Result<usize> {
+        finite("position", p)?;
+        let b = &self.building;
+        if let Some(r) = b.room_at(p) {
+            return Ok(r);
+        }
+        let spec = b.spec();
+        if let Some((i, j)) = spec.locate(p) {
+            let c = spec.index(i, j);
+            if b.passable()[c] {
+                // Breadth-first through passable cells, nearest centre first.
+                let mut seen = HashMap::new();
+                let mut heap = BinaryHeap::new();
+                heap.push(Entry(dist(spec.center(i, j), p), c));
+                seen.insert(c, 0.0);
+                while let Some(Entry(du, u)) = heap.pop() {
+                    if let Some(r) = b.room_of_cell(u) {
+                        return Ok(r);
+                    }
+                    if du > 2.0 {
+                        break;
+                    }
+                    for v in spec.neighbours4(u) {
+                        if b.passable()[v] && !seen.contains_key(&v) {
+                            seen.insert(v, du + spec.res);
+                            heap.push(Entry(du + spec.res, v));
+                        }
+                    }
+                }
+            }
+        }
+        b.room_near(p, 2.0).ok_or(TopoError::NoRoom { what: "position", x: p[0], y: p[1] })
+    }
+
+    /// The shortest door sequence from `from` to `to` (Dijkstra over doors, edge weights the
+    /// geodesic between door centres inside the shared room; the start and goal legs likewise).
+    pub fn door_path(&self, from: Point, to: Point) -> Result<TopoPath> {
+        finite("start", from)?;
+        finite("goal", to)?;
+        let (rf, rt) = (self.l2t(from)?, self.l2t(to)?);
+        if rf == rt {
+            let f = self.room_field(rf, from);
+            let cost = self.field_at(&f, to).unwrap_or_else(|| dist(from, to));
+            let rooms = vec![rf];
+            return Ok(TopoPath {
+                from_room: rf,
+                to_room: rt,
+                doors: vec![],
+                rooms,
+                points: vec![],
+                cost_m: cost,
+            });
+        }
+        let mut g = self.door_graph.clone();
+        let s = g.add_node(usize::MAX);
+        let t = g.add_node(usize::MAX);
+        let ff = self.room_field(rf, from);
+        for &d in &self.graph[NodeIndex::new(rf)].doors {
+            let c = self.door_center(d);
+            let w = self.field_at(&ff, c).unwrap_or_else(|| dist(from, c));
+            g.add_edge(s, self.door_node[&d], (w, rf));
+        }
+        let ft = self.room_field(rt, to);
+        for &d in &self.graph[NodeIndex::new(rt)].doors {
+            let c = self.door_center(d);
+            let w = self.field_at(&ft, c).unwrap_or_else(|| dist(to, c));
+            g.add_edge(self.door_node[&d], t, (w, rt));
+        }
+        let (cost, nodes) = petgraph::algo::astar(&g, s, |n| n == t, |e| e.weight().0, |_| 0.0)
+            .ok_or(TopoError::Unreachable { from: rf, to: rt })?;
+        // The room of each leg: the cheapest edge between consecutive nodes (the one taken).
+        let leg_room = |a: NodeIndex, b: NodeIndex| {
+            g.edges_connecting(a, b)
+                .map(|e| *e.weight())
+                .min_by(|x, y| x.0.total_cmp(&y.0))
+                .map_or(rt, |w| w.1)
+        };
+        let doors: Vec<usize> = nodes[1..nodes.len() - 1].iter().map(|&n| g[n]).collect();
+        let points = doors.iter().map(|&d| self.door_center(d)).collect();
+        let rooms: Vec<usize> = nodes.windows(2).map(|w| leg_room(w[0], w[1])).collect();
+        Ok(TopoPath { from_room: rf, to_room: rt, doors, rooms, points, cost_m: cost })
+    }
+
+    /// The edge of plan door `d`, if it is an edge.
+    pub fn edge(&self, d: usize) -> Option<&DoorEdge> {
+        self.door_edge.get(&d).map(|&e| &self.graph[e])
+    }
+
+    /// The point `push_m` past the centre of door `d`, along its normal, on the side of `room`.
+    pub fn past_door(&self, d: usize, room: usize, push_m: f64) -> Point {
+        let door = &self.building.plan().doors[d];
+        let c = self.door_center(d);
+        let (dx, dy) = (door.b[0] - door.a[0], door.b[1] - door.a[1]);
+        let len = dx.hypot(dy);
+        if len < 1e-9 {
+            return c;
+        }
+        let n = [-dy / len, dx / len];
+        let a = self.graph[NodeIndex::new(room)].anchor;
+        let side = if (a[0] - c[0]) * n[0] + (a[1] - c[1]) * n[1] >= 0.0 { 1.0 } else { -1.0 };
+        [c[0] + side * push_m * n[0], c[1] + side * push_m * n[1]]
+    }
+
+    /// Connected pieces of the room graph (sets of room indices), largest first.
+    pub fn components(&self) -> Vec<Vec<usize>> {
+        let n = self.graph.node_count();
+        let mut comp = vec![usize::MAX; n];
+        let mut out: Vec<Vec<usize>> = Vec::new();
+        for s in 0..n {
+            if comp[s] != usize::MAX {
+                continue;
+            }
+            let k = out.len();
+            let mut stack = vec![s];
+            comp[s] = k;
+            let mut members = vec![];
+            while let Some(u) = stack.pop() {
+                members.push(u);
+                for v in self.graph.neighbors(NodeIndex::new(u)) {
+                    if comp[v.index()] == usize::MAX {
+                        comp[v.index()] = k;
+                        stack.push(v.index());
+                    }
+                }
+            }
+            members.sort_unstable();
+            out.push(members);
+        }
+        out.sort_by_key(|c| std::cmp::Reverse(c.len()));
+        out
+    }
+
+    /// The JSON export (`vfnav-topo/1`, see `docs/FORMATS.md`).
+    pub fn to_json(&self) -> String {
+        let doc = serde_json::json!({
+            "format": FORMAT,
+            "plan": self.building.plan().name,
+            "rooms": self.rooms().collect::<Vec<_>>(),
+            "doors": self.doors().collect::<Vec<_>>(),
+        });
+        serde_json::to_string_pretty(&doc).unwrap_or_default()
+    }
+
+    /// Writes [`TopoGraph::to_json`] to `path`.
+    pub fn write_json(&self, path: &Path) -> Result<()> {
+        std::fs::write(path, self.to_json() + "\n")
+            .map_err(|e| TopoError::Io { path: path.to_path_buf(), message: e.to_string() })
+    }
+}

@@ -1,0 +1,247 @@
+//! The topological graph, l2t, Algorithm 1's branches, and the graphs of the committed R2V plans.
+#![allow(clippy::unwrap_used)]
+
+use std::path::{Path, PathBuf};
+
+use vfnav_floorplan::{Building, BuildingParams, Door, FloorPlan, R2vParams, Wall, import_r2v};
+use vfnav_topo::{Branch, PlannerParams, ShortTermGoalPlanner, TopoError, TopoGraph};
+
+fn wall(a: [f64; 2], b: [f64; 2]) -> Wall {
+    Wall { a, b, thickness: 0.1 }
+}
+
+/// Four 3 × 3 m rooms in a row, A | B | C | D (x 0–3, 3–6, 6–9, 9–12): open doors A–B and
+/// B–C at y 1.1–1.9, a closed door C–D, and an open exterior door in A's south wall.
+fn row() -> FloorPlan {
+    FloorPlan {
+        name: "row".into(),
+        walls: vec![
+            wall([0.0, 0.0], [12.0, 0.0]),
+            wall([12.0, 0.0], [12.0, 3.0]),
+            wall([12.0, 3.0], [0.0, 3.0]),
+            wall([0.0, 3.0], [0.0, 0.0]),
+            wall([3.0, 0.0], [3.0, 3.0]),
+            wall([6.0, 0.0], [6.0, 3.0]),
+            wall([9.0, 0.0], [9.0, 3.0]),
+        ],
+        doors: vec![
+            Door { a: [3.0, 1.1], b: [3.0, 1.9], open: true },
+            Door { a: [6.0, 1.1], b: [6.0, 1.9], open: true },
+            Door { a: [9.0, 1.1], b: [9.0, 1.9], open: false },
+            Door { a: [1.0, 0.0], b: [1.8, 0.0], open: true },
+        ],
+        windows: vec![],
+        rooms: vec![],
+    }
+}
+
+fn room_at(g: &TopoGraph, x: f64) -> usize {
+    g.l2t([x, 1.5]).unwrap()
+}
+
+#[test]
+fn the_row_has_the_graph_it_should() {
+    let g = TopoGraph::from_plan(row()).unwrap();
+    assert_eq!(g.graph().node_count(), 4);
+    // Only the two open doors between rooms are edges: not the closed one, not the exterior one.
+    let mut ids: Vec<usize> = g.doors().map(|d| d.id).collect();
+    ids.sort_unstable();
+    assert_eq!(ids, vec![0, 1]);
+    let (a, b, c, d) = (room_at(&g, 1.5), room_at(&g, 4.5), room_at(&g, 7.5), room_at(&g, 10.5));
+    let e0 = g.edge(0).unwrap();
+    assert_eq!(e0.rooms, [a.min(b), a.max(b)]);
+    assert!((e0.width_m - 0.8).abs() < 1e-9);
+    assert_eq!(g.edge(1).unwrap().rooms, [b.min(c), b.max(c)]);
+    let comps = g.components();
+    assert_eq!(comps.len(), 2);
+    assert!(comps.iter().any(|c| c == &vec![d]));
+    // Room B's two doors are 3 m apart; the geodesic between their centres inside B is 3 m
+    // (the grid path, within one cell's worth).
+    let rb = g.rooms().nth(b).unwrap();
+    assert_eq!(rb.doors.len(), 2);
+    let d01 = rb.door_distances_m[0][1];
+    assert!((d01 - 3.0).abs() < 0.15, "{d01}");
+}
+
+#[test]
+fn door_paths_are_shortest_and_unreachable_goals_are_errors() {
+    let g = TopoGraph::from_plan(row()).unwrap();
+    let p = g.door_path([1.0, 1.5], [8.0, 1.5]).unwrap();
+    assert_eq!(p.doors, vec![0, 1]);
+    assert_eq!(p.rooms.len(), 3);
+    // 2 m to the first door, 3 m between doors, 2 m to the goal.
+    assert!((p.cost_m - 7.0).abs() < 0.3, "{}", p.cost_m);
+    assert_eq!(p.points[0], [3.0, 1.5]);
+    let same = g.door_path([1.0, 1.5], [2.0, 2.0]).unwrap();
+    assert!(same.doors.is_empty() && same.points.is_empty());
+    let e = g.door_path([1.0, 1.5], [10.5, 1.5]).unwrap_err();
+    assert!(matches!(e, TopoError::Unreachable { .. }), "{e}");
+    assert!(e.to_string().contains("cannot be reached"), "{e}");
+    assert!(matches!(g.door_path([f64::NAN, 1.0], [2.0, 2.0]).unwrap_err(), TopoError::NonFinite { .. }));
+}
+
+#[test]
+fn l2t_maps_walls_doorways_and_near_outside_points_to_rooms() {
+    let g = TopoGraph::from_plan(row()).unwrap();
+    let (a, b) = (room_at(&g, 1.5), room_at(&g, 4.5));
+    // Inside the wall between A and B, nearer A's side.
+    assert_eq!(g.l2t([2.97, 0.5]).unwrap(), a);
+    assert_eq!(g.l2t([3.03, 0.5]).unwrap(), b);
+    // In the doorway: the room reached first through free space.
+    assert_eq!(g.l2t([2.96, 1.5]).unwrap(), a);
+    assert_eq!(g.l2t([3.04, 1.5]).unwrap(), b);
+    // Just outside the building (an estimate can be): the nearest room.
+    assert_eq!(g.l2t([4.5, -0.3]).unwrap(), b);
+    // Far outside: an error naming the position.
+    let e = g.l2t([40.0, 40.0]).unwrap_err();
+    assert!(matches!(e, TopoError::NoRoom { .. }), "{e}");
+}
+
+#[test]
+fn algorithm_1_takes_each_branch() {
+    let g = TopoGraph::from_plan(row()).unwrap();
+    let goal = [8.0, 1.5];
+    let params = PlannerParams::default();
+    // Lines 4–6: first plan from A: door 0.
+    let (mut p, first) = ShortTermGoalPlanner::new(&g, params, [1.0, 1.5], goal).unwrap();
+    assert_eq!((first.branch, first.door, first.point), (Branch::FirstDoor, Some(0), [3.0, 1.5]));
+    // Line 14 false: still far from the door: unchanged.
+    let k = p.update([1.5, 1.5]).unwrap();
+    assert_eq!((k.branch, k.door), (Branch::Keep, Some(0)));
+    // Door reached from A's side: the new plan's p_1 is the same door, n = 2: p_2 (door 1).
+    let s = p.update([2.8, 1.5]).unwrap();
+    assert_eq!((s.branch, s.door, s.point), (Branch::SkipToSecond, Some(1), [6.0, 1.5]));
+    // Reaching door 1 from B's side, n = 1 after it: the final goal.
+    let l = p.update([5.8, 1.5]).unwrap();
+    assert_eq!((l.branch, l.door, l.point), (Branch::LastDoor, None, goal));
+    // In the goal's room: the goal.
+    let r = p.update([6.5, 1.5]).unwrap();
+    assert_eq!((r.branch, r.point), (Branch::SameRoom, goal));
+    // Within 0.3 m of the goal: arrived.
+    let d = p.update([7.8, 1.5]).unwrap();
+    assert!(d.arrived());
+
+    // Lines 15–16, 24: door 0 reached but the estimate is already in B: replan from B, door 1.
+    let (mut p, _) = ShortTermGoalPlanner::new(&g, params, [1.0, 1.5], goal).unwrap();
+    let r = p.update([3.2, 1.5]).unwrap();
+    assert_eq!((r.branch, r.door), (Branch::Replan, Some(1)));
+
+    // Lines 2–3: start in the goal's room.
+    let (_, s) = ShortTermGoalPlanner::new(&g, params, [7.0, 1.0], goal).unwrap();
+    assert_eq!((s.branch, s.point), (Branch::SameRoom, goal));
+}
+
+#[test]
+fn algorithm_1_errors_leave_the_state_and_push_moves_the_point() {
+    let g = TopoGraph::from_plan(row()).unwrap();
+    let goal = [8.0, 1.5];
+    // The goal's room cannot be reached from D.
+    assert!(matches!(
+        ShortTermGoalPlanner::new(&g, PlannerParams::default(), [10.5, 1.5], goal).unwrap_err(),
+        TopoError::Unreachable { .. }
+    ));
+    let (mut p, _) = ShortTermGoalPlanner::new(&g, PlannerParams::default(), [1.0, 1.5], goal).unwrap();
+    // An estimate in D near... D is unreachable: error, and the planner keeps its goal.
+    p.update([2.8, 1.5]).unwrap();
+    assert!(p.update([f64::NAN, 0.0]).is_err());
+    let k = p.update([4.5, 1.5]).unwrap();
+    assert_eq!((k.branch, k.door), (Branch::Keep, Some(1)));
+    // A door point pushed 0.4 m into the room after the door.
+    let params = PlannerParams { door_push_m: 0.4, ..PlannerParams::default() };
+    let (_, first) = ShortTermGoalPlanner::new(&g, params, [1.0, 1.5], goal).unwrap();
+    assert_eq!(first.door, Some(0));
+    assert!((first.point[0] - 3.4).abs() < 1e-9 && (first.point[1] - 1.5).abs() < 1e-9, "{:?}", first.point);
+    let bad = PlannerParams { reach_m: 0.0, ..PlannerParams::default() };
+    assert!(ShortTermGoalPlanner::new(&g, bad, [1.0, 1.5], goal).is_err());
+}
+
+#[test]
+fn json_export_has_rooms_and_doors() {
+    let g = TopoGraph::from_plan(row()).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&g.to_json()).unwrap();
+    assert_eq!(v["format"], "vfnav-topo/1");
+    assert_eq!(v["plan"], "row");
+    assert_eq!(v["rooms"].as_array().unwrap().len(), 4);
+    assert_eq!(v["doors"].as_array().unwrap().len(), 2);
+    let d = &v["doors"][0];
+    assert!(d["center"].as_array().unwrap().len() == 2 && d["width_m"].as_f64().unwrap() > 0.7);
+    let r =
+        v["rooms"].as_array().unwrap().iter().find(|r| r["doors"].as_array().unwrap().len() == 2).unwrap();
+    assert_eq!(r["door_distances_m"].as_array().unwrap().len(), 2);
+    let dir = tempfile::tempdir().unwrap();
+    g.write_json(&dir.path().join("g.json")).unwrap();
+    vfnav_topo::draw_graph(&g).save(dir.path().join("g.png")).unwrap();
+    assert!(std::fs::metadata(dir.path().join("g.png")).unwrap().len() > 1000);
+}
+
+fn r2v_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            r2v_files(&p, out);
+        } else if p.extension().is_some_and(|e| e == "txt") {
+            out.push(p);
+        }
+    }
+}
+
+/// Components of the passable cells (interior + open doors between rooms) that hold room cells.
+fn passable_room_pieces(b: &Building) -> usize {
+    let spec = *b.spec();
+    let mut seen = vec![false; spec.len()];
+    let mut pieces = 0;
+    for s in 0..spec.len() {
+        if seen[s] || b.room_of_cell(s).is_none() {
+            continue;
+        }
+        pieces += 1;
+        let mut stack = vec![s];
+        seen[s] = true;
+        while let Some(u) = stack.pop() {
+            for v in spec.neighbours4(u) {
+                if !seen[v] && b.passable()[v] {
+                    seen[v] = true;
+                    stack.push(v);
+                }
+            }
+        }
+    }
+    pieces
+}
+
+#[test]
+fn every_committed_plan_gives_a_graph_connected_where_its_free_space_is() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/plans/r2v/plans");
+    let mut list = Vec::new();
+    r2v_files(&root, &mut list);
+    assert_eq!(list.len(), 357);
+    let mut exceptions = Vec::new();
+    let mut connected_free = 0;
+    for f in &list {
+        let text = std::fs::read_to_string(f).unwrap();
+        let plan = import_r2v(&text, &R2vParams { m_per_px: None, name: "r2v".into() }).unwrap().plan;
+        let b = Building::new(plan, BuildingParams::default()).unwrap();
+        let pieces = passable_room_pieces(&b);
+        let g = TopoGraph::new(b).unwrap();
+        assert!(g.graph().node_count() >= 2, "{}", f.display());
+        assert!(g.graph().edge_count() >= 1, "{}", f.display());
+        if pieces == 1 {
+            connected_free += 1;
+            if g.components().len() != 1 {
+                exceptions.push(f.display().to_string());
+            }
+        }
+    }
+    // The hand-made benchmark plans too.
+    let bench = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/plans/bench");
+    for e in std::fs::read_dir(bench).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|e| e == "json") {
+            let g = TopoGraph::from_plan(FloorPlan::read(&p).unwrap()).unwrap();
+            assert_eq!(g.components().len(), 1, "{}", p.display());
+        }
+    }
+    // Every plan whose free space (doors open) is one piece has a connected graph.
+    assert!(exceptions.is_empty(), "connected free space, disconnected graph: {exceptions:?}");
+    assert!(connected_free > 200, "only {connected_free} plans have one piece of free space");
+}
