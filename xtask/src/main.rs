@@ -13,7 +13,7 @@ use anyhow::{Context, bail};
 const TORCH_VERSION: &str = "2.15.0";
 /// Crates that must never link libtorch.
 const NO_TORCH_CRATES: &[&str] =
-    &["vfnav-floorplan", "vfnav-sim", "vfnav-descriptor", "vfnav-cann", "vfnav-topo"];
+    &["vfnav-floorplan", "vfnav-sim", "vfnav-descriptor", "vfnav-cann", "vfnav-topo", "vfnav-metrics"];
 /// The real plan the demo imports.
 const DEMO_R2V: &str = "fixtures/plans/r2v/plans/03/b1/679c72ca802a4390dc1b2d60f792/0004.txt";
 

@@ -59,6 +59,9 @@ const BC_BUFFER: usize = 8;
 const BC_REPLAYS: usize = 3;
 /// Minibatches per rollout pass in behaviour cloning.
 const BC_MINIBATCHES: usize = 4;
+/// Share of steps whose previous action is hidden (replaced by the start token) in behaviour
+/// cloning.
+const BC_PREV_DROPOUT: f64 = 0.5;
 /// Greedy evaluation every this many DAgger updates (when evaluation is on).
 const BC_EVAL_EVERY: u64 = 40;
 /// Episodes of those evaluations.
@@ -225,7 +228,15 @@ pub fn bc_update(
     for _ in 0..epochs {
         for envs in env_groups(ro.n, minibatches, rng) {
             let b = ro.select(&envs, device);
-            let (logits, _) = net.sequence(&b.images, &b.goals, &b.prev, &b.masks, &b.state);
+            // Previous-action dropout: the expert's labels repeat the previous action most of the
+            // time, and a network that copies it ("causal confusion") spins in place once it
+            // drives itself. Hiding the previous action in half the steps makes the goal and the
+            // image carry the decision.
+            let n = b.prev.numel();
+            let keep: Vec<bool> = (0..n).map(|_| rng.random::<f64>() >= BC_PREV_DROPOUT).collect();
+            let keep = Tensor::from_slice(&keep).view(b.prev.size().as_slice()).to_device(device);
+            let prev = b.prev.where_self(&keep, &Tensor::from(START_TOKEN).to_device(device));
+            let (logits, _) = net.sequence(&b.images, &b.goals, &prev, &b.masks, &b.state);
             let loss = logits.view([-1, NUM_ACTIONS]).cross_entropy_for_logits(&b.labels.view([-1]));
             opt.zero_grad();
             loss.backward();
