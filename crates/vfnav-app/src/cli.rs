@@ -153,6 +153,37 @@ pub enum Command {
         #[arg(long)]
         png: Option<PathBuf>,
     },
+    /// Evaluate a navigation method on plans (BRIEF §5): results.json with SR, SPL, SoftSPL, d_G,
+    /// localization, and every episode. Resumable; shardable.
+    Eval(EvalArgs),
+    /// Evaluate a localization method along shortest-path trajectories (Table 3).
+    LocEval(LocEvalArgs),
+    /// Merge the results.json of shards (`eval --shard I/N`) into one.
+    Merge {
+        /// The shards' results.
+        inputs: Vec<PathBuf>,
+        /// The merged results.json.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// One navigation episode on a real plan with the committed models: metrics and a picture.
+    Demo {
+        /// A plan (default: the committed R2V apartment of the demo).
+        #[arg(long)]
+        plan: Option<PathBuf>,
+        /// Models folder.
+        #[arg(long, default_value = "fixtures/models")]
+        models: PathBuf,
+        /// Output folder.
+        #[arg(long, default_value = "out/demo")]
+        out: PathBuf,
+        /// Seed (furnishing and episode).
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Method.
+        #[arg(long, value_enum, default_value_t = crate::navigator::Method::Vfnav)]
+        method: crate::navigator::Method,
+    },
     /// Benchmarks.
     #[command(subcommand)]
     Bench(BenchCmd),
@@ -202,6 +233,91 @@ pub enum BenchCmd {
     },
     /// A* from scratch against D* Lite repair after a blocked path, on a plan's grid.
     Plan(BenchPlanArgs),
+    /// The whole navigation step of `vfnav` and its parts, one thread.
+    Step {
+        /// The plan.
+        #[arg(long)]
+        plan: PathBuf,
+        /// Models folder.
+        #[arg(long, default_value = "fixtures/models")]
+        models: PathBuf,
+        /// At least this many steps.
+        #[arg(long, default_value_t = 300)]
+        steps: u64,
+        /// Print one JSON line.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// `vfnav eval`.
+#[derive(Debug, clap::Args)]
+pub struct EvalArgs {
+    /// Plans: `vfnav-floorplan/1` files or folders of them.
+    #[arg(long, num_args = 1.., required = true)]
+    pub plans: Vec<PathBuf>,
+    /// Method.
+    #[arg(long, value_enum)]
+    pub method: crate::navigator::Method,
+    /// Episodes per plan.
+    #[arg(long, default_value_t = 10)]
+    pub episodes_per_plan: u64,
+    /// Seed (furnishing and episodes).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// results.json to write.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// `gt`: the true pose for any method (a diagnostic); `est` (default): the method's own.
+    #[arg(long, default_value = "est", value_parser = ["est", "gt"])]
+    pub pose: String,
+    /// Localization start.
+    #[arg(long, value_enum, default_value_t = crate::navigator::Init::Known)]
+    pub init: crate::navigator::Init,
+    /// Models folder.
+    #[arg(long, default_value = "fixtures/models")]
+    pub models: PathBuf,
+    /// Write a trajectory picture per episode into this folder.
+    #[arg(long)]
+    pub plots: Option<PathBuf>,
+    /// Run only shard I of N (episodes whose global index is I mod N); merge with `vfnav merge`.
+    #[arg(long)]
+    pub shard: Option<String>,
+}
+
+/// `vfnav loc-eval`.
+#[derive(Debug, clap::Args)]
+pub struct LocEvalArgs {
+    /// Plans: files or folders.
+    #[arg(long, num_args = 1.., required = true)]
+    pub plans: Vec<PathBuf>,
+    /// Method.
+    #[arg(long, value_enum)]
+    pub method: crate::eval_cmds::LocMethod,
+    /// Trajectories per plan.
+    #[arg(long, default_value_t = 10)]
+    pub trajectories_per_plan: u64,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Output JSON.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Models folder (the encoders).
+    #[arg(long, default_value = "fixtures/models")]
+    pub models: PathBuf,
+    /// Localization start.
+    #[arg(long, value_enum, default_value_t = crate::navigator::Init::Known)]
+    pub init: crate::navigator::Init,
+    /// Override the distance unit of Eq. 13, m.
+    #[arg(long)]
+    pub q_unit_m: Option<f32>,
+    /// Override the head-direction input gain.
+    #[arg(long)]
+    pub hd_gain: Option<f32>,
+    /// Override the score floor of Eq. 14.
+    #[arg(long)]
+    pub score_floor: Option<f32>,
 }
 
 /// `vfnav bench plan`.
@@ -252,6 +368,74 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             crate::topo_cmds::plan_path(&plan, from, to, method, png.as_deref())
         }
         Command::Bench(BenchCmd::Plan(a)) => crate::topo_cmds::bench_plan(&a.plan, a.seconds, a.json),
+        Command::Eval(a) => {
+            let job = crate::eval_cmds::EvalJob {
+                plans: a.plans,
+                method: a.method,
+                episodes_per_plan: a.episodes_per_plan,
+                seed: a.seed,
+                out: a.out,
+                pose_gt: a.pose == "gt",
+                init: a.init,
+                models: a.models,
+                plots: a.plots,
+                shard: a.shard.as_deref().map(crate::eval_cmds::parse_shard).transpose()?,
+            };
+            let r = crate::eval_cmds::eval(&job)?;
+            println!("{}", crate::eval_cmds::summary_line(&r));
+            println!("wrote {}", job.out.display());
+            Ok(())
+        }
+        Command::LocEval(a) => {
+            let mut params = vfnav_cann::LocalizerParams::default();
+            if let Some(u) = a.q_unit_m {
+                params.grid.q_unit_m = u;
+            }
+            if let Some(g) = a.hd_gain {
+                params.hd.input_gain = g;
+            }
+            if let Some(f) = a.score_floor {
+                params.grid.score_floor = f;
+            }
+            let job = crate::eval_cmds::LocJob {
+                plans: a.plans,
+                method: a.method,
+                per_plan: a.trajectories_per_plan,
+                seed: a.seed,
+                out: a.out,
+                models: a.models,
+                params,
+                init: a.init,
+            };
+            let r = crate::eval_cmds::loc_eval(&job)?;
+            if let Some(l) = &r.localization {
+                println!(
+                    "{}: {} trajectories, {:.2} km, {} steps: t_error {:.3} m, r_error {:.2}°, recall@1/0.5/0.25 m {:.3} / {:.3} / {:.3}",
+                    r.method,
+                    r.trajectories,
+                    r.distance_m / 1000.0,
+                    r.steps,
+                    l.t_error_m,
+                    l.r_error_deg,
+                    l.recall_1m,
+                    l.recall_0_5m,
+                    l.recall_0_25m
+                );
+            }
+            println!("wrote {}", job.out.display());
+            Ok(())
+        }
+        Command::Merge { inputs, out } => {
+            let r = crate::eval_cmds::merge(&inputs, &out)?;
+            println!("{}", crate::eval_cmds::summary_line(&r));
+            Ok(())
+        }
+        Command::Demo { plan, models, out, seed, method } => {
+            crate::eval_cmds::demo(plan.as_deref(), &models, &out, seed, method).map(|_| ())
+        }
+        Command::Bench(BenchCmd::Step { plan, models, steps, json }) => {
+            crate::eval_cmds::bench_step(&plan, &models, steps, json)
+        }
         Command::Doctor => crate::doctor::run(),
     }
 }

@@ -11,6 +11,8 @@
 
 pub mod cli;
 pub mod doctor;
+pub mod eval_cmds;
+pub mod navigator;
 pub mod plan_cmds;
 pub mod plot;
 pub mod sim_cmds;

@@ -184,29 +184,28 @@ impl Localizer {
         self.initialized = true;
     }
 
-    /// The cells whose scores the next [`Localizer::step`] reads, or `None` for the whole map
-    /// (matching mode, global search). A caller computing score maps can compute only these
-    /// (the rest must be 0) and get the same result.
-    pub fn needed_window(&self) -> Option<CellRect> {
+    /// The cells whose scores the next [`Localizer::step`] with a move of `d_m` metres reads, or
+    /// `None` for the whole map (matching mode, global search). A caller computing score maps
+    /// can compute only these (the rest must be 0): the activation region (the active cells and
+    /// the disc where Q > 0) moved by the step, and the heading window (Eq. 17) around it.
+    pub fn needed_window(&self, d_m: f64) -> Option<CellRect> {
         match self.params.mode {
             Mode::Odometry => Some(CellRect::EMPTY),
             Mode::Matching => None,
             Mode::Cann if self.global_left > 0 => None,
-            Mode::Cann => {
-                // Path integration moves the bump by at most the step; the caller does not know
-                // the step yet, so allow one metre of travel plus the heading window.
-                Some(self.read_region(1.0))
-            }
+            Mode::Cann => Some(self.read_region(d_m.abs())),
         }
     }
 
-    /// The cells a tracking step moving `d_m` can read: the activation region moved by the step,
-    /// and the heading window around any cell the dynamics can reach from it.
+    /// See [`Localizer::needed_window`].
     fn read_region(&self, d_m: f64) -> CellRect {
-        let reach = (d_m / self.grid.res_m).ceil() as usize + 2;
+        let reach = if d_m.is_finite() {
+            (d_m / self.grid.res_m).ceil() as usize + 2
+        } else {
+            self.grid.nx.max(self.grid.ny)
+        };
         let th = self.params.heading_window_cells.ceil() as usize + 1;
-        let grow = reach + self.gc.kernel_radius() + th;
-        self.gc.activation_region().grow(grow, self.grid.nx, self.grid.ny)
+        self.gc.activation_region().grow(reach + th, self.grid.nx, self.grid.ny)
     }
 
     /// One step. Checks everything first: on error nothing changes.

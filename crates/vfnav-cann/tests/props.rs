@@ -366,3 +366,35 @@ fn the_heat_map_is_written() {
         "{at:?}"
     );
 }
+
+#[test]
+fn scores_only_in_the_needed_window_give_the_same_steps() {
+    let g = Grid { x0: 0.0, y0: 0.0, res_m: 0.1, nx: 100, ny: 80 };
+    let run = trajectory(80, 11);
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let mut full = Localizer::new(g, LocalizerParams::default(), None).unwrap();
+    full.init_known(run.truth[0]).unwrap();
+    let mut windowed = full.clone();
+    let mut smallest = usize::MAX;
+    for (t, o) in run.odo.iter().enumerate() {
+        let p = run.truth[t + 1];
+        let twin = (p.x + 4.1, p.y + 4.1);
+        let twin = if twin.0 < 9.5 && twin.1 < 7.5 { twin } else { (p.x - 4.1, p.y - 4.1) };
+        let s = synthetic_scores(&g, &[(p.x, p.y, p.yaw, 0.5), (twin.0, twin.1, p.yaw, 0.5)], 0.15, &mut rng);
+        let w = windowed.needed_window(o.d_m).unwrap();
+        smallest = smallest.min(w.area());
+        let mut cut = vec![0.0f32; s.len()];
+        for j in w.j0..w.j1 {
+            for i in w.i0..w.i1 {
+                let c = j * g.nx + i;
+                cut[c * V..(c + 1) * V].copy_from_slice(&s[c * V..(c + 1) * V]);
+            }
+        }
+        let a = full.step(*o, Some(Scores { nx: 100, ny: 80, v: V, values: &s })).unwrap();
+        let b = windowed.step(*o, Some(Scores { nx: 100, ny: 80, v: V, values: &cut })).unwrap();
+        assert_eq!(a, b, "step {t}");
+        assert!(full.grid_cells().activity() == windowed.grid_cells().activity());
+    }
+    // The window is a small part of the grid.
+    assert!(smallest < g.len() / 4, "{smallest} of {} cells", g.len());
+}

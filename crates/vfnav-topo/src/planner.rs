@@ -120,6 +120,17 @@ impl<'g> ShortTermGoalPlanner<'g> {
     /// One pass of the loop (lines 8–26) at the estimated position `x`. On error (the
     /// position's room cannot reach the goal's) the state is unchanged.
     pub fn update(&mut self, x: Point) -> Result<ShortTermGoal> {
+        self.step(x, false)
+    }
+
+    /// As [`ShortTermGoalPlanner::update`], but the current short-term goal counts as reached
+    /// wherever `x` is (lines 15–25 run). For a controller that calls STOP at a door it believes
+    /// it reached while the estimate is still more than `reach_m` away.
+    pub fn advance(&mut self, x: Point) -> Result<ShortTermGoal> {
+        self.step(x, true)
+    }
+
+    fn step(&mut self, x: Point, force: bool) -> Result<ShortTermGoal> {
         finite("position", x)?;
         let reach = self.params.reach_m;
         if dist(x, self.goal) <= reach {
@@ -130,11 +141,12 @@ impl<'g> ShortTermGoalPlanner<'g> {
             self.current = (self.goal, None, None);
             return Ok(self.emit(Branch::SameRoom));
         }
-        if dist(x, self.current.0) >= reach {
+        if !force && dist(x, self.current.0) >= reach {
             return Ok(self.emit(Branch::Keep));
         }
         let path = self.graph.door_path(x, self.goal)?;
-        if dist(path.points[0], x) < reach {
+        let at_first = dist(path.points[0], x) < reach || (force && Some(path.doors[0]) == self.current.1);
+        if at_first {
             if path.doors.len() < 2 {
                 self.current = (self.goal, None, None);
                 Ok(self.emit(Branch::LastDoor))

@@ -126,6 +126,12 @@ fn algorithm_1_takes_each_branch() {
     let r = p.update([3.2, 1.5]).unwrap();
     assert_eq!((r.branch, r.door), (Branch::Replan, Some(1)));
 
+    // A forced advance (the controller stopped at door 0 while the estimate is 0.6 m short):
+    // the same door comes first again, so p_2.
+    let (mut p, _) = ShortTermGoalPlanner::new(&g, params, [1.0, 1.5], goal).unwrap();
+    let f = p.advance([2.4, 1.5]).unwrap();
+    assert_eq!((f.branch, f.door), (Branch::SkipToSecond, Some(1)));
+
     // Lines 2–3: start in the goal's room.
     let (_, s) = ShortTermGoalPlanner::new(&g, params, [7.0, 1.0], goal).unwrap();
     assert_eq!((s.branch, s.point), (Branch::SameRoom, goal));

@@ -1,0 +1,546 @@
+//! `vfnav eval`, `vfnav loc-eval`, `vfnav merge`, `vfnav demo` and `vfnav bench step`.
+
+use std::collections::{BTreeSet, HashMap};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+use anyhow::{Context, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use vfnav_cann::LocalizerParams;
+use vfnav_descriptor::torch::{Encoders, default_cache_dir};
+use vfnav_floorplan::FloorPlan;
+use vfnav_metrics::{EpisodeRecord, LocAccumulator, LocSummary, NavResults};
+use vfnav_sim::{EpisodeParams, sample_episode, stable_hash};
+
+use crate::navigator::{
+    Init, Method, ModelPaths, NavOptions, PlanContext, PoseSource, draw_episode, run_episode,
+};
+
+/// Settings of an evaluation: what a partial run must match to be resumed.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EvalSettings {
+    /// Method name.
+    pub method: String,
+    /// Plan names, in order.
+    pub plans: Vec<String>,
+    /// Episodes per plan.
+    pub episodes_per_plan: u64,
+    /// Seed (furnishing and episodes).
+    pub seed: u64,
+    /// Ground-truth pose for every method.
+    pub pose_gt: bool,
+    /// `known` or `global`.
+    pub init: String,
+    /// `I/N` or empty.
+    pub shard: String,
+}
+
+/// Reads plans from files and folders (recursively, `*.json`), sorted by name; plan names must
+/// be unique.
+pub fn collect_plans(paths: &[PathBuf]) -> anyhow::Result<Vec<FloorPlan>> {
+    fn walk(p: &Path, out: &mut Vec<PathBuf>) -> anyhow::Result<()> {
+        if p.is_dir() {
+            let mut entries: Vec<PathBuf> = std::fs::read_dir(p)
+                .with_context(|| format!("reading folder {}", p.display()))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .collect();
+            entries.sort();
+            for e in entries {
+                if e.is_dir() || e.extension().is_some_and(|x| x == "json") {
+                    walk(&e, out)?;
+                }
+            }
+        } else if p.is_file() {
+            out.push(p.to_path_buf());
+        } else {
+            bail!("{}: no such plan file or folder", p.display());
+        }
+        Ok(())
+    }
+    let mut files = Vec::new();
+    for p in paths {
+        walk(p, &mut files)?;
+    }
+    if files.is_empty() {
+        bail!("no plans found in {:?}", paths);
+    }
+    let mut plans = Vec::new();
+    let mut names = HashMap::new();
+    for f in files {
+        let plan = crate::plan_cmds::read_plan(&f)?;
+        if let Some(other) = names.insert(plan.name.clone(), f.clone()) {
+            bail!("plan name {:?} is used by both {} and {}", plan.name, other.display(), f.display());
+        }
+        plans.push(plan);
+    }
+    plans.sort_by(|a, b| a.name.cmp(&b.name));
+    Ok(plans)
+}
+
+/// Parses `I/N`.
+pub fn parse_shard(s: &str) -> anyhow::Result<(u64, u64)> {
+    let (a, b) = s.split_once('/').with_context(|| format!("--shard `{s}`: expected I/N, e.g. 0/4"))?;
+    let (i, n): (u64, u64) = (
+        a.trim().parse().with_context(|| format!("--shard `{s}`: I is not a number"))?,
+        b.trim().parse().with_context(|| format!("--shard `{s}`: N is not a number"))?,
+    );
+    if n == 0 || i >= n {
+        bail!("--shard `{s}`: need 0 <= I < N");
+    }
+    Ok((i, n))
+}
+
+/// One line of the partial file.
+#[derive(Serialize, Deserialize)]
+struct PartialLine {
+    record: EpisodeRecord,
+    loc: Option<LocAccumulator>,
+}
+
+fn bar(len: u64, what: &str) -> ProgressBar {
+    let b = ProgressBar::new(len);
+    b.set_style(
+        ProgressStyle::with_template(&format!(
+            "{{elapsed_precise}} [{{bar:40}}] {{pos}}/{{len}} {what} ({{eta}} left) {{msg}}"
+        ))
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    b
+}
+
+/// What `vfnav eval` is asked to do.
+#[derive(Clone, Debug)]
+pub struct EvalJob {
+    /// Plan files or folders.
+    pub plans: Vec<PathBuf>,
+    /// The method.
+    pub method: Method,
+    /// Episodes per plan.
+    pub episodes_per_plan: u64,
+    /// Seed.
+    pub seed: u64,
+    /// results.json to write.
+    pub out: PathBuf,
+    /// Ground-truth pose for every method.
+    pub pose_gt: bool,
+    /// Localization start.
+    pub init: Init,
+    /// Models folder.
+    pub models: PathBuf,
+    /// Per-episode trajectory pictures.
+    pub plots: Option<PathBuf>,
+    /// `(I, N)`: only episodes with global index ≡ I (mod N).
+    pub shard: Option<(u64, u64)>,
+}
+
+/// Runs an evaluation, resumable: finished episodes go to `OUT.partial.jsonl` as they finish, and
+/// a rerun with the same settings skips them. results.json is written only when every episode is
+/// done (through a temporary file, so a reader never sees half of it).
+pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
+    let plans = collect_plans(&job.plans)?;
+    if job.episodes_per_plan == 0 {
+        bail!("--episodes-per-plan must be at least 1");
+    }
+    let settings = EvalSettings {
+        method: job.method.name().into(),
+        plans: plans.iter().map(|p| p.name.clone()).collect(),
+        episodes_per_plan: job.episodes_per_plan,
+        seed: job.seed,
+        pose_gt: job.pose_gt,
+        init: format!("{:?}", job.init).to_lowercase(),
+        shard: job.shard.map(|(i, n)| format!("{i}/{n}")).unwrap_or_default(),
+    };
+    let models = ModelPaths::new(&job.models)?;
+    let partial = partial_path(&job.out);
+    let mut done: Vec<PartialLine> = Vec::new();
+    if partial.is_file() {
+        let text =
+            std::fs::read_to_string(&partial).with_context(|| format!("reading {}", partial.display()))?;
+        let mut lines = text.lines();
+        let head: EvalSettings =
+            lines.next().and_then(|l| serde_json::from_str(l).ok()).with_context(|| {
+                format!("{}: not a partial results file (delete it to start over)", partial.display())
+            })?;
+        if head != settings {
+            bail!(
+                "{} holds a partial run with other settings ({:?}); delete it or rerun with the same settings",
+                partial.display(),
+                head
+            );
+        }
+        // A line cut off by an interruption is dropped; its episode runs again.
+        done.extend(lines.filter_map(|l| serde_json::from_str::<PartialLine>(l).ok()));
+    } else {
+        if let Some(dir) = partial.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        }
+        std::fs::write(&partial, serde_json::to_string(&settings)? + "\n")
+            .with_context(|| format!("writing {}", partial.display()))?;
+    }
+    let finished: BTreeSet<(String, u64)> =
+        done.iter().map(|l| (l.record.plan.clone(), l.record.episode)).collect();
+    // The jobs of this shard not yet done.
+    let mut todo: Vec<(usize, u64)> = Vec::new();
+    for (pi, p) in plans.iter().enumerate() {
+        for e in 0..job.episodes_per_plan {
+            let g = pi as u64 * job.episodes_per_plan + e;
+            if job.shard.is_some_and(|(i, n)| g % n != i) {
+                continue;
+            }
+            if !finished.contains(&(p.name.clone(), e)) {
+                todo.push((pi, e));
+            }
+        }
+    }
+    let total = todo.len() as u64 + done.len() as u64;
+    let pb = bar(total, "episodes");
+    pb.set_position(done.len() as u64);
+    if let Some(dir) = &job.plots {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    tch::set_num_threads(1);
+    let main_enc = models.encoders()?;
+    let visual = matches!(job.method.pose(), PoseSource::Cann | PoseSource::Matching) && !job.pose_gt;
+    let writer = Mutex::new(
+        std::fs::OpenOptions::new()
+            .append(true)
+            .open(&partial)
+            .with_context(|| format!("opening {}", partial.display()))?,
+    );
+    let opts = NavOptions {
+        pose_gt: job.pose_gt,
+        init: job.init,
+        record_trajectory: job.plots.is_some(),
+        ..NavOptions::default()
+    };
+    let cache = default_cache_dir();
+    let mut lines_done = 0u64;
+    let started = std::time::Instant::now();
+    for (pi, plan) in plans.iter().enumerate() {
+        let eps: Vec<u64> = todo.iter().filter(|(p, _)| *p == pi).map(|(_, e)| *e).collect();
+        if eps.is_empty() {
+            continue;
+        }
+        pb.set_message(plan.name.clone());
+        let ctx = PlanContext::new(plan, job.seed, visual.then_some(&main_enc), Some(&cache))?;
+        let results: Vec<anyhow::Result<PartialLine>> = eps
+            .par_iter()
+            .map_init(
+                || -> anyhow::Result<(Option<Encoders>, vfnav_policy::TorchController)> {
+                    let enc = if visual { Some(models.encoders()?) } else { None };
+                    Ok((enc, models.controller()?))
+                },
+                |worker, &e| {
+                    let (enc, ctl) = worker.as_mut().map_err(|err| anyhow::anyhow!("{err:#}"))?;
+                    let ep = sample_episode(&ctx.world, job.seed, e, &EpisodeParams::evaluation())
+                        .with_context(|| {
+                            format!("plan {}: cannot sample navigation episode {e}", plan.name)
+                        })?;
+                    let goal = ep.goal;
+                    let env_seed = stable_hash(format!("{}/{}/{e}", plan.name, job.seed).as_bytes());
+                    let log = run_episode(&ctx, enc.as_ref(), ctl, ep, job.method, &opts, env_seed)
+                        .with_context(|| format!("plan {} episode {e}", plan.name))?;
+                    if let Some(dir) = &job.plots {
+                        let f = dir.join(format!(
+                            "{}-{}-{e:03}.png",
+                            job.method.name(),
+                            plan.name.replace('/', "_")
+                        ));
+                        draw_episode(&ctx, &log, goal).save(&f)?;
+                    }
+                    let line = PartialLine { record: log.record, loc: log.loc };
+                    if let Ok(mut w) = writer.lock() {
+                        writeln!(w, "{}", serde_json::to_string(&line)?)?;
+                        w.flush()?;
+                    }
+                    pb.inc(1);
+                    Ok(line)
+                },
+            )
+            .collect();
+        for r in results {
+            done.push(r?);
+            lines_done += 1;
+        }
+        if pb.is_hidden() {
+            println!(
+                "{}: {} episodes done ({:.0} s)",
+                plan.name,
+                done.len(),
+                started.elapsed().as_secs_f64()
+            );
+        }
+    }
+    pb.finish_and_clear();
+    let _ = lines_done;
+    let mut loc: Option<LocAccumulator> = None;
+    let mut records = Vec::new();
+    for l in done {
+        if let Some(a) = &l.loc {
+            loc.get_or_insert_with(LocAccumulator::default).merge(a);
+        }
+        records.push(l.record);
+    }
+    let res = NavResults::aggregate(job.method.name(), records, loc);
+    write_atomic(&job.out, &(res.to_json() + "\n"))?;
+    std::fs::remove_file(&partial).ok();
+    Ok(res)
+}
+
+fn partial_path(out: &Path) -> PathBuf {
+    let mut s = out.as_os_str().to_owned();
+    s.push(".partial.jsonl");
+    PathBuf::from(s)
+}
+
+/// Writes through a temporary file in the same folder, then renames.
+pub fn write_atomic(path: &Path, text: &str) -> anyhow::Result<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    let tmp = PathBuf::from(tmp);
+    std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))
+}
+
+/// One-line summary of results.
+pub fn summary_line(r: &NavResults) -> String {
+    let loc = r
+        .localization
+        .as_ref()
+        .map(|l| format!(", t_error {:.3} m, recall@0.25 m {:.3}", l.t_error_m, l.recall_0_25m))
+        .unwrap_or_default();
+    format!(
+        "{}: {} episodes, success {:.3}, SPL {:.3}, SoftSPL {:.3}, d_G {:.2} m{loc}",
+        r.method, r.episodes, r.success_rate, r.spl, r.soft_spl, r.d_g_m
+    )
+}
+
+/// `vfnav merge`: shards into one results.json.
+pub fn merge(inputs: &[PathBuf], out: &Path) -> anyhow::Result<NavResults> {
+    let mut parts = Vec::new();
+    for p in inputs {
+        let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+        parts.push(NavResults::from_json(&p.display().to_string(), &text)?);
+    }
+    let r = NavResults::merge(&parts)?;
+    write_atomic(out, &(r.to_json() + "\n"))?;
+    Ok(r)
+}
+
+/// Localization method of `loc-eval`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum LocMethod {
+    /// Grid cells and head direction (the paper's method).
+    Cann,
+    /// The best cell of each score map.
+    Matching,
+    /// Dead reckoning.
+    Odometry,
+}
+
+/// The output of `vfnav loc-eval`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LocResults {
+    /// `cann`, `matching` or `odometry`.
+    pub method: String,
+    /// Trajectories driven.
+    pub trajectories: u64,
+    /// Steps scored.
+    pub steps: u64,
+    /// Total trajectory length, m.
+    pub distance_m: f64,
+    /// The `localization` object of results.json.
+    pub localization: Option<LocSummary>,
+    /// The raw sums (for merging).
+    pub localization_sums: LocAccumulator,
+    /// The localizer's parameters.
+    pub params: LocalizerParams,
+}
+
+/// What `vfnav loc-eval` is asked to do.
+#[derive(Clone, Debug)]
+pub struct LocJob {
+    /// Plans.
+    pub plans: Vec<PathBuf>,
+    /// Method.
+    pub method: LocMethod,
+    /// Trajectories per plan.
+    pub per_plan: u64,
+    /// Seed.
+    pub seed: u64,
+    /// Output JSON.
+    pub out: PathBuf,
+    /// Models folder.
+    pub models: PathBuf,
+    /// Localizer parameters (mode set from `method`).
+    pub params: LocalizerParams,
+    /// Start.
+    pub init: Init,
+}
+
+/// Drives the shortest-path expert along evaluation episodes (true pose; the localizer only
+/// watches), feeding the localizer noisy odometry and score maps, and scores every step.
+pub fn loc_eval(job: &LocJob) -> anyhow::Result<LocResults> {
+    let plans = collect_plans(&job.plans)?;
+    let enc_dir = &job.models;
+    let load_enc = || {
+        Encoders::load(enc_dir).with_context(|| format!("loading the encoders from {}", enc_dir.display()))
+    };
+    let visual = job.method != LocMethod::Odometry;
+    tch::set_num_threads(1);
+    let main = load_enc()?;
+    let cache = default_cache_dir();
+    let mode = match job.method {
+        LocMethod::Cann => vfnav_cann::Mode::Cann,
+        LocMethod::Matching => vfnav_cann::Mode::Matching,
+        LocMethod::Odometry => vfnav_cann::Mode::Odometry,
+    };
+    let params = LocalizerParams { mode, ..job.params.clone() };
+    let pb = bar(plans.len() as u64 * job.per_plan, "trajectories");
+    let mut acc = LocAccumulator::default();
+    let mut n = 0;
+    for plan in &plans {
+        pb.set_message(plan.name.clone());
+        let ctx = PlanContext::new(plan, job.seed, visual.then_some(&main), Some(&cache))?;
+        let parts: Vec<anyhow::Result<LocAccumulator>> = (0..job.per_plan)
+            .into_par_iter()
+            .map_init(
+                || if visual { load_enc().map(Some) } else { Ok(None) },
+                |enc, k| {
+                    let enc = enc.as_ref().map_err(|e| anyhow::anyhow!("{e:#}"))?;
+                    let ep = sample_episode(&ctx.world, job.seed, k, &EpisodeParams::evaluation())
+                        .with_context(|| format!("plan {}: cannot sample trajectory {k}", plan.name))?;
+                    let seed = stable_hash(format!("{}/loc/{}/{k}", plan.name, job.seed).as_bytes());
+                    let a =
+                        crate::navigator::expert_trajectory(&ctx, enc.as_ref(), ep, &params, job.init, seed)?;
+                    pb.inc(1);
+                    Ok(a)
+                },
+            )
+            .collect();
+        for p in parts {
+            acc.merge(&p?);
+            n += 1;
+        }
+    }
+    pb.finish_and_clear();
+    let res = LocResults {
+        method: mode.name().into(),
+        trajectories: n,
+        steps: acc.steps,
+        distance_m: acc.distance_m,
+        localization: acc.summary(),
+        localization_sums: acc,
+        params,
+    };
+    write_atomic(&job.out, &(serde_json::to_string_pretty(&res)? + "\n"))?;
+    Ok(res)
+}
+
+/// The committed real plan of the demo (an R2V apartment).
+pub const DEMO_R2V: &str = "fixtures/plans/r2v/plans/03/b1/679c72ca802a4390dc1b2d60f792/0004.txt";
+
+/// Loads a plan file (`vfnav-floorplan/1`) or, with none given, imports the demo's R2V plan.
+fn demo_plan(plan: Option<&Path>) -> anyhow::Result<FloorPlan> {
+    match plan {
+        Some(p) => crate::plan_cmds::read_plan(p),
+        None => {
+            let text = std::fs::read_to_string(DEMO_R2V).with_context(|| {
+                format!("reading {DEMO_R2V} (run from the repository root, or give --plan)")
+            })?;
+            Ok(vfnav_floorplan::import_r2v(
+                &text,
+                &vfnav_floorplan::R2vParams { m_per_px: None, name: "r2v-demo".into() },
+            )?
+            .plan)
+        }
+    }
+}
+
+/// `vfnav demo`: one navigation episode with the committed models, metrics printed, a trajectory
+/// picture and results.json written to `out`.
+pub fn demo(
+    plan: Option<&Path>,
+    models: &Path,
+    out: &Path,
+    seed: u64,
+    method: Method,
+) -> anyhow::Result<NavResults> {
+    let plan = demo_plan(plan)?;
+    let models = ModelPaths::new(models)?;
+    let enc = models.encoders()?;
+    let mut ctl = models.controller()?;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let ctx = PlanContext::new(&plan, seed, Some(&enc), Some(&default_cache_dir()))?;
+    let ep = sample_episode(&ctx.world, seed, 0, &EpisodeParams::evaluation())
+        .with_context(|| format!("plan {}: cannot sample a navigation episode", plan.name))?;
+    let (goal, start, geo) = (ep.goal, ep.start, ep.geodesic_m);
+    println!(
+        "{}: from ({:.2}, {:.2}) to ({:.2}, {:.2}), {:.2} m apart along the shortest path",
+        plan.name, start.x, start.y, goal[0], goal[1], geo
+    );
+    let opts = NavOptions { record_trajectory: true, ..NavOptions::default() };
+    tch::set_num_threads(1);
+    let log = run_episode(&ctx, Some(&enc), &mut ctl, ep, method, &opts, stable_hash(b"demo"))?;
+    let png = out.join("trajectory.png");
+    draw_episode(&ctx, &log, goal).save(&png)?;
+    ctx.topo.write_json(&out.join("topo.json"))?;
+    let res = NavResults::aggregate(method.name(), vec![log.record.clone()], log.loc.clone());
+    write_atomic(&out.join("results.json"), &(res.to_json() + "\n"))?;
+    println!("{}", summary_line(&res));
+    println!(
+        "{} steps, {:.1} ms per step (render + encode + localize + plan + act); wrote {}",
+        log.record.steps,
+        log.times.total_ms() / log.record.steps.max(1) as f64,
+        png.display()
+    );
+    Ok(res)
+}
+
+/// `vfnav bench step`: the whole navigation step of `vfnav` and its parts, one thread.
+pub fn bench_step(plan: &Path, models: &Path, steps: u64, json: bool) -> anyhow::Result<()> {
+    let plan = crate::plan_cmds::read_plan(plan)?;
+    let models = ModelPaths::new(models)?;
+    tch::set_num_threads(1);
+    let enc = models.encoders()?;
+    let mut ctl = models.controller()?;
+    let ctx = PlanContext::new(&plan, 0, Some(&enc), Some(&default_cache_dir()))?;
+    let mut total = crate::navigator::StepTimes::default();
+    let mut n = 0u64;
+    let mut k = 0u64;
+    while n < steps {
+        let ep = sample_episode(&ctx.world, 0, k, &EpisodeParams::evaluation())?;
+        let log = run_episode(&ctx, Some(&enc), &mut ctl, ep, Method::Vfnav, &NavOptions::default(), k)?;
+        let t = log.times;
+        total.sim_ms += t.sim_ms;
+        total.describe_ms += t.describe_ms;
+        total.score_ms += t.score_ms;
+        total.localize_ms += t.localize_ms;
+        total.plan_ms += t.plan_ms;
+        total.act_ms += t.act_ms;
+        n += log.record.steps;
+        k += 1;
+    }
+    let per = |v: f64| v / n as f64;
+    let report = serde_json::json!({
+        "plan": plan.name, "steps": n, "episodes": k,
+        "step_ms": per(total.total_ms()),
+        "parts_ms": {
+            "simulate_and_render": per(total.sim_ms), "image_descriptor": per(total.describe_ms),
+            "score_map": per(total.score_ms), "localizer": per(total.localize_ms),
+            "planner": per(total.plan_ms), "policy": per(total.act_ms),
+        },
+    });
+    if json {
+        println!("{report}");
+    } else {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    }
+    Ok(())
+}
