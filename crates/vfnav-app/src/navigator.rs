@@ -199,7 +199,7 @@ pub struct PlanContext {
     pub occupancy: OccupancyGrid,
     /// Map descriptors (score maps), when a method needs them.
     pub map: Option<MapDescriptors>,
-    /// Cells that may hold the robot (the building's interior), for the localizer.
+    /// Cells that may hold the robot (interior floor and open doorways), for the localizer.
     pub mask: Vec<bool>,
 }
 
@@ -229,7 +229,8 @@ impl PlanContext {
             ),
             None => None,
         };
-        let mask = world.building().interior().to_vec();
+        // Interior floor and open doorways: the bump must be able to cross a door.
+        let mask = world.building().passable().to_vec();
         Ok(Self { world, topo, occupancy, map, mask })
     }
 }

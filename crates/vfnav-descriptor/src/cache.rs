@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::descriptor::MapDescriptors;
 
-const MAGIC: &str = "vfnav-map-descriptors/1";
+const MAGIC: &str = "vfnav-map-descriptors/2";
 
 /// A stable 64-bit FNV-1a hash.
 pub fn hash_bytes(bytes: &[u8]) -> u64 {

@@ -321,9 +321,11 @@ impl MapDescriptors {
     }
 }
 
-/// The sample points of a building: its interior cells (row-major, increasing).
+/// The sample points of a building: the cells the robot can stand in, its interior floor and the
+/// open doorways between rooms (row-major, increasing). Doorways count: a robot passing a door
+/// stands in them, and a score map with a hole there would push a localizer back into the room.
 pub fn sample_cells(building: &Building) -> Vec<u32> {
-    building.interior().iter().enumerate().filter(|(_, b)| **b).map(|(k, _)| k as u32).collect()
+    building.passable().iter().enumerate().filter(|(_, b)| **b).map(|(k, _)| k as u32).collect()
 }
 
 #[cfg(test)]
