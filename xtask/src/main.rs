@@ -29,6 +29,10 @@ cargo xtask <command>
           train and export the committed models into fixtures/models/ (resumable: rerun
           after an interruption): the descriptor encoders, then the policy. With --check,
           only verify that every committed model and its report are present
+  eval    the standard benchmark: all seven methods on 4 unseen generated houses (62 episodes
+          each) and every 30th R2V plan (4 each), localization over 800 shortest-path
+          trajectories, tables and figures into out/eval/ (resumes; --quick: a small run
+          into out/eval-quick/)
   help    this text
 ";
 
@@ -40,6 +44,7 @@ fn main() -> anyhow::Result<()> {
         Some("setup") => setup(&root),
         Some("test") => test(&root),
         Some("demo") => demo(&root),
+        Some("eval") => eval(&root, args.iter().any(|a| a == "--quick")),
         Some("fixtures") => fixtures(&root, args.iter().any(|a| a == "--check")),
         None | Some("help" | "--help" | "-h") => {
             print!("{HELP}");
@@ -160,10 +165,115 @@ fn demo(root: &Path) -> anyhow::Result<()> {
     let out = root.join("out/demo");
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let plan = out.join("plan.json");
-    run(Command::new(&vfnav).args(["import", "r2v", DEMO_R2V, "--out"]).arg(&plan))?;
+    run(Command::new(&vfnav).args(["import", "r2v", DEMO_R2V, "--name", "r2v-demo", "--out"]).arg(&plan))?;
     run(Command::new(&vfnav).arg("render-plan").arg(&plan).arg("--out").arg(out.join("plan.png")))?;
-    run(Command::new(&vfnav).arg("doctor"))?;
-    say(&format!("demo done: {}", out.display()));
+    run(Command::new(&vfnav).arg("demo").arg("--plan").arg(&plan).arg("--out").arg(&out))?;
+    say(&format!("demo done: {} (trajectory.png, results.json, topo.json)", out.display()));
+    Ok(())
+}
+
+/// Plans of the standard benchmark: unseen generated houses and a fixed slice of the R2V plans.
+const EVAL_HOUSES: usize = 4;
+const EVAL_EPISODES_PER_HOUSE: usize = 62;
+const EVAL_R2V_EVERY: usize = 30;
+const EVAL_EPISODES_PER_R2V: usize = 4;
+const LOC_TRAJECTORIES_PER_HOUSE: usize = 200;
+const METHODS: [&str; 7] = [
+    "vfnav",
+    "vfnav-wo-topo",
+    "vfnav-wo-topo-wo-cann",
+    "vfnav-wo-topo-wo-loc",
+    "ddppo-gt",
+    "astar",
+    "dstar-lite",
+];
+
+fn r2v_files(dir: &Path, out: &mut Vec<PathBuf>) -> anyhow::Result<()> {
+    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)
+        .with_context(|| format!("reading {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .collect();
+    entries.sort();
+    for p in entries {
+        if p.is_dir() {
+            r2v_files(&p, out)?;
+        } else if p.extension().is_some_and(|e| e == "txt") {
+            out.push(p);
+        }
+    }
+    Ok(())
+}
+
+/// The standard benchmark: every method on the unseen houses and the R2V slice, localization
+/// along shortest-path trajectories, the tables and figures. Each step resumes (results already
+/// written are kept).
+fn eval(root: &Path, quick: bool) -> anyhow::Result<()> {
+    setup(root)?;
+    run(cargo().args(["build", "--release", "-p", "vfnav-app"]))?;
+    let vfnav = root.join("target/release/vfnav");
+    let out = root.join(if quick { "out/eval-quick" } else { "out/eval" });
+    let houses = out.join("houses");
+    let r2v = out.join("r2v");
+    std::fs::create_dir_all(&r2v).with_context(|| format!("creating {}", r2v.display()))?;
+    let start = std::time::Instant::now();
+    run(Command::new(&vfnav)
+        .args(["generate-houses", "--count", &EVAL_HOUSES.to_string(), "--seed", "1000000", "--out"])
+        .arg(&houses))?;
+    let mut files = Vec::new();
+    r2v_files(&root.join("fixtures/plans/r2v/plans"), &mut files)?;
+    for (k, f) in files.iter().enumerate().filter(|(k, _)| k % EVAL_R2V_EVERY == 0) {
+        let name = format!("r2v-{k:03}");
+        let dst = r2v.join(format!("{name}.json"));
+        if !dst.is_file() {
+            run(Command::new(&vfnav)
+                .args(["import", "r2v"])
+                .arg(f)
+                .args(["--name", &name, "--out"])
+                .arg(&dst))?;
+        }
+    }
+    let (per_house, per_r2v, loc_per) = if quick {
+        (4, 1, 8)
+    } else {
+        (EVAL_EPISODES_PER_HOUSE, EVAL_EPISODES_PER_R2V, LOC_TRAJECTORIES_PER_HOUSE)
+    };
+    for m in METHODS {
+        for (set, plans, n) in [("houses", &houses, per_house), ("r2v", &r2v, per_r2v)] {
+            let res = out.join(format!("nav-{set}-{m}.json"));
+            if res.is_file() {
+                say(&format!("{} exists: kept", res.display()));
+                continue;
+            }
+            run(Command::new(&vfnav)
+                .args(["eval", "--plans"])
+                .arg(plans)
+                .args(["--method", m, "--episodes-per-plan", &n.to_string(), "--seed", "0", "--out"])
+                .arg(&res))?;
+        }
+    }
+    for m in ["cann", "matching", "odometry"] {
+        let res = out.join(format!("loc-{m}.json"));
+        if res.is_file() {
+            continue;
+        }
+        run(Command::new(&vfnav)
+            .args(["loc-eval", "--plans"])
+            .arg(&houses)
+            .args(["--method", m, "--trajectories-per-plan", &loc_per.to_string(), "--seed", "0", "--out"])
+            .arg(&res))?;
+    }
+    run(Command::new(&vfnav).arg("tables").arg(&out).arg("--out").arg(out.join("tables.md")))?;
+    run(Command::new(&vfnav)
+        .arg("figure")
+        .arg("--plan")
+        .arg(houses.join("house-1000000.json"))
+        .args(["--episode", "0", "--out"])
+        .arg(&out))?;
+    say(&format!(
+        "eval done in {:.0} s: {} (tables.md, fig6-methods.png, fig7-localization.png)",
+        start.elapsed().as_secs_f64(),
+        out.display()
+    ));
     Ok(())
 }
 

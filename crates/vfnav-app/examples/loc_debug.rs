@@ -9,7 +9,8 @@ use vfnav_sim::{Action, Env, EnvConfig, EpisodeParams, sample_episode};
 fn main() {
     let plan = vfnav_floorplan::FloorPlan::read(std::env::args().nth(1).unwrap()).unwrap();
     let enc = Encoders::load(std::path::Path::new("fixtures/models")).unwrap();
-    let ctx = vfnav_app::navigator::PlanContext::new(&plan, 5, Some(&enc), Some(&default_cache_dir())).unwrap();
+    let ctx =
+        vfnav_app::navigator::PlanContext::new(&plan, 5, Some(&enc), Some(&default_cache_dir())).unwrap();
     let map = ctx.map.as_ref().unwrap();
     let g = map.spec();
     let grid = Grid { x0: g.x0, y0: g.y0, res_m: g.res, nx: g.nx, ny: g.ny };
@@ -24,7 +25,9 @@ fn main() {
     let mut sm = ScoreMap::zeros(g, map.v);
     for t in 0..400 {
         let a = vfnav_policy::expert::expert_action(&field, ctx.world.nav(), env.observation().pose, 0.2);
-        if a == Action::Stop { break; }
+        if a == Action::Stop {
+            break;
+        }
         env.step(a).unwrap();
         let o = env.observation();
         let d = enc.describe(o.panorama.as_ref().unwrap()).unwrap();
@@ -36,11 +39,29 @@ fn main() {
         let bc = (0..gs.len()).max_by(|&a, &b| gs[a].total_cmp(&gs[b])).unwrap();
         let (bi, bj) = (bc % g.nx, bc / g.nx);
         let tc = (tj.round() as usize) * g.nx + ti.round() as usize;
-        let e = loc.step(Odometry { d_m: o.odometry.d, theta_rad: o.odometry.theta, alpha_rad: o.odometry.alpha },
-            Some(Scores { nx: g.nx, ny: g.ny, v: sm.v, values: &sm.values })).unwrap();
-        println!("t {t:2} {:?} truth ({:.2},{:.2},{:5.1}°) est ({:.2},{:.2},{:5.1}°) conf {:.2} | truth-cell score {:.3} best {:.3} at ({:.2},{:.2}) | hd best k {best_k} ({:.0}°) scores min {:.3} max {:.3}",
-            a, o.pose.x, o.pose.y, o.pose.yaw.to_degrees(), e.x, e.y, e.yaw.to_degrees(), e.confidence,
-            gs[tc], gs[bc], grid.to_point(bi as f64, bj as f64).0, grid.to_point(bi as f64, bj as f64).1,
-            best_k as f64 * 22.5, hs.iter().copied().fold(1.0, f32::min), hs.iter().copied().fold(0.0, f32::max));
+        let e = loc
+            .step(
+                Odometry { d_m: o.odometry.d, theta_rad: o.odometry.theta, alpha_rad: o.odometry.alpha },
+                Some(Scores { nx: g.nx, ny: g.ny, v: sm.v, values: &sm.values }),
+            )
+            .unwrap();
+        println!(
+            "t {t:2} {:?} truth ({:.2},{:.2},{:5.1}°) est ({:.2},{:.2},{:5.1}°) conf {:.2} | truth-cell score {:.3} best {:.3} at ({:.2},{:.2}) | hd best k {best_k} ({:.0}°) scores min {:.3} max {:.3}",
+            a,
+            o.pose.x,
+            o.pose.y,
+            o.pose.yaw.to_degrees(),
+            e.x,
+            e.y,
+            e.yaw.to_degrees(),
+            e.confidence,
+            gs[tc],
+            gs[bc],
+            grid.to_point(bi as f64, bj as f64).0,
+            grid.to_point(bi as f64, bj as f64).1,
+            best_k as f64 * 22.5,
+            hs.iter().copied().fold(1.0, f32::min),
+            hs.iter().copied().fold(0.0, f32::max)
+        );
     }
 }

@@ -184,6 +184,34 @@ pub enum Command {
         #[arg(long, value_enum, default_value_t = crate::navigator::Method::Vfnav)]
         method: crate::navigator::Method,
     },
+    /// The paper's Tables 1–3 (markdown) from a folder of nav-<set>-<method>.json and
+    /// loc-<method>.json results, beside the paper's figures.
+    Tables {
+        /// The folder.
+        dir: PathBuf,
+        /// Write the markdown here instead of printing it.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Figures like the paper's Fig. 6 (one episode, every method) and Fig. 7 (truth, CANN,
+    /// odometry).
+    Figure {
+        /// The plan.
+        #[arg(long)]
+        plan: PathBuf,
+        /// Episode index.
+        #[arg(long, default_value_t = 0)]
+        episode: u64,
+        /// Seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Models folder.
+        #[arg(long, default_value = "fixtures/models")]
+        models: PathBuf,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Benchmarks.
     #[command(subcommand)]
     Bench(BenchCmd),
@@ -435,6 +463,17 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Bench(BenchCmd::Step { plan, models, steps, json }) => {
             crate::eval_cmds::bench_step(&plan, &models, steps, json)
+        }
+        Command::Tables { dir, out } => {
+            let md = crate::report_cmds::tables(&dir)?;
+            match out {
+                Some(o) => crate::eval_cmds::write_atomic(&o, &md)?,
+                None => print!("{md}"),
+            }
+            Ok(())
+        }
+        Command::Figure { plan, episode, seed, models, out } => {
+            crate::report_cmds::figures(&plan, &models, episode, seed, &out)
         }
         Command::Doctor => crate::doctor::run(),
     }

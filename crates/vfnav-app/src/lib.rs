@@ -15,6 +15,7 @@ pub mod eval_cmds;
 pub mod navigator;
 pub mod plan_cmds;
 pub mod plot;
+pub mod report_cmds;
 pub mod sim_cmds;
 pub mod topo_cmds;
 pub mod train_cmds;

@@ -1,0 +1,189 @@
+//! `vfnav tables` (the paper's Tables 1–3 from results files, beside the paper's figures) and
+//! `vfnav figure` (Fig. 6: one episode, every method; Fig. 7: truth, CANN and odometry).
+
+use std::path::Path;
+
+use anyhow::{Context, bail};
+use image::RgbImage;
+use vfnav_descriptor::torch::default_cache_dir;
+use vfnav_floorplan::{Point, draw_building, palette};
+use vfnav_metrics::{LocSummary, NavResults, loc_table, nav_table};
+use vfnav_sim::{EpisodeParams, sample_episode, stable_hash};
+
+use crate::eval_cmds::LocResults;
+use crate::navigator::{Method, ModelPaths, NavOptions, PlanContext, draw_episode, run_episode};
+use crate::plot::text;
+
+/// The paper's Table 1 and 2 figures: SR %, SPL %, SoftSPL %, d_G m.
+pub fn paper_nav(method: &str) -> Option<[f64; 4]> {
+    Some(match method {
+        "ddppo-gt" => [78.23, 56.39, 52.88, 1.42],
+        "astar" => [63.71, 39.67, 38.79, 1.67],
+        "dstar-lite" => [66.13, 47.68, 50.93, 1.43],
+        "vfnav-wo-topo" => [79.84, 54.32, 51.83, 1.26],
+        "vfnav" => [88.71, 71.54, 68.33, 0.77],
+        "vfnav-wo-topo-wo-cann" => [68.95, 44.85, 42.89, 1.75],
+        "vfnav-wo-topo-wo-loc" => [43.55, 26.70, 31.39, 1.92],
+        _ => return None,
+    })
+}
+
+/// The paper's Table 3: t_error m, r_error °, recall at 1, 0.5, 0.25 m.
+pub fn paper_loc(method: &str) -> Option<[f64; 5]> {
+    Some(match method {
+        "cann" => [0.18, 12.80, 0.9875, 0.9706, 0.8752],
+        "matching" => [0.65, 21.96, 0.8722, 0.8411, 0.7679],
+        "odometry" => [0.88, 20.66, 0.7367, 0.5513, 0.3479],
+        _ => return None,
+    })
+}
+
+/// Markdown tables from a folder of `nav-<set>-<method>.json` and `loc-<method>.json` files.
+pub fn tables(dir: &Path) -> anyhow::Result<String> {
+    let mut nav: Vec<(String, NavResults)> = Vec::new();
+    let mut loc: Vec<(String, LocResults)> = Vec::new();
+    let mut names: Vec<_> = std::fs::read_dir(dir)
+        .with_context(|| format!("reading {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "json"))
+        .collect();
+    names.sort();
+    for p in names {
+        let stem = p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let text = std::fs::read_to_string(&p).with_context(|| format!("reading {}", p.display()))?;
+        if let Some(rest) = stem.strip_prefix("nav-") {
+            let set = rest.split('-').next().unwrap_or("").to_owned();
+            nav.push((set, NavResults::from_json(&p.display().to_string(), &text)?));
+        } else if stem.starts_with("loc-") {
+            let r: LocResults = serde_json::from_str(&text)
+                .with_context(|| format!("{}: not loc-eval output", p.display()))?;
+            loc.push((r.method.clone(), r));
+        }
+    }
+    if nav.is_empty() && loc.is_empty() {
+        bail!("{}: no nav-*.json or loc-*.json results", dir.display());
+    }
+    let order = |m: &str| Method::ALL.iter().position(|x| x.name() == m).unwrap_or(99);
+    let mut out = String::new();
+    let mut sets: Vec<String> = nav.iter().map(|(s, _)| s.clone()).collect();
+    sets.dedup();
+    for set in &sets {
+        let mut rows: Vec<NavResults> =
+            nav.iter().filter(|(s, _)| s == set).map(|(_, r)| r.clone()).collect();
+        rows.sort_by_key(|r| order(&r.method));
+        let t1: Vec<NavResults> = rows
+            .iter()
+            .filter(|r| {
+                ["ddppo-gt", "astar", "dstar-lite", "vfnav-wo-topo", "vfnav"].contains(&r.method.as_str())
+            })
+            .cloned()
+            .collect();
+        let t2: Vec<NavResults> = rows.iter().filter(|r| r.method.starts_with("vfnav")).cloned().collect();
+        out.push_str(&format!(
+            "#### Table 1 ({set}): navigation, ours (paper's figure)\n\n{}\n",
+            nav_table(&t1, &paper_nav)
+        ));
+        out.push_str(&format!(
+            "#### Table 2 ({set}): ablation, ours (paper's figure)\n\n{}\n",
+            nav_table(&t2, &paper_nav)
+        ));
+        let locs: Vec<(String, LocSummary)> =
+            rows.iter().filter_map(|r| r.localization.clone().map(|l| (r.method.clone(), l))).collect();
+        if !locs.is_empty() {
+            out.push_str(&format!(
+                "Localization during these navigation episodes ({set}):\n\n{}\n",
+                loc_table(&locs, &|_| None)
+            ));
+        }
+    }
+    if !loc.is_empty() {
+        let order = |m: &str| ["cann", "matching", "odometry"].iter().position(|x| *x == m).unwrap_or(9);
+        loc.sort_by_key(|(m, _)| order(m));
+        let km: Vec<String> = loc
+            .iter()
+            .map(|(m, r)| {
+                format!(
+                    "{m}: {} trajectories, {:.2} km, {} steps",
+                    r.trajectories,
+                    r.distance_m / 1e3,
+                    r.steps
+                )
+            })
+            .collect();
+        let rows: Vec<(String, LocSummary)> =
+            loc.iter().filter_map(|(m, r)| r.localization.clone().map(|l| (m.clone(), l))).collect();
+        out.push_str(&format!(
+            "#### Table 3: localization along shortest-path trajectories, ours (paper's figure)\n\n{}\n{}\n",
+            loc_table(&rows, &paper_loc),
+            km.join("; ")
+        ));
+    }
+    Ok(out)
+}
+
+/// Colours of the methods in Fig. 6.
+fn method_color(m: Method) -> [u8; 3] {
+    match m {
+        Method::Vfnav => [220, 30, 30],
+        Method::VfnavWoTopo => [240, 140, 20],
+        Method::VfnavWoTopoWoCann => [150, 60, 200],
+        Method::VfnavWoTopoWoLoc => [30, 80, 220],
+        Method::DdppoGt => [0, 0, 0],
+        Method::Astar => [20, 160, 60],
+        Method::DstarLite => [0, 170, 190],
+    }
+}
+
+/// Fig. 6: one episode of `plan`, every method's true trajectory on the plan; Fig. 7: the
+/// `vfnav` run's ground truth, estimate and odometry.
+pub fn figures(plan: &Path, models: &Path, episode: u64, seed: u64, out_dir: &Path) -> anyhow::Result<()> {
+    let plan = crate::plan_cmds::read_plan(plan)?;
+    let models = ModelPaths::new(models)?;
+    tch::set_num_threads(1);
+    let enc = models.encoders()?;
+    let mut ctl = models.controller()?;
+    let ctx = PlanContext::new(&plan, seed, Some(&enc), Some(&default_cache_dir()))?;
+    let ep = sample_episode(&ctx.world, seed, episode, &EpisodeParams::evaluation())
+        .with_context(|| format!("plan {}: cannot sample episode {episode}", plan.name))?;
+    let goal: Point = ep.goal;
+    std::fs::create_dir_all(out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
+    let mut canvas = draw_building(ctx.world.building(), 40.0);
+    vfnav_sim::draw_furniture(&mut canvas, ctx.world.scene());
+    let opts = NavOptions { record_trajectory: true, ..NavOptions::default() };
+    let mut legend = Vec::new();
+    let mut fig7 = None;
+    for m in Method::ALL {
+        let log = run_episode(&ctx, Some(&enc), &mut ctl, ep.clone(), m, &opts, stable_hash(b"figure"))?;
+        let pts: Vec<Point> = log.trajectory.iter().map(|p| [p.truth[0], p.truth[1]]).collect();
+        canvas.polyline(&pts, 2.5, method_color(m));
+        legend.push((
+            m,
+            format!(
+                "{} {} SPL {:.2}",
+                m.name(),
+                if log.record.success { "ok" } else { "fail" },
+                log.record.spl
+            ),
+        ));
+        if m == Method::Vfnav {
+            fig7 = Some(log);
+        }
+    }
+    canvas.disc([ep.start.x, ep.start.y], 7.0, palette::TRUTH);
+    canvas.cross(goal, 14.0, 3.0, palette::ESTIMATE);
+    let mut img: RgbImage = canvas.image().clone();
+    for (k, (m, s)) in legend.iter().enumerate() {
+        text(&mut img, 6, 6 + 12 * k as i64, s, method_color(*m), 1);
+    }
+    let f6 = out_dir.join("fig6-methods.png");
+    img.save(&f6).with_context(|| format!("writing {}", f6.display()))?;
+    if let Some(log) = fig7 {
+        let c = draw_episode(&ctx, &log, goal);
+        let mut img: RgbImage = c.image().clone();
+        text(&mut img, 6, 6, "truth (black), CANN estimate (red), odometry (blue)", [0, 0, 0], 1);
+        let f7 = out_dir.join("fig7-localization.png");
+        img.save(&f7).with_context(|| format!("writing {}", f7.display()))?;
+    }
+    println!("wrote {} and fig7-localization.png", f6.display());
+    Ok(())
+}

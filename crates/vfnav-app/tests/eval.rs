@@ -1,0 +1,156 @@
+//! The evaluation runner end to end on a small real plan: results.json schema, plots, shards and
+//! merge, resume after an interruption, and clear errors for bad input. The policy is a smoke
+//! model trained here (seconds); the encoders are the committed ones.
+#![allow(clippy::unwrap_used)]
+
+use std::path::{Path, PathBuf};
+
+use vfnav_app::eval_cmds::{EvalJob, eval, merge};
+use vfnav_app::navigator::{Init, Method};
+use vfnav_app::train_cmds::{TrainPreset, train_policy};
+use vfnav_floorplan::{FloorPlan, R2vParams, Wall, import_r2v};
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// A models folder shared by the tests: the committed encoders and a smoke policy trained once.
+fn models() -> PathBuf {
+    static MODELS: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    MODELS
+        .get_or_init(|| {
+            let root = Path::new(env!("CARGO_TARGET_TMPDIR")).join("eval-models");
+            let m = root.join("models");
+            std::fs::create_dir_all(&m).unwrap();
+            for f in ["image_encoder.pt", "map_encoder.pt", "descriptor.json"] {
+                std::fs::copy(repo().join("fixtures/models").join(f), m.join(f)).unwrap();
+            }
+            let _ = std::fs::remove_dir_all(root.join("ckpt"));
+            train_policy(&m.join("policy.pt"), TrainPreset::Smoke, None, None, 0, Some(root.join("ckpt")))
+                .unwrap();
+            m
+        })
+        .clone()
+}
+
+fn plan(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(
+        repo().join("fixtures/plans/r2v/plans/03/b1/679c72ca802a4390dc1b2d60f792/0004.txt"),
+    )
+    .unwrap();
+    let p = import_r2v(&text, &R2vParams { m_per_px: None, name: "r2v-test".into() }).unwrap().plan;
+    let d = dir.join("plans");
+    std::fs::create_dir_all(&d).unwrap();
+    p.write(d.join("r2v-test.json")).unwrap();
+    d
+}
+
+fn job(plans: &Path, models: &Path, out: PathBuf, method: Method, shard: Option<(u64, u64)>) -> EvalJob {
+    EvalJob {
+        plans: vec![plans.to_path_buf()],
+        method,
+        episodes_per_plan: 2,
+        seed: 3,
+        out,
+        pose_gt: false,
+        init: Init::Known,
+        models: models.to_path_buf(),
+        plots: None,
+        shard,
+    }
+}
+
+#[test]
+fn eval_writes_results_shards_merge_and_resume() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = models();
+    let plans = plan(dir.path());
+    // The whole run, with plots.
+    let mut j = job(&plans, &m, dir.path().join("all.json"), Method::Vfnav, None);
+    j.plots = Some(dir.path().join("plots"));
+    let all = eval(&j).unwrap();
+    assert_eq!(all.episodes, 2);
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("all.json")).unwrap()).unwrap();
+    for k in ["method", "episodes", "success_rate", "spl", "soft_spl", "d_g_m", "localization", "per_episode"]
+    {
+        assert!(v.get(k).is_some(), "results.json lacks {k}");
+    }
+    assert_eq!(v["method"], "vfnav");
+    let loc = &v["localization"];
+    assert!(loc["t_error_m"].as_f64().unwrap() >= 0.0 && loc["recall_0_25m"].as_f64().unwrap() <= 1.0);
+    assert_eq!(std::fs::read_dir(dir.path().join("plots")).unwrap().count(), 2);
+    assert!(!dir.path().join("all.json.partial.jsonl").exists(), "the partial file is removed when done");
+
+    // Two shards merge to the same figures.
+    let a = dir.path().join("s0.json");
+    let b = dir.path().join("s1.json");
+    eval(&job(&plans, &m, a.clone(), Method::Vfnav, Some((0, 2)))).unwrap();
+    eval(&job(&plans, &m, b.clone(), Method::Vfnav, Some((1, 2)))).unwrap();
+    let merged = merge(&[a.clone(), b], &dir.path().join("merged.json")).unwrap();
+    assert_eq!(merged.per_episode, all.per_episode);
+    assert_eq!(merged.localization, all.localization);
+    // Merging a shard with itself is refused.
+    assert!(
+        merge(&[a.clone(), a.clone()], &dir.path().join("bad.json"))
+            .unwrap_err()
+            .to_string()
+            .contains("more than one shard")
+    );
+
+    // An interrupted run: the partial file holds the settings and episode 0 (plus a cut line).
+    let out = dir.path().join("resumed.json");
+    let full = std::fs::read_to_string(dir.path().join("all.json")).unwrap();
+    let r: vfnav_metrics::NavResults = serde_json::from_str(&full).unwrap();
+    let settings = serde_json::json!({"method": "vfnav", "plans": ["r2v-test"], "episodes_per_plan": 2, "seed": 3,
+        "pose_gt": false, "init": "known", "shard": ""});
+    let line = serde_json::json!({"record": r.per_episode[0], "loc": null});
+    std::fs::write(dir.path().join("resumed.json.partial.jsonl"), format!("{settings}\n{line}\n{{\"rec"))
+        .unwrap();
+    let res = eval(&job(&plans, &m, out, Method::Vfnav, None)).unwrap();
+    assert_eq!(res.episodes, 2);
+    assert_eq!(res.per_episode, all.per_episode, "the resumed run keeps episode 0 and runs episode 1");
+}
+
+#[test]
+fn bad_input_gives_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let plans = plan(dir.path());
+    // A models folder without models.
+    let empty = dir.path().join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let e = eval(&job(&plans, &empty, dir.path().join("x.json"), Method::Vfnav, None)).unwrap_err();
+    assert!(format!("{e:#}").contains("lacks image_encoder.pt"), "{e:#}");
+    assert!(!dir.path().join("x.json").exists());
+    // A corrupt results file to merge.
+    let bad = dir.path().join("bad.json");
+    std::fs::write(&bad, "{\"method\": ").unwrap();
+    let e = merge(&[bad], &dir.path().join("m.json")).unwrap_err();
+    assert!(format!("{e:#}").contains("not a results file"), "{e:#}");
+    assert!(!dir.path().join("m.json").exists());
+    // A plan with one room: no navigation episode (start and goal in different rooms).
+    let w = |a: [f64; 2], b: [f64; 2]| Wall { a, b, thickness: 0.1 };
+    let one = FloorPlan {
+        name: "one-room".into(),
+        walls: vec![
+            w([0.0, 0.0], [4.0, 0.0]),
+            w([4.0, 0.0], [4.0, 4.0]),
+            w([4.0, 4.0], [0.0, 4.0]),
+            w([0.0, 4.0], [0.0, 0.0]),
+        ],
+        doors: vec![],
+        windows: vec![],
+        rooms: vec![],
+    };
+    let d = dir.path().join("one");
+    std::fs::create_dir_all(&d).unwrap();
+    one.write(d.join("one.json")).unwrap();
+    let m = models();
+    let e = eval(&job(&d, &m, dir.path().join("y.json"), Method::DdppoGt, None)).unwrap_err();
+    assert!(format!("{e:#}").contains("cannot sample"), "{e:#}");
+    assert!(!dir.path().join("y.json").exists());
+    // No plans at all.
+    let e = eval(&job(&dir.path().join("nowhere"), &m, dir.path().join("z.json"), Method::Vfnav, None))
+        .unwrap_err();
+    assert!(format!("{e:#}").contains("no such plan"), "{e:#}");
+}
