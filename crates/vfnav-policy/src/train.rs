@@ -283,6 +283,10 @@ pub fn greedy(logits: &[f32]) -> (usize, f32) {
     (a, -z.ln())
 }
 
+fn one() -> f64 {
+    1.0
+}
+
 /// What the trainer does and how long.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TrainConfig {
@@ -296,6 +300,19 @@ pub struct TrainConfig {
     pub rollout: usize,
     /// Training houses (seeds from the start of the training range).
     pub houses: usize,
+    /// Rollouts of the DART data set collected before DAgger: the expert drives, with a random
+    /// action instead in a share `dart_noise` of the steps (0: no DART phase).
+    #[serde(default)]
+    pub dart_rollouts: usize,
+    /// Share of random actions while collecting DART rollouts.
+    #[serde(default)]
+    pub dart_noise: f64,
+    /// Passes of behaviour cloning over the DART data set.
+    #[serde(default)]
+    pub dart_epochs: usize,
+    /// β (share of expert actions) at the start of DAgger, falling linearly to 0 at half of it.
+    #[serde(default = "one")]
+    pub dagger_beta0: f64,
     /// Environment steps of DAgger warm start (0: pure PPO).
     pub bc_steps: u64,
     /// Learning rate of the warm start.
@@ -322,7 +339,11 @@ impl Default for TrainConfig {
             envs: 8,
             rollout: 64,
             houses: 48,
-            bc_steps: 100_000,
+            dart_rollouts: 120,
+            dart_noise: 0.25,
+            dart_epochs: 6,
+            dagger_beta0: 0.0,
+            bc_steps: 30_000,
             bc_lr: 2e-3,
             ppo_steps: 200_000,
             value_warmup_updates: 10,
@@ -351,6 +372,8 @@ impl TrainConfig {
             envs: 2,
             rollout: 8,
             houses: 2,
+            dart_rollouts: 2,
+            dart_epochs: 1,
             bc_steps: 32,
             ppo_steps: 32,
             value_warmup_updates: 1,
@@ -397,6 +420,9 @@ pub struct EvalResult {
 /// Where a run is; saved with each checkpoint.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Progress {
+    /// Whether the DART phase is done.
+    #[serde(default)]
+    pub dart_done: bool,
     /// DAgger steps done.
     pub bc_steps: u64,
     /// PPO steps done.
@@ -574,6 +600,12 @@ impl Trainer {
     /// Collects one rollout. `beta`: probability of executing the expert's action (DAgger);
     /// `None` for PPO (the policy's own samples).
     pub fn collect(&mut self, beta: Option<f64>) -> Result<Rollout> {
+        self.collect_with(beta, 0.0)
+    }
+
+    /// As [`Trainer::collect`]; with `noise` > 0 (and β = 1) a random moving action replaces
+    /// the expert's in that share of the steps (DART), the label staying the expert's.
+    pub fn collect_with(&mut self, beta: Option<f64>, noise: f64) -> Result<Rollout> {
         let (t_len, n) = (self.cfg.rollout, self.cfg.envs);
         let init_state = (self.state.0.shallow_clone(), self.state.1.shallow_clone());
         let mut ro_images = Vec::with_capacity(t_len);
@@ -613,6 +645,9 @@ impl Trainer {
                     && self.rng.random::<f64>() < b
                 {
                     a = label;
+                    if noise > 0.0 && self.rng.random::<f64>() < noise {
+                        a = self.rng.random_range(1..4);
+                    }
                     let m = row.iter().copied().fold(f32::NEG_INFINITY, f32::max);
                     let z: f32 = row.iter().map(|l| (l - m).exp()).sum();
                     lp = row[a] - m - z.ln();
@@ -680,13 +715,17 @@ impl Trainer {
         let start = std::time::Instant::now();
         let base_seconds = self.progress.seconds;
         let mut since = 0;
+        if self.cfg.dart_rollouts > 0 && !self.progress.dart_done {
+            self.dart(on_point)?;
+            self.save_checkpoint(ckpt)?;
+        }
         if self.progress.bc_steps < self.cfg.bc_steps {
             let mut opt = nn::Adam::default().build(&self.vs, self.cfg.bc_lr)?;
             let mut buffer: Vec<Rollout> = Vec::new();
             while self.progress.bc_steps < self.cfg.bc_steps {
                 let frac = self.progress.bc_steps as f64 / self.cfg.bc_steps.max(1) as f64;
                 // Expert only at first, then less and less: the last half is the policy's own.
-                let beta = (1.0 - 2.0 * frac).max(0.0);
+                let beta = (self.cfg.dagger_beta0 * (1.0 - 2.0 * frac)).max(0.0);
                 let t0 = std::time::Instant::now();
                 let ro = self.collect(Some(beta))?;
                 let t1 = std::time::Instant::now();
@@ -752,6 +791,49 @@ impl Trainer {
             }
         }
         self.save_checkpoint(ckpt)
+    }
+
+    /// DART warm start: collect `dart_rollouts` rollouts with the noisy expert driving, then
+    /// `dart_epochs` passes of behaviour cloning over all of them.
+    fn dart(&mut self, on_point: &mut dyn FnMut(&LogPoint, &Progress)) -> Result<()> {
+        let per = (self.cfg.rollout * self.cfg.envs) as u64;
+        let mut data = Vec::with_capacity(self.cfg.dart_rollouts);
+        let t0 = std::time::Instant::now();
+        for _ in 0..self.cfg.dart_rollouts {
+            data.push(self.collect_with(Some(1.0), self.cfg.dart_noise)?);
+        }
+        let collect_s = t0.elapsed().as_secs_f64();
+        self.window.clear();
+        let mut opt = nn::Adam::default().build(&self.vs, self.cfg.bc_lr)?;
+        for epoch in 0..self.cfg.dart_epochs {
+            let t1 = std::time::Instant::now();
+            let mut order: Vec<usize> = (0..data.len()).collect();
+            for i in (1..order.len()).rev() {
+                let j = self.rng.random_range(0..=i);
+                order.swap(i, j);
+            }
+            let mut stats = UpdateStats::default();
+            for &k in &order {
+                let s = bc_update(&self.net, &mut opt, &data[k], 1, BC_MINIBATCHES, &mut self.rng, self.device);
+                stats.policy += s.policy / order.len() as f64;
+                stats.entropy += s.entropy / order.len() as f64;
+            }
+            stats.loss = stats.policy;
+            self.timing = [collect_s, t1.elapsed().as_secs_f64()];
+            let eval = if self.cfg.eval_every > 0 { Some(self.evaluate(BC_EVAL_EPISODES.min(self.cfg.eval_episodes))?) } else { None };
+            let p = LogPoint {
+                phase: format!("dart-epoch-{epoch}"),
+                env_steps: per * data.len() as u64,
+                update: stats,
+                eval,
+                seconds: self.timing,
+                ..LogPoint::default()
+            };
+            self.progress.log.push(p.clone());
+            on_point(&p, &self.progress);
+        }
+        self.progress.dart_done = true;
+        Ok(())
     }
 
     /// Greedy evaluation with the ground-truth pose on short goals in unseen houses (evaluation
