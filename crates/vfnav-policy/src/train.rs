@@ -814,13 +814,18 @@ impl Trainer {
             }
             let mut stats = UpdateStats::default();
             for &k in &order {
-                let s = bc_update(&self.net, &mut opt, &data[k], 1, BC_MINIBATCHES, &mut self.rng, self.device);
+                let s =
+                    bc_update(&self.net, &mut opt, &data[k], 1, BC_MINIBATCHES, &mut self.rng, self.device);
                 stats.policy += s.policy / order.len() as f64;
                 stats.entropy += s.entropy / order.len() as f64;
             }
             stats.loss = stats.policy;
             self.timing = [collect_s, t1.elapsed().as_secs_f64()];
-            let eval = if self.cfg.eval_every > 0 { Some(self.evaluate(BC_EVAL_EPISODES.min(self.cfg.eval_episodes))?) } else { None };
+            let eval = if self.cfg.eval_every > 0 {
+                Some(self.evaluate(BC_EVAL_EPISODES.min(self.cfg.eval_episodes))?)
+            } else {
+                None
+            };
             let p = LogPoint {
                 phase: format!("dart-epoch-{epoch}"),
                 env_steps: per * data.len() as u64,
