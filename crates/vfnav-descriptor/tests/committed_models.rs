@@ -37,8 +37,9 @@ fn committed_encoders_load_and_are_consistent_with_the_renderer() {
     assert!(s > 0.999, "similarity of the shifted descriptors {s}");
     let unshifted = similarity(&db, &da).unwrap();
     assert!(unshifted < s, "{unshifted} vs {s}");
-    // Map descriptors of the plan: finite, one per interior cell.
+    // Map descriptors of the plan: finite, one per cell the robot can stand in (interior floor and
+    // open doorways).
     let map = enc.map_descriptors(world.building(), None).unwrap();
-    assert_eq!(map.len(), world.building().interior().iter().filter(|b| **b).count());
+    assert_eq!(map.len(), world.building().passable().iter().filter(|b| **b).count());
     assert!(map.data.iter().all(|x| x.is_finite()));
 }
