@@ -217,7 +217,6 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
         ..NavOptions::default()
     };
     let cache = default_cache_dir();
-    let mut lines_done = 0u64;
     let started = std::time::Instant::now();
     for (pi, plan) in plans.iter().enumerate() {
         let eps: Vec<u64> = todo.iter().filter(|(p, _)| *p == pi).map(|(_, e)| *e).collect();
@@ -263,7 +262,6 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
             .collect();
         for r in results {
             done.push(r?);
-            lines_done += 1;
         }
         if pb.is_hidden() {
             println!(
@@ -275,7 +273,6 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
         }
     }
     pb.finish_and_clear();
-    let _ = lines_done;
     let mut loc: Option<LocAccumulator> = None;
     let mut records = Vec::new();
     for l in done {
@@ -517,13 +514,7 @@ pub fn bench_step(plan: &Path, models: &Path, steps: u64, json: bool) -> anyhow:
     while n < steps {
         let ep = sample_episode(&ctx.world, 0, k, &EpisodeParams::evaluation())?;
         let log = run_episode(&ctx, Some(&enc), &mut ctl, ep, Method::Vfnav, &NavOptions::default(), k)?;
-        let t = log.times;
-        total.sim_ms += t.sim_ms;
-        total.describe_ms += t.describe_ms;
-        total.score_ms += t.score_ms;
-        total.localize_ms += t.localize_ms;
-        total.plan_ms += t.plan_ms;
-        total.act_ms += t.act_ms;
+        total += log.times;
         n += log.record.steps;
         k += 1;
     }

@@ -263,6 +263,17 @@ pub struct StepTimes {
     pub act_ms: f64,
 }
 
+impl std::ops::AddAssign for StepTimes {
+    fn add_assign(&mut self, t: Self) {
+        self.sim_ms += t.sim_ms;
+        self.describe_ms += t.describe_ms;
+        self.score_ms += t.score_ms;
+        self.localize_ms += t.localize_ms;
+        self.plan_ms += t.plan_ms;
+        self.act_ms += t.act_ms;
+    }
+}
+
 impl StepTimes {
     /// The sum of the parts.
     pub fn total_ms(&self) -> f64 {
@@ -297,6 +308,24 @@ fn pose_of(e: [f64; 3]) -> Pose {
 struct Local {
     loc: Option<Localizer>,
     scores: ScoreMap,
+}
+
+impl Local {
+    /// A localizer on the grid of the plan's map descriptors (the building's grid without them),
+    /// started at `start` or globally, and a score-map buffer of that grid.
+    fn new(ctx: &PlanContext, params: &LocalizerParams, init: Init, start: Pose) -> anyhow::Result<Self> {
+        let (spec, v) = match &ctx.map {
+            Some(m) => (m.spec(), m.v),
+            None => (*ctx.world.building().spec(), 1),
+        };
+        let grid = Grid { x0: spec.x0, y0: spec.y0, res_m: spec.res, nx: spec.nx, ny: spec.ny };
+        let mut loc = Localizer::new(grid, params.clone(), Some(ctx.mask.clone()))?;
+        match init {
+            Init::Global if params.mode != Mode::Odometry => loc.init_global(),
+            _ => loc.init_known(CannPose { x: start.x, y: start.y, yaw: start.yaw })?,
+        }
+        Ok(Self { loc: Some(loc), scores: ScoreMap::zeros(spec, v) })
+    }
 }
 
 /// Runs one episode of `method` in `ctx` with `controller` (reset here) and, for the methods that
@@ -347,24 +376,7 @@ pub fn run_episode(
                 PoseSource::Matching => Mode::Matching,
                 _ => Mode::Odometry,
             };
-            let (grid, v) = match &ctx.map {
-                Some(m) => {
-                    let g = m.spec();
-                    (Grid { x0: g.x0, y0: g.y0, res_m: g.res, nx: g.nx, ny: g.ny }, m.v)
-                }
-                None => {
-                    let g = ctx.world.building().spec();
-                    (Grid { x0: g.x0, y0: g.y0, res_m: g.res, nx: g.nx, ny: g.ny }, 1)
-                }
-            };
-            let params = LocalizerParams { mode, ..opts.localizer.clone() };
-            let mut loc = Localizer::new(grid, params, Some(ctx.mask.clone()))?;
-            let spec = ctx.map.as_ref().map_or(*ctx.world.building().spec(), |m| m.spec());
-            match opts.init {
-                Init::Global if mode != Mode::Odometry => loc.init_global(),
-                _ => loc.init_known(CannPose { x: start.x, y: start.y, yaw: start.yaw })?,
-            }
-            Local { loc: Some(loc), scores: ScoreMap::zeros(spec, v) }
+            Local::new(ctx, &LocalizerParams { mode, ..opts.localizer.clone() }, opts.init, start)?
         }
     };
     let mut acc = LocAccumulator::default();
@@ -635,22 +647,7 @@ pub fn expert_trajectory(
     let mut env = Env::new(Arc::clone(&ctx.world), cfg, env_seed);
     env.reset(episode)?;
     let start = env.observation().pose;
-    let (grid, v, spec) = match &ctx.map {
-        Some(m) => {
-            let g = m.spec();
-            (Grid { x0: g.x0, y0: g.y0, res_m: g.res, nx: g.nx, ny: g.ny }, m.v, g)
-        }
-        None => {
-            let g = *ctx.world.building().spec();
-            (Grid { x0: g.x0, y0: g.y0, res_m: g.res, nx: g.nx, ny: g.ny }, 1, g)
-        }
-    };
-    let mut loc = Localizer::new(grid, params.clone(), Some(ctx.mask.clone()))?;
-    match init {
-        Init::Global if params.mode != Mode::Odometry => loc.init_global(),
-        _ => loc.init_known(CannPose { x: start.x, y: start.y, yaw: start.yaw })?,
-    }
-    let mut local = Local { loc: Some(loc), scores: ScoreMap::zeros(spec, v) };
+    let mut local = Local::new(ctx, params, init, start)?;
     let mut times = StepTimes::default();
     let mut acc = LocAccumulator::default();
     if visual && (init == Init::Global || params.mode == Mode::Matching) {
