@@ -15,7 +15,7 @@ fn main() {
     let g = map.spec();
     let grid = Grid { x0: g.x0, y0: g.y0, res_m: g.res, nx: g.nx, ny: g.ny };
     let ep = sample_episode(&ctx.world, 5, 0, &EpisodeParams::evaluation()).unwrap();
-    let field = ctx.world.distance_field(ep.goal).unwrap();
+    let field = vfnav_policy::expert::expert_field(ctx.world.nav(), ep.goal).unwrap();
     let cfg = EnvConfig { panorama: Some((256, 64)), forward: None, ..EnvConfig::default() };
     let mut env = Env::new(Arc::clone(&ctx.world), cfg, 1);
     env.reset(ep).unwrap();

@@ -643,7 +643,7 @@ pub fn expert_trajectory(
     };
     let cfg =
         EnvConfig { panorama: pano, forward: None, max_steps: 500, jitter: false, ..EnvConfig::default() };
-    let field = ctx.world.distance_field(episode.goal)?;
+    let field = vfnav_policy::expert::expert_field(ctx.world.nav(), episode.goal)?;
     let mut env = Env::new(Arc::clone(&ctx.world), cfg, env_seed);
     env.reset(episode)?;
     let start = env.observation().pose;

@@ -42,7 +42,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let mut counts = [0usize; 4];
         let mut agree = 0usize;
         let mut confusion = [[0usize; 4]; 4];
-        let field = w.distance_field(env.episode().ok_or("no episode")?.goal)?;
+        let field = vfnav_policy::expert::expert_field(w.nav(), env.episode().ok_or("no episode")?.goal)?;
         let mut steps = 0;
         let r = loop {
             let o = env.observation();

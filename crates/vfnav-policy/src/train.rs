@@ -550,7 +550,7 @@ impl Trainer {
         let idx = self.progress.episodes;
         self.progress.episodes += 1;
         let ep = sample_episode(&w, self.cfg.seed, idx, &EpisodeParams::short_goals())?;
-        let field = w.distance_field(ep.goal)?;
+        let field = Arc::new(crate::expert::expert_field(w.nav(), ep.goal)?);
         let env = &mut self.batch.envs[e];
         env.set_world(w);
         env.reset(ep)?;

@@ -194,7 +194,58 @@ impl NavGrid {
     /// The geodesic distance field to `goal` over free space (16-connected Dijkstra, no corner
     /// cutting). Fails if the goal is not free.
     pub fn distance_field(&self, goal: Point) -> Result<DistanceField> {
+        self.weighted_field(goal, None)
+    }
+
+    /// Distance of every cell's centre to the nearest cell that is not free, metres (0 on
+    /// blocked cells; a chamfer transform with weights 1, √2 and √5, exact to a few per cent).
+    pub fn clearance(&self) -> Vec<f32> {
         let s = self.spec;
+        let res = s.res as f32;
+        let mut d: Vec<f32> = self.free.iter().map(|&f| if f { f32::INFINITY } else { 0.0 }).collect();
+        const FWD: [(i64, i64, f32); 8] = [
+            (-1, 0, 1.0),
+            (0, -1, 1.0),
+            (-1, -1, std::f32::consts::SQRT_2),
+            (1, -1, std::f32::consts::SQRT_2),
+            (-1, -2, 2.236_068),
+            (1, -2, 2.236_068),
+            (-2, -1, 2.236_068),
+            (2, -1, 2.236_068),
+        ];
+        let (nx, ny) = (s.nx as i64, s.ny as i64);
+        let mut pass = |sign: i64, order: &mut dyn Iterator<Item = (i64, i64)>| {
+            for (i, j) in order {
+                let k = s.index(i as usize, j as usize);
+                let mut best = d[k];
+                for &(di, dj, c) in &FWD {
+                    let (a, b) = (i + sign * di, j + sign * dj);
+                    if a >= 0 && b >= 0 && a < nx && b < ny {
+                        best = best.min(d[s.index(a as usize, b as usize)] + c * res);
+                    }
+                }
+                d[k] = best;
+            }
+        };
+        pass(1, &mut (0..ny).flat_map(|j| (0..nx).map(move |i| (i, j))));
+        pass(-1, &mut (0..ny).rev().flat_map(|j| (0..nx).rev().map(move |i| (i, j))));
+        d
+    }
+
+    /// A distance field to `goal` whose moves cost more near obstacles: a move's length times
+    /// `1 + weight · (margin_m − clearance) / margin_m` (the mean of its two cells, clearance
+    /// from [`NavGrid::clearance`] capped at `margin_m`). Its shortest paths keep off walls,
+    /// door frames and furniture where there is room; values are costs, not metres.
+    pub fn clearance_field(&self, goal: Point, margin_m: f64, weight: f64) -> Result<DistanceField> {
+        let m = margin_m.max(1e-6) as f32;
+        let w: Vec<f32> =
+            self.clearance().iter().map(|&c| 1.0 + weight as f32 * ((m - c.min(m)) / m)).collect();
+        self.weighted_field(goal, Some(&w))
+    }
+
+    fn weighted_field(&self, goal: Point, weights: Option<&[f32]>) -> Result<DistanceField> {
+        let s = self.spec;
+        let wt = |k: usize| weights.map_or(1.0, |w| w[k]);
         let Some((gi, gj)) = s.locate(goal).filter(|&(i, j)| self.free[s.index(i, j)]) else {
             return Err(SimError::NotFree { what: "goal", x: goal[0], y: goal[1] });
         };
@@ -209,7 +260,7 @@ impl NavGrid {
                 }
                 let k = s.index(a as usize, b as usize);
                 if self.free[k] {
-                    dist[k] = vfnav_floorplan::dist(goal, s.center(a as usize, b as usize)) as f32;
+                    dist[k] = vfnav_floorplan::dist(goal, s.center(a as usize, b as usize)) as f32 * wt(k);
                     heap.push(Node(dist[k], k as u32));
                 }
             }
@@ -263,7 +314,7 @@ impl NavGrid {
                     continue;
                 }
                 let nk = s.index(ni as usize, nj as usize);
-                let nd = d + c * res;
+                let nd = d + c * res * 0.5 * (wt(k) + wt(nk));
                 if nd < dist[nk] {
                     dist[nk] = nd;
                     heap.push(Node(nd, nk as u32));
@@ -333,6 +384,54 @@ impl DistanceField {
         }
         best
     }
+
+    /// The shortest path from `p` towards the goal, at most `max_len_m` long: cell centres
+    /// found by steepest descent of the field over the 16 moves of [`NavGrid::distance_field`],
+    /// ending with the goal itself when it is reached. Empty when `p` is off the grid or cut off.
+    pub fn path_from(&self, p: Point, max_len_m: f64) -> Vec<Point> {
+        let s = &self.spec;
+        let Some((mut i, mut j)) = s.locate(p) else { return Vec::new() };
+        if !self.dist[s.index(i, j)].is_finite() {
+            return Vec::new();
+        }
+        let mut out = Vec::new();
+        let mut len = 0.0;
+        let mut last = p;
+        while len < max_len_m {
+            let here = self.dist[s.index(i, j)];
+            let mut best = (here, i, j);
+            for dj in -2i64..=2 {
+                for di in -2i64..=2 {
+                    // The 16 moves: one-cell steps and knight's moves.
+                    if (di.abs() == 2 && dj.abs() != 1)
+                        || (dj.abs() == 2 && di.abs() != 1)
+                        || (di, dj) == (0, 0)
+                    {
+                        continue;
+                    }
+                    let (a, b) = (i as i64 + di, j as i64 + dj);
+                    if a < 0 || b < 0 || a as usize >= s.nx || b as usize >= s.ny {
+                        continue;
+                    }
+                    let d = self.dist[s.index(a as usize, b as usize)];
+                    if d < best.0 {
+                        best = (d, a as usize, b as usize);
+                    }
+                }
+            }
+            if best.1 == i && best.2 == j {
+                // A local minimum of the field: the goal's neighbourhood.
+                out.push(self.goal);
+                break;
+            }
+            (i, j) = (best.1, best.2);
+            let c = s.center(i, j);
+            len += vfnav_floorplan::dist(last, c);
+            last = c;
+            out.push(c);
+        }
+        out
+    }
 }
 
 #[cfg(test)]
@@ -379,6 +478,65 @@ mod tests {
             // 16-connected moves: at most 2.7 % longer, plus half a cell's diagonal at the start.
             assert!(d <= straight * 1.027 + 0.04, "{p:?}: {d} vs {straight}");
         }
+    }
+
+    #[test]
+    fn clearance_is_the_distance_to_blocked_space() {
+        let g = NavGrid::new(&room(4.0, 4.0), &[], NavParams::default()).unwrap();
+        let c = g.clearance();
+        let s = *g.spec();
+        let at = |p: Point| {
+            let (i, j) = s.locate(p).unwrap();
+            f64::from(c[s.index(i, j)])
+        };
+        // Free space is [0.2, 3.8]² (wall faces at 0.05 m, radius 0.15 m): the centre is 1.8 m
+        // from its edge, give or take a cell.
+        assert!((at([2.0, 2.0]) - 1.8).abs() < 0.06, "{}", at([2.0, 2.0]));
+        assert!((at([0.6, 2.0]) - 0.4).abs() < 0.06, "{}", at([0.6, 2.0]));
+        assert_eq!(at([0.1, 2.0]), 0.0);
+    }
+
+    #[test]
+    fn clearance_field_keeps_paths_off_door_frames() {
+        let mut plan = room(8.0, 4.0);
+        plan.walls.push(Wall { a: [4.0, 0.0], b: [4.0, 4.0], thickness: 0.1 });
+        plan.doors.push(Door { a: [4.0, 1.0], b: [4.0, 2.0], open: true });
+        let g = NavGrid::new(&plan, &[], NavParams::default()).unwrap();
+        // From low on the left to high on the right: the geodesic hugs the door's corners.
+        let crossing = |f: &DistanceField| {
+            let path = f.path_from([1.0, 0.5], 100.0);
+            path.iter().find(|q| (q[0] - 4.0).abs() < 0.03).map(|q| q[1]).unwrap()
+        };
+        let geo = crossing(&g.distance_field([7.0, 3.5]).unwrap());
+        let safe = crossing(&g.clearance_field([7.0, 3.5], 0.3, 3.0).unwrap());
+        assert!((safe - 1.5).abs() < 0.1, "clearance path crosses at {safe}");
+        assert!((safe - 1.5).abs() < (geo - 1.5).abs(), "{safe} vs geodesic {geo}");
+        let f = g.clearance_field([7.0, 3.5], 0.3, 3.0).unwrap();
+        assert!(f.at([1.0, 0.5]) >= g.distance_field([7.0, 3.5]).unwrap().at([1.0, 0.5]));
+    }
+
+    #[test]
+    fn path_descends_to_the_goal_through_the_door() {
+        let mut plan = room(8.0, 4.0);
+        plan.walls.push(Wall { a: [4.0, 0.0], b: [4.0, 4.0], thickness: 0.1 });
+        plan.doors.push(Door { a: [4.0, 1.5], b: [4.0, 2.4], open: true });
+        let g = NavGrid::new(&plan, &[], NavParams::default()).unwrap();
+        let f = g.distance_field([6.0, 3.0]).unwrap();
+        let path = f.path_from([1.0, 0.8], 100.0);
+        assert_eq!(*path.last().unwrap(), [6.0, 3.0]);
+        let mut prev = f.at([1.0, 0.8]);
+        for q in &path {
+            let d = f.at(*q);
+            assert!(d < prev + 1e-6, "not descending: {d} after {prev}");
+            assert!(g.is_free(*q), "{q:?} not free");
+            prev = d;
+        }
+        // It passes the doorway.
+        assert!(path.iter().any(|q| (q[0] - 4.0).abs() < 0.05 && (1.5..2.4).contains(&q[1])));
+        let short = f.path_from([1.0, 0.8], 1.0);
+        let len: f64 = short.windows(2).map(|w| vfnav_floorplan::dist(w[0], w[1])).sum();
+        assert!(len <= 1.1, "{len}");
+        assert!(f.path_from([-5.0, 0.0], 1.0).is_empty());
     }
 
     #[test]
