@@ -141,13 +141,18 @@ pub struct NavOptions {
     pub max_steps: usize,
 }
 
+/// Algorithm 1's arrival radius in the navigator, metres (see [`NavOptions`]).
+pub const ARRIVE_M: f64 = 0.2;
+
 impl Default for NavOptions {
     fn default() -> Self {
         Self {
             pose_gt: false,
             init: Init::Known,
             localizer: LocalizerParams::default(),
-            planner: PlannerParams::default(),
+            // Algorithm 1 stops within 0.2 m of the goal (paper: 0.3 m): the success radius is
+            // 0.3 m around the *true* position, and the estimate is off by about 0.1 m.
+            planner: PlannerParams { arrive_m: ARRIVE_M, ..PlannerParams::default() },
             record_trajectory: false,
             max_steps: 500,
         }

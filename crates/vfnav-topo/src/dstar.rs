@@ -11,6 +11,14 @@ use crate::occupancy::OccupancyGrid;
 
 type Key = [f64; 2];
 
+/// Keys are sums of 1s, √2s and k_m in different orders: two that are equal in exact arithmetic
+/// can differ in the last bits, and then a tie that the second component should break is
+/// decided by rounding noise (a vertex left unexpanded, a stale path). Snapping to 1e-9 cells
+/// makes such ties exact.
+fn snap(x: f64) -> f64 {
+    if x.is_finite() { (x * 1e9).round() / 1e9 } else { x }
+}
+
 fn key_less(a: Key, b: Key) -> bool {
     a[0] < b[0] || (a[0] == b[0] && a[1] < b[1])
 }
@@ -109,7 +117,7 @@ impl DStarLite {
 
     fn key(&self, s: usize) -> Key {
         let m = self.g[s].min(self.rhs[s]);
-        [m + self.h(self.start, s) + self.km, m]
+        [snap(m + self.h(self.start, s) + self.km), snap(m)]
     }
 
     fn push(&mut self, s: usize, k: Key) {

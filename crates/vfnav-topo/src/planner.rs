@@ -10,9 +10,12 @@ use crate::graph::TopoGraph;
 /// Knobs of Algorithm 1.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PlannerParams {
-    /// A short-term goal (door) counts as reached within this distance; the final goal too
-    /// (paper: 0.3 m).
+    /// A short-term goal (door) counts as reached within this distance (paper: 0.3 m).
     pub reach_m: f64,
+    /// The final goal counts as reached (line 8: STOP) within this distance of the position
+    /// (paper: 0.3 m, the same threshold). With an estimated position, a radius below the
+    /// evaluation's success radius leaves room for the estimate's error.
+    pub arrive_m: f64,
     /// The door point handed to the controller is moved this far past the door centre, into the
     /// room after it (0: the door centre, the paper's choice). A point a little inside the next
     /// room makes a controller trained on point goals drive *through* the doorway rather than
@@ -22,7 +25,7 @@ pub struct PlannerParams {
 
 impl Default for PlannerParams {
     fn default() -> Self {
-        Self { reach_m: 0.3, door_push_m: 0.0 }
+        Self { reach_m: 0.3, arrive_m: 0.3, door_push_m: 0.0 }
     }
 }
 
@@ -34,7 +37,7 @@ pub enum Branch {
     SameRoom,
     /// Lines 4–6: the first plan; g_s = p_1.
     FirstDoor,
-    /// Line 8: within `reach_m` of the final goal; navigation is over.
+    /// Line 8: within `arrive_m` of the final goal; navigation is over.
     Arrived,
     /// Line 14 false: the current door is not reached yet; g_s unchanged.
     Keep,
@@ -58,7 +61,7 @@ pub struct ShortTermGoal {
 }
 
 impl ShortTermGoal {
-    /// Whether the final goal is reached (within `reach_m`).
+    /// Whether the final goal is reached (within `arrive_m`).
     pub fn arrived(&self) -> bool {
         self.branch == Branch::Arrived
     }
@@ -89,6 +92,12 @@ impl<'g> ShortTermGoalPlanner<'g> {
             return Err(TopoError::Param {
                 name: "reach_m",
                 reason: format!("{} (must be > 0)", params.reach_m),
+            });
+        }
+        if !(params.arrive_m.is_finite() && params.arrive_m > 0.0) {
+            return Err(TopoError::Param {
+                name: "arrive_m",
+                reason: format!("{} (must be > 0)", params.arrive_m),
             });
         }
         if !(params.door_push_m.is_finite() && params.door_push_m >= 0.0) {
@@ -133,7 +142,7 @@ impl<'g> ShortTermGoalPlanner<'g> {
     fn step(&mut self, x: Point, force: bool) -> Result<ShortTermGoal> {
         finite("position", x)?;
         let reach = self.params.reach_m;
-        if dist(x, self.goal) <= reach {
+        if dist(x, self.goal) <= self.params.arrive_m {
             return Ok(ShortTermGoal { point: self.goal, door: None, branch: Branch::Arrived });
         }
         let vx = self.graph.l2t(x)?;

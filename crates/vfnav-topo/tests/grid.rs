@@ -150,3 +150,26 @@ fn the_plan_grid_blocks_walls_and_closed_doors_and_inflates() {
     assert!(astar(&g2, s, t).is_none());
     assert!(g.nearest_free([0.02, 1.5], 0.5).is_some());
 }
+
+/// A case the property test found: a free 8 × 7 grid, the robot moving one cell at a time while
+/// cells next to its path close (and one opens).
+#[test]
+fn dstar_lite_regression_moves_and_blocks_on_an_open_grid() {
+    let (nx, ny) = (8, 7);
+    let mut truth = grid_from(nx, ny, &vec![false; nx * ny]);
+    let (s, t) = (48, 4);
+    let mut d = DStarLite::new(truth.clone(), s, t);
+    for (c, block, moves) in [(12, true, 1), (51, true, 1), (43, true, 1), (8, false, 0), (14, true, 1)] {
+        if let Some(p) = d.path() {
+            d.move_start(p.cells[moves.min(p.cells.len() - 1)]);
+        }
+        if c != d.start() && c != t {
+            truth.set_blocked(c, block);
+            d.set_cells(&[(c, block)]);
+        }
+        let a = astar(&truth, d.start(), t).map(|p| p.cost);
+        let p = d.path().map(|p| p.cost);
+        assert_eq!(a.is_some(), p.is_some(), "A* {a:?} vs D* Lite {p:?} after cell {c}");
+        assert!((a.unwrap() - p.unwrap()).abs() < 1e-9, "A* {a:?} vs D* Lite {p:?} after cell {c}");
+    }
+}

@@ -120,6 +120,16 @@ fn algorithm_1_takes_each_branch() {
     // Within 0.3 m of the goal: arrived.
     let d = p.update([7.8, 1.5]).unwrap();
     assert!(d.arrived());
+    // A tighter arrival radius: 0.25 m short is not there yet; 0.15 m short is.
+    let tight = PlannerParams { arrive_m: 0.2, ..params };
+    let (mut p, _) = ShortTermGoalPlanner::new(&g, tight, [6.5, 1.5], goal).unwrap();
+    assert_eq!(p.update([7.75, 1.5]).unwrap().branch, Branch::SameRoom);
+    assert!(p.update([7.85, 1.5]).unwrap().arrived());
+    let bad = PlannerParams { arrive_m: 0.0, ..params };
+    assert!(matches!(
+        ShortTermGoalPlanner::new(&g, bad, [6.5, 1.5], goal).unwrap_err(),
+        TopoError::Param { name: "arrive_m", .. }
+    ));
 
     // Lines 15–16, 24: door 0 reached but the estimate is already in B: replan from B, door 1.
     let (mut p, _) = ShortTermGoalPlanner::new(&g, params, [1.0, 1.5], goal).unwrap();
