@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use anyhow::Context;
 use clap::{Parser, Subcommand};
 
 /// vfnav: visual floor-plan-based point-goal navigation.
@@ -362,6 +363,31 @@ pub struct BenchPlanArgs {
     pub json: bool,
 }
 
+/// One line for an error and its causes, `outer: cause: root cause`, leaving out a cause whose
+/// text its outer message already shows (our error types print their I/O cause themselves).
+pub fn error_line(e: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if line.contains(&text) {
+            continue;
+        }
+        if !line.is_empty() {
+            line.push_str(": ");
+        }
+        line.push_str(&text);
+    }
+    line
+}
+
+/// Creates the folder a file is to be written to, if missing.
+pub fn ensure_parent(path: &std::path::Path) -> anyhow::Result<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating folder {}", dir.display()))?;
+    }
+    Ok(())
+}
+
 /// Runs one parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
@@ -476,5 +502,31 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             crate::report_cmds::figures(&plan, &models, episode, seed, &out)
         }
         Command::Doctor => crate::doctor::run(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn error_line_names_each_cause_once() {
+        let io = std::io::Error::new(std::io::ErrorKind::NotFound, "No such file or directory");
+        let inner =
+            anyhow::Error::new(vfnav_floorplan::FloorPlanError::Io { path: "out/x.json".into(), source: io });
+        let e = inner.context("writing the plan");
+        assert_eq!(error_line(&e), "writing the plan: out/x.json: No such file or directory");
+        let plain = anyhow::anyhow!("root").context("middle").context("top");
+        assert_eq!(error_line(&plain), "top: middle: root");
+    }
+
+    #[test]
+    fn ensure_parent_creates_missing_folders() {
+        let dir = std::env::temp_dir().join(format!("vfnav-ensure-{}", std::process::id()));
+        let file = dir.join("a/b/c.json");
+        ensure_parent(&file).unwrap();
+        assert!(dir.join("a/b").is_dir());
+        ensure_parent(std::path::Path::new("bare.json")).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -12,7 +12,7 @@ fn main() -> ExitCode {
         Err(e) => {
             #[allow(clippy::print_stderr)]
             {
-                eprintln!("error: {e:#}");
+                eprintln!("error: {}", vfnav_app::cli::error_line(&e));
             }
             ExitCode::FAILURE
         }

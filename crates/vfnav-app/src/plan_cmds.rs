@@ -17,6 +17,7 @@ pub fn import_r2v(
     let imp = vfnav_floorplan::import_r2v(&text, &R2vParams { m_per_px, name })
         .with_context(|| format!("importing {}", input.display()))?;
     let building = Building::new(imp.plan.clone(), BuildingParams::default())?;
+    crate::cli::ensure_parent(out)?;
     imp.plan.write(out)?;
     println!(
         "{}: {} walls, {} doors, {} labels; {:.4} m/px ({}); interior {:.1} m², {} rooms",
@@ -34,7 +35,11 @@ pub fn import_r2v(
 
 /// Reads a plan (with a message naming the file on error).
 pub fn read_plan(path: &Path) -> anyhow::Result<FloorPlan> {
-    FloorPlan::read(path).with_context(|| format!("reading plan {}", path.display()))
+    FloorPlan::read(path).map_err(|e| match e {
+        // An I/O error names the file itself.
+        vfnav_floorplan::FloorPlanError::Io { .. } => anyhow::Error::new(e).context("reading plan"),
+        other => anyhow::Error::new(other).context(format!("reading plan {}", path.display())),
+    })
 }
 
 /// Draws a plan, or a scene's plan and furniture, to PNG.
@@ -61,6 +66,7 @@ pub fn render_plan(
     if let Some(s) = &scene {
         vfnav_sim::draw_furniture(&mut canvas, s);
     }
+    crate::cli::ensure_parent(out)?;
     canvas.save(out)?;
     println!(
         "{}: {} × {} px, {} rooms",

@@ -50,6 +50,7 @@ pub fn generate_houses(count: usize, seed: u64, out: &Path) -> anyhow::Result<()
 pub fn furnish_cmd(plan: &Path, seed: u64, density: f64, out: &Path) -> anyhow::Result<()> {
     let plan = read_plan(plan)?;
     let scene = furnish(&plan, &FurnishParams { density, ..FurnishParams::default() }, seed)?;
+    crate::cli::ensure_parent(out)?;
     scene.write(out)?;
     println!(
         "{}: {} pieces of furniture in {} rooms",

@@ -40,8 +40,10 @@ pub fn parse_point(flag: &str, s: &str) -> anyhow::Result<Point> {
 pub fn topo(plan: &Path, out: &Path, png: Option<&Path>) -> anyhow::Result<()> {
     let g =
         TopoGraph::from_plan(read_plan(plan)?).with_context(|| format!("analysing {}", plan.display()))?;
+    crate::cli::ensure_parent(out)?;
     g.write_json(out)?;
     if let Some(p) = png {
+        crate::cli::ensure_parent(p)?;
         draw_graph(&g).save(p)?;
     }
     let comps = g.components();
@@ -75,6 +77,7 @@ pub fn plan_path(
         PathMethod::Topo => {
             let p = g.door_path(from, to)?;
             if let Some(f) = png {
+                crate::cli::ensure_parent(f)?;
                 draw_topo_path(&g, from, to, &p).save(f)?;
             }
             println!(
@@ -101,6 +104,7 @@ pub fn plan_path(
             let p = astar(&grid, s, t).ok_or(vfnav_topo::TopoError::NoGridPath { from, to })?;
             let pts: Vec<Point> = p.cells.iter().map(|&c| grid.center(c)).collect();
             if let Some(f) = png {
+                crate::cli::ensure_parent(f)?;
                 draw_points_path(&g, &pts).save(f)?;
             }
             println!(

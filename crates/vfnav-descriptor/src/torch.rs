@@ -661,9 +661,18 @@ pub fn evaluate_matching(
     })
 }
 
-/// The default cache folder for map descriptors: `$VFNAV_CACHE` or `fixtures/cache`.
+/// The default cache folder for map descriptors: `$VFNAV_CACHE`, else
+/// `$XDG_CACHE_HOME/vfnav/map-descriptors`, else `$HOME/.cache/vfnav/map-descriptors` (the same
+/// folder whichever folder a command runs from), else `fixtures/cache` under the working folder.
 pub fn default_cache_dir() -> PathBuf {
-    std::env::var_os("VFNAV_CACHE").map(PathBuf::from).unwrap_or_else(|| PathBuf::from("fixtures/cache"))
+    let var = |k: &str| std::env::var_os(k).filter(|v| !v.is_empty()).map(PathBuf::from);
+    if let Some(dir) = var("VFNAV_CACHE") {
+        return dir;
+    }
+    var("XDG_CACHE_HOME")
+        .or_else(|| var("HOME").map(|h| h.join(".cache")))
+        .map(|c| c.join("vfnav").join("map-descriptors"))
+        .unwrap_or_else(|| PathBuf::from("fixtures/cache"))
 }
 
 #[cfg(test)]
