@@ -27,12 +27,48 @@ fn bench(c: &mut Criterion) {
     let n = cells.len();
     let map = MapDescriptors::new(b.spec(), V, D, cells, data).expect("map");
     let img = Descriptor::new(V, D, (0..V * D).map(|_| rng.random_range(-1.0..1.0)).collect()).expect("img");
-    eprintln!("{n} sample points, {:.0} MB of map descriptors", (n * V * D * 4) as f64 / 1e6);
+    eprintln!(
+        "{n} sample points, {:.0} MB of map spectra (bfloat16; {:.0} MB as f32 descriptors)",
+        (map.spectrum.len() * 2) as f64 / 1e6,
+        (n * V * D * 4) as f64 / 1e6
+    );
     c.bench_function("score_map_full_20x20m", |bench| bench.iter(|| map.score_map(&img).expect("ok")));
+    // Baseline: the direct method, one product G = M_p · F_Iᵀ per block of 512 points, then the
+    // diagonal sums `S[p, s] = Σ_k G[(k + s) mod V, k]` (V² dot products per point).
+    let time: Vec<f32> = (0..n).flat_map(|p| map.point(p).data).collect();
+    let f = img.normalized();
+    c.bench_function("score_map_full_20x20m_direct_gemm", |bench| {
+        bench.iter(|| direct_gemm(&time, &f, n, &map.cells, map.spec().len()))
+    });
     let mut out = ScoreMap::zeros(map.spec(), V);
     c.bench_function("score_map_window_3x3m", |bench| {
         bench.iter(|| map.score_window(&img, 80, 110, 80, 110, &mut out).expect("ok"))
     });
+}
+
+fn direct_gemm(time: &[f32], img: &Descriptor, n: usize, cells: &[u32], len: usize) -> Vec<f32> {
+    use faer::{Accum, MatMut, MatRef, Par};
+    let rhs = MatRef::from_row_major_slice(&img.data, V, D).transpose();
+    let mut out = vec![0.0f32; len * V];
+    let mut scratch = vec![0.0f32; 512 * V * V];
+    let mut p = 0;
+    while p < n {
+        let q = (p + 512).min(n);
+        let rows = (q - p) * V;
+        let lhs = MatRef::from_row_major_slice(&time[p * V * D..q * V * D], rows, D);
+        let dst = MatMut::from_row_major_slice_mut(&mut scratch[..rows * V], rows, V);
+        faer::linalg::matmul::matmul(dst, Accum::Replace, lhs, rhs, 1.0f32, Par::Seq);
+        for (b, point) in (p..q).enumerate() {
+            let g = &scratch[b * V * V..(b + 1) * V * V];
+            let cell = cells[point] as usize;
+            for s in 0..V {
+                let acc: f32 = (0..V).map(|k| g[((k + s) % V) * V + k]).sum();
+                out[cell * V + s] = acc / (2.0 * V as f32) + 0.5;
+            }
+        }
+        p = q;
+    }
+    out
 }
 
 criterion_group!(benches, bench);

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::descriptor::MapDescriptors;
 
-const MAGIC: &str = "vfnav-map-descriptors/2";
+const MAGIC: &str = "vfnav-map-descriptors/3";
 
 /// A stable 64-bit FNV-1a hash.
 pub fn hash_bytes(bytes: &[u8]) -> u64 {
@@ -29,9 +29,9 @@ struct Entry {
 }
 
 fn checksum(map: &MapDescriptors) -> u64 {
-    let mut bytes = Vec::with_capacity(map.data.len() * 4 + map.cells.len() * 4);
-    for x in &map.data {
-        bytes.extend_from_slice(&x.to_le_bytes());
+    let mut bytes = Vec::with_capacity(map.spectrum.len() * 2 + map.cells.len() * 4);
+    for x in &map.spectrum {
+        bytes.extend_from_slice(&x.to_bits().to_le_bytes());
     }
     for c in &map.cells {
         bytes.extend_from_slice(&c.to_le_bytes());
@@ -53,7 +53,7 @@ pub fn load(dir: &Path, plan_hash: u64, model_hash: u64) -> Option<MapDescriptor
         && entry.plan_hash == plan_hash
         && entry.model_hash == model_hash
         && entry.checksum == checksum(&entry.map)
-        && entry.map.data.len() == entry.map.cells.len() * entry.map.v * entry.map.d)
+        && entry.map.spectrum.len() == entry.map.cells.len() * entry.map.v * entry.map.d)
         .then_some(entry.map)
 }
 

@@ -1,5 +1,6 @@
 //! Circular descriptors (Eq. 1), similarity (Eq. 2), rotation (Eq. 3), and score maps (Eq. 5, 6)
-//! as one matrix product per query, with the grid and head-direction reductions (Eq. 12, 17).
+//! through the DFT of the segment axis (see [`MapDescriptors`]), with the grid and
+//! head-direction reductions (Eq. 12, 17).
 //!
 //! Conventions: segment k of an image descriptor covers bearings [2πk/V, 2π(k+1)/V) counter-
 //! clockwise from the robot's heading; segment k of a map descriptor covers world bearings
@@ -7,7 +8,8 @@
 //! segment k + s, so `R(F_map, 2πs/V)` (Eq. 3) matches the image and the score map peaks at
 //! rotation index k = s.
 
-use faer::{Accum, MatMut, MatRef, Par};
+use half::bf16;
+use half::slice::HalfFloatSliceExt;
 use serde::{Deserialize, Serialize};
 use vfnav_floorplan::{Building, GridSpec};
 
@@ -149,7 +151,19 @@ impl ScoreMap {
 }
 
 /// The map descriptors of a building's sample points (its interior cells on the 0.1 m grid),
-/// each segment normalized to unit length, in row-major cell order.
+/// each segment normalized to unit length, stored as their discrete Fourier transform along the
+/// segment axis.
+///
+/// Why the spectrum: Eq. 6 for rotation s is `Σ_k ⟨m^{k+s}, f^k⟩`, a circular cross-correlation
+/// over segments, so its DFT is `M̂[ω] · conj(F̂[ω])` per feature, frequency by frequency. A
+/// query then costs V dot products of length D per point (one per real row of the spectrum,
+/// against two query vectors) instead of the V² of the product M_p · F_Iᵀ: 8× fewer
+/// multiply-adds at V = 16, for the same bytes.
+///
+/// Layout of `spectrum`: V rows per point kind, row-kind-major: `spectrum[(r · n + p) · d + e]`
+/// for row kind r, point p (of n), feature e. Row 0 is Re M̂[0]; for even V row 1 is
+/// Re M̂[V/2]; then rows (2ω, 2ω + 1) for odd V, (2ω, 2ω + 1) shifted by the Nyquist row for even
+/// V, hold Re and Im of M̂[ω] for ω = 1 … ⌈V/2⌉ − 1 (see [`spectrum_rows`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MapDescriptors {
     /// Grid x0, y0, res, nx, ny.
@@ -160,12 +174,77 @@ pub struct MapDescriptors {
     pub d: usize,
     /// Cell index of every sample point, increasing.
     pub cells: Vec<u32>,
-    /// `cells.len() × v × d` floats.
-    pub data: Vec<f32>,
+    /// `v × cells.len() × d` bfloat16s: the normalized descriptors' spectra (layout above).
+    /// Sixteen bits halve the bytes a full score map must read (it is bound by memory
+    /// bandwidth), and bfloat16 widens to f32 by a shift, inside the dot product; scores move by
+    /// less than 2e-3 (tested).
+    pub spectrum: Vec<bf16>,
 }
 
-/// Points scored per matrix product (keeps the scratch in cache).
-const BLOCK: usize = 512;
+/// What each of the V real rows of a spectrum holds: `(ω, false)` for Re M̂[ω], `(ω, true)` for
+/// Im M̂[ω]. Row 0 is (0, Re); for even V row 1 is (V/2, Re); the rest are Re, Im pairs for
+/// ω = 1, 2, ….
+pub fn spectrum_rows(v: usize) -> Vec<(usize, bool)> {
+    let mut rows = vec![(0, false)];
+    if v.is_multiple_of(2) && v >= 2 {
+        rows.push((v / 2, false));
+    }
+    for w in 1..v.div_ceil(2) {
+        rows.push((w, false));
+        rows.push((w, true));
+    }
+    rows
+}
+
+/// The DFT of a `v × d` row-major descriptor along its segment axis, as the V real rows of
+/// [`spectrum_rows`] (each `d` floats) into `out` (`v · d`).
+fn forward_dft(seg: &[f32], v: usize, d: usize, out: &mut [f32]) {
+    let tau = std::f64::consts::TAU;
+    for (r, &(w, im)) in spectrum_rows(v).iter().enumerate() {
+        let row = &mut out[r * d..(r + 1) * d];
+        row.iter_mut().for_each(|x| *x = 0.0);
+        for i in 0..v {
+            let a = tau * (w * i) as f64 / v as f64;
+            // M̂[ω] = Σ_i m[i] e^{−2πiωi/V}: Re uses cos, Im uses −sin.
+            let c = if im { -a.sin() } else { a.cos() } as f32;
+            for (o, &x) in row.iter_mut().zip(&seg[i * d..(i + 1) * d]) {
+                *o += c * x;
+            }
+        }
+    }
+}
+
+/// The image's side of a score-map query (see [`MapDescriptors::score_map`]).
+struct Query {
+    rows: Vec<(usize, bool)>,
+    q: Vec<f32>,
+    cos_t: Vec<f32>,
+    sin_t: Vec<f32>,
+    nw: usize,
+}
+
+/// A bfloat16 as f32 (exact: its 16 bits are the high half of the f32).
+#[inline(always)]
+fn widen(b: bf16) -> f32 {
+    f32::from_bits(u32::from(b.to_bits()) << 16)
+}
+
+/// `⟨a, x⟩` with eight running sums, so that the compiler vectorizes it.
+#[inline(always)]
+fn dot(a: &[bf16], x: &[f32]) -> f32 {
+    let mut acc = [0.0f32; 8];
+    let (ac, xc) = (a.chunks_exact(8), x.chunks_exact(8));
+    let tail: f32 = ac.remainder().iter().zip(xc.remainder()).map(|(&a, x)| widen(a) * x).sum();
+    for (a8, x8) in ac.zip(xc) {
+        for l in 0..8 {
+            acc[l] += widen(a8[l]) * x8[l];
+        }
+    }
+    acc.iter().sum::<f32>() + tail
+}
+
+/// Points scored per block (keeps the scratch in cache). (keeps the scratch in cache).
+const BLOCK: usize = 1024;
 
 impl MapDescriptors {
     /// Builds from per-point descriptors (`descs[p]`, any scale) of `cells`.
@@ -188,7 +267,17 @@ impl MapDescriptors {
             return Err(DescriptorError::NonFinite { what: "map descriptors" });
         }
         normalize_segments(&mut data, d);
-        Ok(Self { grid: (spec.x0, spec.y0, spec.res, spec.nx, spec.ny), v, d, cells, data })
+        let n = cells.len();
+        let mut spectrum = vec![bf16::ZERO; n * v * d];
+        let mut one = vec![0.0f32; v * d];
+        for p in 0..n {
+            forward_dft(&data[p * v * d..(p + 1) * v * d], v, d, &mut one);
+            for r in 0..v {
+                spectrum[(r * n + p) * d..(r * n + p + 1) * d]
+                    .convert_from_f32_slice(&one[r * d..(r + 1) * d]);
+            }
+        }
+        Ok(Self { grid: (spec.x0, spec.y0, spec.res, spec.nx, spec.ny), v, d, cells, spectrum })
     }
 
     /// The grid.
@@ -207,10 +296,24 @@ impl MapDescriptors {
         self.cells.is_empty()
     }
 
-    /// The descriptor of point `p` (normalized).
+    /// The descriptor of point `p` (normalized), by the inverse DFT of its spectrum.
     pub fn point(&self, p: usize) -> Descriptor {
-        let n = self.v * self.d;
-        Descriptor { v: self.v, d: self.d, data: self.data[p * n..(p + 1) * n].to_vec() }
+        let (v, d, n) = (self.v, self.d, self.len());
+        let tau = std::f64::consts::TAU;
+        let mut data = vec![0.0f32; v * d];
+        for (r, &(w, im)) in spectrum_rows(v).iter().enumerate() {
+            let row = self.spectrum[(r * n + p) * d..(r * n + p + 1) * d].to_f32_vec();
+            // m[i] = (1/V) Σ_ω M̂[ω] e^{2πiωi/V}; the conjugate frequencies double the inner ones.
+            let twice = if w == 0 || 2 * w == v { 1.0 } else { 2.0 };
+            for i in 0..v {
+                let a = tau * (w * i) as f64 / v as f64;
+                let c = (twice * if im { -a.sin() } else { a.cos() } / v as f64) as f32;
+                for (o, &x) in data[i * d..(i + 1) * d].iter_mut().zip(&row) {
+                    *o += c * x;
+                }
+            }
+        }
+        Descriptor { v, d, data }
     }
 
     fn check_image(&self, image: &Descriptor) -> Result<Descriptor> {
@@ -227,49 +330,100 @@ impl MapDescriptors {
         Ok(image.normalized())
     }
 
-    /// Scores points `p0..p1` into `out` (Eq. 6), by one matrix product per block:
-    /// G = M_p · F̂_Iᵀ, then `S[p, s] = Σ_k G[p·V + (k + s) mod V, k] / 2V + 0.5`.
-    fn score_points(
-        &self,
-        img: &Descriptor,
-        p0: usize,
-        p1: usize,
-        scratch: &mut Vec<f32>,
-        out: &mut ScoreMap,
-    ) {
+    /// The image's side of a query: per row r of the map spectrum, the d × 2 matrix
+    /// [Re F̂[ω_r], Im F̂[ω_r]] (column-major), and the inverse-DFT weights.
+    fn query(&self, img: &Descriptor) -> Query {
         let (v, d) = (self.v, self.d);
-        let rhs = MatRef::from_row_major_slice(&img.data, v, d).transpose();
+        let rows = spectrum_rows(v);
+        let mut fhat = vec![0.0f32; v * d];
+        forward_dft(&img.data, v, d, &mut fhat);
+        let row_of = |w: usize, im: bool| rows.iter().position(|&x| x == (w, im));
+        let mut q = vec![0.0f32; v * d * 2];
+        for (r, &(w, _)) in rows.iter().enumerate() {
+            let re = row_of(w, false).unwrap_or(0);
+            q[r * 2 * d..r * 2 * d + d].copy_from_slice(&fhat[re * d..(re + 1) * d]);
+            if let Some(imr) = row_of(w, true) {
+                q[r * 2 * d + d..(r + 1) * 2 * d].copy_from_slice(&fhat[imr * d..(imr + 1) * d]);
+            }
+        }
+        // c[s] = Σ_ω (Re Ĉ cos − Im Ĉ sin)(2πωs/V) · (1 or 2) / V.
+        let nw = v / 2 + 1;
+        let tau = std::f64::consts::TAU;
+        let mut cos_t = vec![0.0f32; nw * v];
+        let mut sin_t = vec![0.0f32; nw * v];
+        for w in 0..nw {
+            let twice = if w == 0 || 2 * w == v { 1.0 } else { 2.0 };
+            for s in 0..v {
+                let a = tau * (w * s) as f64 / v as f64;
+                cos_t[w * v + s] = (twice * a.cos() / v as f64) as f32;
+                sin_t[w * v + s] = (twice * a.sin() / v as f64) as f32;
+            }
+        }
+        Query { rows, q, cos_t, sin_t, nw }
+    }
+
+    /// Scores points `p0..p1` into `out` (Eq. 6). Per row r of the map spectrum, the product
+    /// of its block of points (points × D) with the image's [Re F̂[ω], Im F̂[ω]] (D × 2);
+    /// then per point Ĉ[ω] = M̂[ω] · conj(F̂[ω]) and the inverse DFT gives
+    /// `c[s] = Σ_k ⟨m^{k+s}, f^k⟩`, `S[p, s] = c[s] / 2V + 0.5`.
+    fn score_points(&self, qy: &Query, p0: usize, p1: usize, scratch: &mut Vec<f32>, out: &mut ScoreMap) {
+        let (v, d, n) = (self.v, self.d, self.len());
+        let Query { rows, q, cos_t, sin_t, nw } = qy;
+        let nw = *nw;
         let inv = 1.0 / (2.0 * v as f32);
         let mut p = p0;
         while p < p1 {
-            let q = (p + BLOCK).min(p1);
-            let rows = (q - p) * v;
-            scratch.resize(rows * v, 0.0);
-            let lhs = MatRef::from_row_major_slice(&self.data[p * v * d..q * v * d], rows, d);
-            let dst = MatMut::from_row_major_slice_mut(&mut scratch[..rows * v], rows, v);
-            faer::linalg::matmul::matmul(dst, Accum::Replace, lhs, rhs, 1.0f32, Par::Seq);
-            for (b, point) in (p..q).enumerate() {
-                let g = &scratch[b * v * v..(b + 1) * v * v];
-                let cell = self.cells[point] as usize;
-                let o = &mut out.values[cell * v..(cell + 1) * v];
-                for s in 0..v {
-                    let mut acc = 0.0f32;
-                    for k in 0..v {
-                        acc += g[((k + s) % v) * v + k];
-                    }
-                    o[s] = acc * inv + 0.5;
+            let e = (p + BLOCK).min(p1);
+            let m = e - p;
+            // scratch[r][point][2]: ⟨row r of the point, Re F̂⟩ and ⟨…, Im F̂⟩ of row r's ω.
+            // Each point's sums are computed alone, in one order, so a window's scores are
+            // bit-equal to the full map's.
+            scratch.resize(v * m * 2, 0.0);
+            for r in 0..v {
+                let (x, y) = q[r * 2 * d..(r + 1) * 2 * d].split_at(d);
+                let block = &self.spectrum[(r * n + p) * d..(r * n + e) * d];
+                let dst = &mut scratch[r * m * 2..(r + 1) * m * 2];
+                for (row, g) in block.chunks_exact(d).zip(dst.chunks_exact_mut(2)) {
+                    (g[0], g[1]) = (dot(row, x), dot(row, y));
                 }
             }
-            p = q;
+            let mut re_c = vec![0.0f32; nw];
+            let mut im_c = vec![0.0f32; nw];
+            for b in 0..m {
+                re_c.iter_mut().for_each(|x| *x = 0.0);
+                im_c.iter_mut().for_each(|x| *x = 0.0);
+                for (r, &(w, im)) in rows.iter().enumerate() {
+                    let g = &scratch[(r * m + b) * 2..(r * m + b) * 2 + 2];
+                    // Ĉ = (A + iB)(X − iY) = (AX + BY) + i(BX − AY).
+                    if im {
+                        re_c[w] += g[1];
+                        im_c[w] += g[0];
+                    } else {
+                        re_c[w] += g[0];
+                        im_c[w] -= g[1];
+                    }
+                }
+                let cell = self.cells[p + b] as usize;
+                let o = &mut out.values[cell * v..(cell + 1) * v];
+                for (s, o) in o.iter_mut().enumerate() {
+                    let mut c = 0.0f32;
+                    for w in 0..nw {
+                        c += re_c[w] * cos_t[w * v + s] - im_c[w] * sin_t[w * v + s];
+                    }
+                    *o = c * inv + 0.5;
+                }
+            }
+            p = e;
         }
     }
 
     /// The full score map of an image descriptor (Eq. 5, 6).
     pub fn score_map(&self, image: &Descriptor) -> Result<ScoreMap> {
         let img = self.check_image(image)?;
+        let qy = self.query(&img);
         let mut out = ScoreMap::zeros(self.spec(), self.v);
         let mut scratch = Vec::new();
-        self.score_points(&img, 0, self.len(), &mut scratch, &mut out);
+        self.score_points(&qy, 0, self.len(), &mut scratch, &mut out);
         Ok(out)
     }
 
@@ -286,6 +440,7 @@ impl MapDescriptors {
         out: &mut ScoreMap,
     ) -> Result<()> {
         let img = self.check_image(image)?;
+        let qy = self.query(&img);
         let spec = self.spec();
         if out.spec != spec || out.v != self.v {
             *out = ScoreMap::zeros(spec, self.v);
@@ -300,7 +455,7 @@ impl MapDescriptors {
             let p0 = self.cells.partition_point(|&c| c < lo);
             let p1 = self.cells.partition_point(|&c| c < hi);
             if p1 > p0 {
-                self.score_points(&img, p0, p1, &mut scratch, out);
+                self.score_points(&qy, p0, p1, &mut scratch, out);
             }
         }
         Ok(())
@@ -368,17 +523,29 @@ mod tests {
     }
 
     #[test]
-    fn gemm_score_map_equals_naive_loops() {
+    fn spectral_score_map_equals_naive_loops() {
         let mut rng = ChaCha8Rng::seed_from_u64(2);
         let spec = GridSpec { x0: 0.0, y0: 0.0, res: 0.1, nx: 37, ny: 29 };
         let cells: Vec<u32> = (0..spec.len() as u32).filter(|c| c % 3 != 0).collect();
         let data: Vec<f32> = (0..cells.len() * V * D).map(|_| rng.random_range(-1.0..1.0)).collect();
-        let map = MapDescriptors::new(&spec, V, D, cells, data).unwrap();
+        let map = MapDescriptors::new(&spec, V, D, cells.clone(), data.clone()).unwrap();
         let img = random(V, D, &mut rng);
         let fast = map.score_map(&img).unwrap();
+        // The naive loops over the stored descriptors: the algorithm is exact up to f32 sums.
         let slow = map.score_map_naive(&img).unwrap();
         let worst = fast.values.iter().zip(&slow.values).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max);
         assert!(worst < 1e-5, "max difference {worst}");
+        // Against the original single-precision descriptors: the bfloat16 storage moves
+        // scores by well under 2e-3.
+        let mut storage = 0.0f32;
+        for (p, &c) in cells.iter().enumerate().step_by(7) {
+            let m = Descriptor::new(V, D, data[p * V * D..(p + 1) * V * D].to_vec()).unwrap();
+            for k in 0..V {
+                let exact = similarity(&img, &m.rotate(k)).unwrap();
+                storage = storage.max((fast.values[c as usize * V + k] - exact).abs());
+            }
+        }
+        assert!(storage < 2e-3, "bfloat16 storage error {storage}");
         // A window equals the full map inside it and is zero outside.
         let mut win = ScoreMap::zeros(spec, V);
         map.score_window(&img, 5, 20, 3, 11, &mut win).unwrap();
@@ -395,6 +562,26 @@ mod tests {
     }
 
     #[test]
+    fn spectral_scores_hold_for_any_segment_count() {
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let spec = GridSpec { x0: 0.0, y0: 0.0, res: 0.1, nx: 6, ny: 5 };
+        for v in [1, 2, 3, 5, 8, 12] {
+            let d = 12;
+            let cells: Vec<u32> = (0..30).filter(|c| c % 4 != 1).collect();
+            let data: Vec<f32> = (0..cells.len() * v * d).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let map = MapDescriptors::new(&spec, v, d, cells, data).unwrap();
+            assert_eq!(spectrum_rows(v).len(), v);
+            let img = random(v, d, &mut rng);
+            let fast = map.score_map(&img).unwrap();
+            let slow = map.score_map_naive(&img).unwrap();
+            let worst = fast.values.iter().zip(&slow.values).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max);
+            // The naive cosine renormalizes the stored (bfloat16-rounded) segments, which with
+            // few and short segments shows as a few 1e-4; a wrong frequency would cost 0.1.
+            assert!(worst < 1e-3, "V = {v}: max difference {worst}");
+        }
+    }
+
+    #[test]
     fn score_map_peaks_at_the_true_rotation_and_reductions() {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         let spec = GridSpec { x0: 0.0, y0: 0.0, res: 0.1, nx: 10, ny: 10 };
@@ -407,7 +594,8 @@ mod tests {
         let best = (0..s.values.len()).max_by(|&a, &b| s.values[a].total_cmp(&s.values[b])).unwrap();
         assert_eq!((best / V, best % V), (42, 5));
         let g = s.grid_scores();
-        assert!((g[42] - 1.0).abs() < 1e-5);
+        // 1 up to the bfloat16 storage.
+        assert!((g[42] - 1.0).abs() < 2e-3, "{}", g[42]);
         let h = s.heading_scores(2.0, 4.0, 1.5);
         assert_eq!((0..V).max_by(|&a, &b| h[a].total_cmp(&h[b])).unwrap(), 5);
         // Bad input: wrong shape, NaN.

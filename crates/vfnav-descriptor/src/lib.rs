@@ -1,5 +1,6 @@
 //! Circular descriptors for localization in a floor plan (§4.1): the descriptor math of Eq. 1–3,
-//! score maps (Eq. 5, 6) as one matrix product per query (faer), the grid and head-direction
+//! score maps (Eq. 5, 6) as a circular cross-correlation in the Fourier domain of the segment
+//! axis (V dot products per sample point instead of V²), the grid and head-direction
 //! reductions (Eq. 12, 17), the map branch's ray features, and a disk cache. With the `torch`
 //! feature: the image and map encoders, triplet training (Eq. 4) and TorchScript models.
 //!
@@ -14,7 +15,8 @@
 //! // The panorama seen at cell 1 with yaw 2π·3/V:
 //! let image = map.point(1).rotate(3);
 //! let scores = map.score_map(&image)?;
-//! assert!((scores.values[1 * V + 3] - 1.0).abs() < 1e-5);
+//! // 1 up to the bfloat16 storage of the map.
+//! assert!((scores.values[1 * V + 3] - 1.0).abs() < 2e-3);
 //! # Ok::<(), vfnav_descriptor::DescriptorError>(())
 //! ```
 
@@ -26,7 +28,7 @@ mod rays;
 pub mod torch;
 
 pub use descriptor::{
-    D, Descriptor, MapDescriptors, ScoreMap, V, normalize_segments, sample_cells, similarity,
+    D, Descriptor, MapDescriptors, ScoreMap, V, normalize_segments, sample_cells, similarity, spectrum_rows,
 };
 pub use error::{DescriptorError, Result};
 pub use rays::{MAX_RANGE_M, RAY_FEATURES, RAYS, ray_features};

@@ -41,5 +41,5 @@ fn committed_encoders_load_and_are_consistent_with_the_renderer() {
     // open doorways).
     let map = enc.map_descriptors(world.building(), None).unwrap();
     assert_eq!(map.len(), world.building().passable().iter().filter(|b| **b).count());
-    assert!(map.data.iter().all(|x| x.is_finite()));
+    assert!(map.spectrum.iter().all(|x| x.is_finite()));
 }
