@@ -125,6 +125,9 @@ pub enum Command {
         /// A tiny run that proves the code path.
         #[arg(long)]
         smoke: bool,
+        /// Encoder sizes: the committed CPU-sized ones, or the paper's ResNet-50 (for a GPU).
+        #[arg(long, value_enum, default_value_t = crate::train_cmds::EncoderPreset::Default)]
+        preset: crate::train_cmds::EncoderPreset,
     },
     /// Build the topological graph of a plan (rooms, doors): JSON, and a picture with --png.
     Topo {
@@ -409,8 +412,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::TrainPolicy { out, preset, bc_steps, ppo_steps, seed, ckpt } => {
             crate::train_cmds::train_policy(&out, preset, bc_steps, ppo_steps, seed, ckpt)
         }
-        Command::TrainDescriptors { out_dir, steps, seed, ckpt, smoke } => {
-            crate::train_cmds::train_descriptors(&out_dir, steps, seed, ckpt, smoke)
+        Command::TrainDescriptors { out_dir, steps, seed, ckpt, smoke, preset } => {
+            crate::train_cmds::train_descriptors(&out_dir, steps, seed, ckpt, smoke, preset)
         }
         Command::Bench(BenchCmd::Render { plan, width, height, seconds, json }) => {
             crate::sim_cmds::bench_render(&plan, (width, height), seconds, json)

@@ -20,6 +20,15 @@ pub enum TrainPreset {
     Smoke,
 }
 
+/// Which encoder sizes `train-descriptors` trains.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum EncoderPreset {
+    /// The committed models' sizes (plain strided CNN, 256 × 64 panoramas): trains on a CPU.
+    Default,
+    /// The paper's ResNet-50 image branch over 512 × 128 panoramas (for a GPU).
+    Resnet50,
+}
+
 /// Episodes of the final evaluation of the default preset.
 pub const FINAL_EVAL_EPISODES: usize = 256;
 
@@ -157,6 +166,7 @@ pub fn train_descriptors(
     seed: u64,
     ckpt: Option<PathBuf>,
     smoke: bool,
+    preset: EncoderPreset,
 ) -> anyhow::Result<()> {
     use vfnav_descriptor::torch::{
         EncoderConfig, Encoders, TrainConfig as DescConfig, Trainer as DescTrainer, evaluate_matching,
@@ -164,7 +174,12 @@ pub fn train_descriptors(
     let mut cfg = if smoke {
         DescConfig { encoder: EncoderConfig::tiny(), batch: 4, houses: 2, steps: 4, ..DescConfig::default() }
     } else {
-        DescConfig::default()
+        match preset {
+            EncoderPreset::Default => DescConfig::default(),
+            EncoderPreset::Resnet50 => {
+                DescConfig { encoder: EncoderConfig::resnet50(), ..DescConfig::default() }
+            }
+        }
     };
     cfg.seed = seed;
     if let Some(s) = steps {

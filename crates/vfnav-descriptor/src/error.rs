@@ -21,6 +21,12 @@ pub enum DescriptorError {
         /// Which input.
         what: &'static str,
     },
+    /// Encoder sizes that do not fit together.
+    #[error("encoder configuration: {reason}")]
+    Config {
+        /// What does not fit.
+        reason: String,
+    },
     /// The floor plan is invalid.
     #[error(transparent)]
     Plan(#[from] vfnav_floorplan::FloorPlanError),

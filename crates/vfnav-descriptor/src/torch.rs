@@ -26,14 +26,34 @@ pub struct EncoderConfig {
     pub v: i64,
     /// Descriptor width D.
     pub d: i64,
-    /// Panorama width (must be V · 2^stages).
+    /// Panorama width: V times the image branch's total stride (see
+    /// [`EncoderConfig::image_stride`]).
     pub width: i64,
     /// Panorama height.
     pub height: i64,
-    /// Channels of the image branch's strided convolutions.
+    /// Channels of the image branch's strided convolutions (the plain branch; unused when
+    /// `image_resnet` is set).
     pub image_channels: Vec<i64>,
     /// Channels of the map branch's circular 1D convolutions (after the first, each stride 2).
     pub map_channels: Vec<i64>,
+    /// A ResNet image branch instead of the plain one (the paper's ResNet-50:
+    /// [`EncoderConfig::resnet50`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub image_resnet: Option<ResNetConfig>,
+}
+
+/// A ResNet image branch (He et al. 2016) with circular padding along azimuth and GroupNorm in
+/// place of BatchNorm (small batches; habitat's DD-PPO ResNets do the same).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ResNetConfig {
+    /// Stem channels: a 7×7 stride-2 convolution, then a 3×3 stride-2 max-pool.
+    pub stem: i64,
+    /// Residual blocks per stage; the first block of every stage after the first has stride 2.
+    pub blocks: Vec<i64>,
+    /// Base width per stage (a bottleneck block outputs 4× its base width).
+    pub widths: Vec<i64>,
+    /// Bottleneck blocks (1×1, 3×3, 1×1: ResNet-50) or basic blocks (3×3, 3×3: ResNet-18).
+    pub bottleneck: bool,
 }
 
 impl Default for EncoderConfig {
@@ -45,6 +65,7 @@ impl Default for EncoderConfig {
             height: 64,
             image_channels: vec![32, 64, 96, 128],
             map_channels: vec![64, 128, 128],
+            image_resnet: None,
         }
     }
 }
@@ -52,7 +73,68 @@ impl Default for EncoderConfig {
 impl EncoderConfig {
     /// A tiny configuration for tests.
     pub fn tiny() -> Self {
-        Self { v: 16, d: 8, width: 64, height: 16, image_channels: vec![4, 8], map_channels: vec![8, 8, 8] }
+        Self {
+            v: 16,
+            d: 8,
+            width: 64,
+            height: 16,
+            image_channels: vec![4, 8],
+            map_channels: vec![8, 8, 8],
+            image_resnet: None,
+        }
+    }
+
+    /// The paper's image branch: ResNet-50 (bottleneck blocks 3, 4, 6, 3; widths 64 … 512;
+    /// 2,048 channels out) over 512 × 128 panoramas (total stride 32: 16 columns, one per
+    /// segment), D 128. About 23.8 M parameters in the image branch; it does not train on a
+    /// 2-core CPU in any useful time, so it is here for users with a GPU.
+    pub fn resnet50() -> Self {
+        Self {
+            width: 512,
+            height: 128,
+            image_resnet: Some(ResNetConfig {
+                stem: 64,
+                blocks: vec![3, 4, 6, 3],
+                widths: vec![64, 128, 256, 512],
+                bottleneck: true,
+            }),
+            ..Self::default()
+        }
+    }
+
+    /// The image branch's total stride along azimuth: 2 per plain convolution; for a ResNet 4
+    /// (stem and pool) times 2 per stage after the first.
+    pub fn image_stride(&self) -> i64 {
+        match &self.image_resnet {
+            None => 1 << self.image_channels.len(),
+            Some(r) => 4 << r.blocks.len().saturating_sub(1),
+        }
+    }
+
+    /// Checks that the sizes fit together: V segments, a panorama width of V times the image
+    /// stride, stages and widths of equal length.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |reason: String| Err(DescriptorError::Config { reason });
+        if self.v < 1 || self.d < 1 || self.height < 1 {
+            return bad(format!("v {}, d {}, height {} must be ≥ 1", self.v, self.d, self.height));
+        }
+        if self.width != self.v * self.image_stride() {
+            return bad(format!(
+                "panorama width {} must be V ({}) times the image branch's stride ({})",
+                self.width,
+                self.v,
+                self.image_stride()
+            ));
+        }
+        if let Some(r) = &self.image_resnet
+            && (r.blocks.is_empty() || r.blocks.len() != r.widths.len() || r.blocks.iter().any(|&b| b < 1))
+        {
+            return bad(format!(
+                "ResNet blocks {:?} and widths {:?} must pair up, ≥ 1 each",
+                r.blocks, r.widths
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -62,11 +144,96 @@ fn pad_circular_w(x: &Tensor, w: i64, h: i64) -> Tensor {
     if h > 0 { x.constant_pad_nd([0, 0, h, h]) } else { x }
 }
 
-/// The image branch: strided 3×3 convolutions with GroupNorm (circular along azimuth), squeezed
-/// vertically by a mean, a 1×1 projection to D: `[B, 3, H, W]` (0–255) → `[B, V, D]`.
+/// A convolution with its GroupNorm and the circular padding it needs.
+#[derive(Debug)]
+struct ConvGn {
+    conv: nn::Conv2D,
+    gn: nn::GroupNorm,
+    pad: i64,
+}
+
+impl ConvGn {
+    fn new(p: &nn::Path<'_>, cin: i64, cout: i64, kernel: i64, stride: i64) -> Self {
+        let conv = nn::conv2d(
+            p / "conv",
+            cin,
+            cout,
+            kernel,
+            nn::ConvConfig { stride, bias: false, ..Default::default() },
+        );
+        // GroupNorm with groups of 4 channels at most 32 groups (as habitat's ResNets).
+        let gn = nn::group_norm(p / "gn", (cout / 4).clamp(1, 32), cout, Default::default());
+        Self { conv, gn, pad: kernel / 2 }
+    }
+
+    fn forward(&self, x: &Tensor) -> Tensor {
+        let x = if self.pad > 0 { pad_circular_w(x, self.pad, self.pad) } else { x.shallow_clone() };
+        x.apply(&self.conv).apply(&self.gn)
+    }
+}
+
+/// A residual block: basic (3×3, 3×3) or bottleneck (1×1, 3×3, 1×1), the stride on the 3×3,
+/// a 1×1 projection on the skip path where the shape changes.
+#[derive(Debug)]
+struct Block {
+    convs: Vec<ConvGn>,
+    skip: Option<ConvGn>,
+}
+
+impl Block {
+    fn new(p: &nn::Path<'_>, cin: i64, width: i64, stride: i64, bottleneck: bool) -> (Self, i64) {
+        let (convs, cout) = if bottleneck {
+            let cout = 4 * width;
+            (
+                vec![
+                    ConvGn::new(&(p / "a"), cin, width, 1, 1),
+                    ConvGn::new(&(p / "b"), width, width, 3, stride),
+                    ConvGn::new(&(p / "c"), width, cout, 1, 1),
+                ],
+                cout,
+            )
+        } else {
+            (
+                vec![
+                    ConvGn::new(&(p / "a"), cin, width, 3, stride),
+                    ConvGn::new(&(p / "b"), width, width, 3, 1),
+                ],
+                width,
+            )
+        };
+        let skip = (stride != 1 || cin != cout).then(|| ConvGn::new(&(p / "skip"), cin, cout, 1, stride));
+        (Self { convs, skip }, cout)
+    }
+
+    fn forward(&self, x: &Tensor) -> Tensor {
+        let mut y = x.shallow_clone();
+        let last = self.convs.len() - 1;
+        for (k, c) in self.convs.iter().enumerate() {
+            y = c.forward(&y);
+            if k < last {
+                y = y.relu();
+            }
+        }
+        let s = self.skip.as_ref().map_or_else(|| x.shallow_clone(), |c| c.forward(x));
+        (y + s).relu()
+    }
+}
+
+/// The image branch's body.
+#[derive(Debug)]
+enum ImageBody {
+    /// Strided 3×3 convolutions with GroupNorm.
+    Plain(Vec<(nn::Conv2D, nn::GroupNorm)>),
+    /// Stem, max-pool, residual stages.
+    ResNet { stem: Box<ConvGn>, blocks: Vec<Block> },
+}
+
+/// The image branch: a CNN with circular padding along azimuth (plain strided convolutions, or
+/// a ResNet: [`ResNetConfig`]), squeezed vertically by a mean, a 1×1 projection to D:
+/// `[B, 3, H, W]` (0–255) → `[B, V, D]`.
 #[derive(Debug)]
 pub struct ImageEncoder {
-    convs: Vec<(nn::Conv2D, nn::GroupNorm)>,
+    body: ImageBody,
     proj: nn::Conv1D,
     cfg: EncoderConfig,
 }
@@ -74,29 +241,67 @@ pub struct ImageEncoder {
 impl ImageEncoder {
     /// Creates the variables under `p`.
     pub fn new(p: &nn::Path<'_>, cfg: &EncoderConfig) -> Self {
-        let mut convs = Vec::new();
-        let mut cin = 3;
-        for (k, &c) in cfg.image_channels.iter().enumerate() {
-            let conv = nn::conv2d(
-                p / format!("conv{k}"),
-                cin,
-                c,
-                3,
-                nn::ConvConfig { stride: 2, bias: false, ..Default::default() },
-            );
-            let gn = nn::group_norm(p / format!("gn{k}"), (c / 4).max(1), c, Default::default());
-            convs.push((conv, gn));
-            cin = c;
-        }
+        let (body, cin) = match &cfg.image_resnet {
+            None => {
+                let mut convs = Vec::new();
+                let mut cin = 3;
+                for (k, &c) in cfg.image_channels.iter().enumerate() {
+                    let conv = nn::conv2d(
+                        p / format!("conv{k}"),
+                        cin,
+                        c,
+                        3,
+                        nn::ConvConfig { stride: 2, bias: false, ..Default::default() },
+                    );
+                    let gn = nn::group_norm(p / format!("gn{k}"), (c / 4).max(1), c, Default::default());
+                    convs.push((conv, gn));
+                    cin = c;
+                }
+                (ImageBody::Plain(convs), cin)
+            }
+            Some(r) => {
+                let stem = ConvGn::new(&(p / "stem"), 3, r.stem, 7, 2);
+                let mut cin = r.stem;
+                let mut blocks = Vec::new();
+                for (stage, (&n, &w)) in r.blocks.iter().zip(&r.widths).enumerate() {
+                    for b in 0..n {
+                        let stride = if stage > 0 && b == 0 { 2 } else { 1 };
+                        let (block, cout) = Block::new(
+                            &(p / format!("layer{stage}") / format!("{b}")),
+                            cin,
+                            w,
+                            stride,
+                            r.bottleneck,
+                        );
+                        blocks.push(block);
+                        cin = cout;
+                    }
+                }
+                (ImageBody::ResNet { stem: Box::new(stem), blocks }, cin)
+            }
+        };
         let proj = nn::conv1d(p / "proj", cin, cfg.d, 1, Default::default());
-        Self { convs, proj, cfg: cfg.clone() }
+        Self { body, proj, cfg: cfg.clone() }
     }
 
     /// Descriptors `[B, V, D]` of panoramas `[B, 3, H, W]`.
     pub fn forward(&self, images: &Tensor) -> Tensor {
         let mut x = images / 255.0 - 0.5;
-        for (conv, gn) in &self.convs {
-            x = pad_circular_w(&x, 1, 1).apply(conv).apply(gn).relu();
+        match &self.body {
+            ImageBody::Plain(convs) => {
+                for (conv, gn) in convs {
+                    x = pad_circular_w(&x, 1, 1).apply(conv).apply(gn).relu();
+                }
+            }
+            ImageBody::ResNet { stem, blocks } => {
+                // After the ReLU every value is ≥ 0, so zero padding along the height cannot win
+                // the max.
+                x = stem.forward(&x).relu();
+                x = pad_circular_w(&x, 1, 1).max_pool2d([3, 3], [2, 2], [0, 0], [1, 1], false);
+                for b in blocks {
+                    x = b.forward(&x);
+                }
+            }
         }
         let x = x.mean_dim(2, false, Kind::Float);
         let x = x.apply(&self.proj);
@@ -266,6 +471,7 @@ impl std::fmt::Debug for Trainer {
 impl Trainer {
     /// A fresh trainer, or one resumed from `ckpt` when it holds a run of the same encoders.
     pub fn resume_or_new(cfg: TrainConfig, ckpt: &Path) -> Result<Self> {
+        cfg.encoder.validate()?;
         tch::manual_seed(cfg.seed as i64);
         let vs = nn::VarStore::new(Device::cuda_if_available());
         let image = ImageEncoder::new(&(vs.root() / "image"), &cfg.encoder);
@@ -462,6 +668,7 @@ pub fn export_encoders(
     dir: &Path,
     extra: serde_json::Value,
 ) -> Result<()> {
+    cfg.validate()?;
     std::fs::create_dir_all(dir).map_err(|source| DescriptorError::Io { path: dir.to_path_buf(), source })?;
     let mut frozen = nn::VarStore::new(Device::Cpu);
     let image = ImageEncoder::new(&(frozen.root() / "image"), cfg);
@@ -700,6 +907,53 @@ mod tests {
         let b = map.forward(&r.roll([-per], [1]));
         let d = (rotate_t(&a, 1) - b).abs().max().double_value(&[]);
         assert!(d < 1e-4, "map branch: {d}");
+    }
+
+    #[test]
+    fn the_resnet_image_branch_is_rotation_equivariant() {
+        tch::manual_seed(1);
+        for bottleneck in [true, false] {
+            let cfg = EncoderConfig {
+                width: 16 * 8,
+                image_resnet: Some(ResNetConfig {
+                    stem: 8,
+                    blocks: vec![1, 2],
+                    widths: vec![4, 8],
+                    bottleneck,
+                }),
+                ..EncoderConfig::tiny()
+            };
+            cfg.validate().unwrap();
+            let vs = nn::VarStore::new(Device::Cpu);
+            let image = ImageEncoder::new(&(vs.root() / "image"), &cfg);
+            let x = Tensor::rand([2, 3, cfg.height, cfg.width], (Kind::Float, Device::Cpu)) * 255.0;
+            let a = image.forward(&x);
+            assert_eq!(a.size(), [2, cfg.v, cfg.d]);
+            let b = image.forward(&x.roll([-(cfg.width / cfg.v)], [3]));
+            let d = (rotate_t(&a, 1) - b).abs().max().double_value(&[]);
+            assert!(d < 1e-4, "ResNet image branch (bottleneck {bottleneck}): {d}");
+        }
+    }
+
+    #[test]
+    fn the_resnet50_preset_is_resnet50() {
+        let cfg = EncoderConfig::resnet50();
+        cfg.validate().unwrap();
+        let vs = nn::VarStore::new(Device::Cpu);
+        let _image = ImageEncoder::new(&(vs.root() / "image"), &cfg);
+        let count = |prefix: &str| -> i64 {
+            vs.variables().iter().filter(|(k, _)| k.starts_with(prefix)).map(|(_, t)| t.numel() as i64).sum()
+        };
+        // torchvision's resnet50 without its classifier has 23,508,032 parameters (convolutions
+        // without bias; a norm layer's weight and bias per channel, here GroupNorm's), then the
+        // 1×1 projection 2048 → D with bias.
+        assert_eq!(count("image.proj"), 2048 * 128 + 128);
+        assert_eq!(count("image") - count("image.proj"), 23_508_032);
+        // Sizes that do not fit are refused.
+        assert!(EncoderConfig { width: 256, ..EncoderConfig::resnet50() }.validate().is_err());
+        assert!(EncoderConfig { width: 255, ..EncoderConfig::default() }.validate().is_err());
+        EncoderConfig::default().validate().unwrap();
+        EncoderConfig::tiny().validate().unwrap();
     }
 
     #[test]
