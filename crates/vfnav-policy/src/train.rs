@@ -373,7 +373,7 @@ impl TrainConfig {
             rollout: 8,
             houses: 2,
             dart_rollouts: 2,
-            dart_epochs: 1,
+            dart_epochs: 2,
             bc_steps: 32,
             ppo_steps: 32,
             value_warmup_updates: 1,
@@ -423,6 +423,10 @@ pub struct Progress {
     /// Whether the DART phase is done.
     #[serde(default)]
     pub dart_done: bool,
+    /// DART cloning passes done (checkpointed after each; a resumed run collects its DART data
+    /// afresh and goes on with the next pass).
+    #[serde(default)]
+    pub dart_epochs_done: usize,
     /// DAgger steps done.
     pub bc_steps: u64,
     /// PPO steps done.
@@ -716,7 +720,11 @@ impl Trainer {
         let base_seconds = self.progress.seconds;
         let mut since = 0;
         if self.cfg.dart_rollouts > 0 && !self.progress.dart_done {
-            self.dart(on_point)?;
+            self.dart(
+                ckpt,
+                &mut |t: &mut Self| t.progress.seconds = base_seconds + start.elapsed().as_secs_f64(),
+                on_point,
+            )?;
             self.save_checkpoint(ckpt)?;
         }
         if self.progress.bc_steps < self.cfg.bc_steps {
@@ -794,8 +802,13 @@ impl Trainer {
     }
 
     /// DART warm start: collect `dart_rollouts` rollouts with the noisy expert driving, then
-    /// `dart_epochs` passes of behaviour cloning over all of them.
-    fn dart(&mut self, on_point: &mut dyn FnMut(&LogPoint, &Progress)) -> Result<()> {
+    /// `dart_epochs` passes of behaviour cloning over all of them, checkpointing after each.
+    fn dart(
+        &mut self,
+        ckpt: &Path,
+        clock: &mut dyn FnMut(&mut Self),
+        on_point: &mut dyn FnMut(&LogPoint, &Progress),
+    ) -> Result<()> {
         let per = (self.cfg.rollout * self.cfg.envs) as u64;
         let mut data = Vec::with_capacity(self.cfg.dart_rollouts);
         let t0 = std::time::Instant::now();
@@ -805,7 +818,7 @@ impl Trainer {
         let collect_s = t0.elapsed().as_secs_f64();
         self.window.clear();
         let mut opt = nn::Adam::default().build(&self.vs, self.cfg.bc_lr)?;
-        for epoch in 0..self.cfg.dart_epochs {
+        for epoch in self.progress.dart_epochs_done..self.cfg.dart_epochs {
             let t1 = std::time::Instant::now();
             let mut order: Vec<usize> = (0..data.len()).collect();
             for i in (1..order.len()).rev() {
@@ -826,16 +839,20 @@ impl Trainer {
             } else {
                 None
             };
+            // On the curve, pass k of n sits at k/n of the DART data.
             let p = LogPoint {
                 phase: format!("dart-epoch-{epoch}"),
-                env_steps: per * data.len() as u64,
+                env_steps: per * data.len() as u64 * (epoch as u64 + 1) / self.cfg.dart_epochs.max(1) as u64,
                 update: stats,
                 eval,
                 seconds: self.timing,
                 ..LogPoint::default()
             };
             self.progress.log.push(p.clone());
+            self.progress.dart_epochs_done = epoch + 1;
+            clock(self);
             on_point(&p, &self.progress);
+            self.save_checkpoint(ckpt)?;
         }
         self.progress.dart_done = true;
         Ok(())

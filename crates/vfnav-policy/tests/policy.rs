@@ -165,11 +165,33 @@ fn trainer_smoke_run_checkpoints_and_resumes() {
     let done = t.progress.clone();
     assert!(done.bc_steps >= cfg.bc_steps && done.ppo_steps >= cfg.ppo_steps);
     // Resuming a finished run does nothing more.
-    let mut again = Trainer::resume_or_new(cfg, dir.path()).unwrap();
+    let mut again = Trainer::resume_or_new(cfg.clone(), dir.path()).unwrap();
     assert_eq!(again.progress, done);
     let mut more = 0;
     again.run(dir.path(), 1, &mut |_, _| more += 1).unwrap();
     assert_eq!(more, 0);
     let e = again.evaluate(2).unwrap();
     assert_eq!(e.episodes, 2);
+
+    // A run cut off after the first DART pass (as its checkpoint then reads) resumes with the
+    // second pass, not from scratch.
+    let path = dir.path().join("progress.json");
+    let mut doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let dart_points = done.log.iter().filter(|p| p.phase.starts_with("dart-epoch-")).count();
+    assert_eq!(dart_points, cfg.dart_epochs);
+    let first: Vec<_> = done.log.iter().take(1).cloned().collect();
+    doc["progress"]["dart_done"] = false.into();
+    doc["progress"]["dart_epochs_done"] = 1.into();
+    doc["progress"]["bc_steps"] = 0.into();
+    doc["progress"]["ppo_steps"] = 0.into();
+    doc["progress"]["ppo_updates"] = 0.into();
+    doc["progress"]["log"] = serde_json::to_value(&first).unwrap();
+    std::fs::write(&path, doc.to_string()).unwrap();
+    let mut cut = Trainer::resume_or_new(cfg.clone(), dir.path()).unwrap();
+    assert_eq!(cut.progress.dart_epochs_done, 1);
+    let mut phases = Vec::new();
+    cut.run(dir.path(), 1, &mut |p, _| phases.push(p.phase.clone())).unwrap();
+    assert_eq!(phases.first().map(String::as_str), Some("dart-epoch-1"), "{phases:?}");
+    assert_eq!(phases.iter().filter(|p| p.starts_with("dart-epoch-")).count(), 1, "{phases:?}");
+    assert!(cut.progress.dart_done && cut.progress.ppo_steps >= cfg.ppo_steps);
 }
