@@ -89,6 +89,20 @@ pub fn train_policy(
     println!("evaluating on {final_episodes} short-goal episodes in unseen houses (ground-truth pose)...");
     let eval = trainer.evaluate(final_episodes)?;
     println!("success {:.3}, SPL {:.3} over {} episodes", eval.success, eval.spl, eval.episodes);
+    let dart_steps = (cfg.dart_rollouts * cfg.rollout * cfg.envs) as u64;
+    let method = format!(
+        "DART warm start ({} rollouts of the shortest-path expert with a random move in {:.0} % of the \
+         steps: {dart_steps} labelled steps, {} cloning passes), DAgger ({} steps, the expert driving \
+         with probability {} falling to 0 over the first half, every state labelled by the expert), \
+         then PPO ({} steps, {} updates); the exported weights are those after the last PPO update",
+        cfg.dart_rollouts,
+        cfg.dart_noise * 100.0,
+        cfg.dart_epochs,
+        trainer.progress.bc_steps,
+        cfg.dagger_beta0,
+        trainer.progress.ppo_steps,
+        trainer.progress.ppo_updates
+    );
     let report = serde_json::json!({
         "config": cfg,
         "final_eval": eval,
@@ -96,8 +110,8 @@ pub fn train_policy(
         "ppo_env_steps": trainer.progress.ppo_steps,
         "ppo_updates": trainer.progress.ppo_updates,
         "train_seconds": trainer.progress.seconds,
-        "method": "DAgger warm start from the shortest-path expert (beta from 1 to 0 over the first half), \
-                   then PPO; the exported weights are those after the last PPO update",
+        "dart_env_steps": if trainer.progress.dart_done { dart_steps } else { 0 },
+        "method": method,
     });
     export_policy(trainer.var_store(), &cfg.policy, out, report.clone())?;
     let stem = out.with_extension("");
