@@ -196,17 +196,21 @@ pub fn spectrum_rows(v: usize) -> Vec<(usize, bool)> {
     rows
 }
 
+/// The weight of segment i in the real row (ω, re/im) of a spectrum: cos(2πωi/V) for Re, and
+/// −sin(2πωi/V) for Im (M̂[ω] = Σ_i m[i] e^{−2πiωi/V}).
+fn basis(w: usize, im: bool, i: usize, v: usize) -> f64 {
+    let a = std::f64::consts::TAU * (w * i) as f64 / v as f64;
+    if im { -a.sin() } else { a.cos() }
+}
+
 /// The DFT of a `v × d` row-major descriptor along its segment axis, as the V real rows of
 /// [`spectrum_rows`] (each `d` floats) into `out` (`v · d`).
 fn forward_dft(seg: &[f32], v: usize, d: usize, out: &mut [f32]) {
-    let tau = std::f64::consts::TAU;
     for (r, &(w, im)) in spectrum_rows(v).iter().enumerate() {
         let row = &mut out[r * d..(r + 1) * d];
         row.iter_mut().for_each(|x| *x = 0.0);
         for i in 0..v {
-            let a = tau * (w * i) as f64 / v as f64;
-            // M̂[ω] = Σ_i m[i] e^{−2πiωi/V}: Re uses cos, Im uses −sin.
-            let c = if im { -a.sin() } else { a.cos() } as f32;
+            let c = basis(w, im, i, v) as f32;
             for (o, &x) in row.iter_mut().zip(&seg[i * d..(i + 1) * d]) {
                 *o += c * x;
             }
@@ -243,7 +247,7 @@ fn dot(a: &[bf16], x: &[f32]) -> f32 {
     acc.iter().sum::<f32>() + tail
 }
 
-/// Points scored per block (keeps the scratch in cache). (keeps the scratch in cache).
+/// Points scored per block (keeps the scratch in cache).
 const BLOCK: usize = 1024;
 
 impl MapDescriptors {
@@ -299,15 +303,13 @@ impl MapDescriptors {
     /// The descriptor of point `p` (normalized), by the inverse DFT of its spectrum.
     pub fn point(&self, p: usize) -> Descriptor {
         let (v, d, n) = (self.v, self.d, self.len());
-        let tau = std::f64::consts::TAU;
         let mut data = vec![0.0f32; v * d];
         for (r, &(w, im)) in spectrum_rows(v).iter().enumerate() {
             let row = self.spectrum[(r * n + p) * d..(r * n + p + 1) * d].to_f32_vec();
             // m[i] = (1/V) Σ_ω M̂[ω] e^{2πiωi/V}; the conjugate frequencies double the inner ones.
             let twice = if w == 0 || 2 * w == v { 1.0 } else { 2.0 };
             for i in 0..v {
-                let a = tau * (w * i) as f64 / v as f64;
-                let c = (twice * if im { -a.sin() } else { a.cos() } / v as f64) as f32;
+                let c = (twice * basis(w, im, i, v) / v as f64) as f32;
                 for (o, &x) in data[i * d..(i + 1) * d].iter_mut().zip(&row) {
                     *o += c * x;
                 }

@@ -1,5 +1,6 @@
 //! Diagnostic: success, SPL and left-right flips of the shortest-path expert in unseen houses.
-//! `cargo run --release -p vfnav-policy --example expert_stats -- [EPISODES]`
+//! `cargo run --release -p vfnav-policy --example expert_stats -- [EPISODES]`; with `TRACE=K`
+//! it also prints every step of episode K (pose, action, aim point, distance left).
 #![allow(clippy::print_stdout)]
 use std::sync::Arc;
 
@@ -15,7 +16,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         [("short goals", EpisodeParams::short_goals()), ("evaluation", EpisodeParams::evaluation())]
     {
         let (mut succ, mut spl, mut flips, mut steps, mut counts) = (0, 0.0, 0, 0, [0usize; 4]);
-        let (mut agree, mut in_sight) = (0usize, 0usize);
+        let mut in_sight = 0usize;
         for k in 0..episodes {
             let w = worlds[k % worlds.len()].clone();
             let ep = sample_episode(&w, 99, k as u64, &params)?;
@@ -27,25 +28,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             loop {
                 let a = expert_action(&field, w.nav(), env.observation().pose, 0.2);
                 counts[a as usize] += 1;
-                {
-                    let o = env.observation().pose;
-                    let g = field.goal();
-                    let b = vfnav_sim::wrap_angle((g[1] - o.y).atan2(g[0] - o.x) - o.yaw);
-                    let d = vfnav_floorplan::dist([o.x, o.y], g);
-                    let tol = 5f64.to_radians() + 0.01;
-                    let rule = if d <= 0.2 {
-                        Action::Stop
-                    } else if b > tol {
-                        Action::Left
-                    } else if b < -tol {
-                        Action::Right
-                    } else {
-                        Action::Forward
-                    };
-                    agree += usize::from(rule == a);
-                    in_sight +=
-                        usize::from(vfnav_policy::expert::aim_point(&field, w.nav(), [o.x, o.y]) == Some(g));
-                }
+                let o = env.observation().pose;
+                let in_view = vfnav_policy::expert::aim_point(&field, w.nav(), [o.x, o.y]);
+                in_sight += usize::from(in_view == Some(field.goal()));
                 flips += usize::from(matches!(
                     (prev, a),
                     (Action::Left, Action::Right) | (Action::Right, Action::Left)
@@ -53,15 +38,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 prev = a;
                 steps += 1;
                 if std::env::var("TRACE").is_ok_and(|v| v == k.to_string()) {
-                    let o = env.observation().pose;
-                    let aim = vfnav_policy::expert::aim_point(&field, w.nav(), [o.x, o.y]);
                     println!(
                         "{:.3} {:.3} {:.1} {:?} aim {:?} d {:.2}",
                         o.x,
                         o.y,
                         o.yaw.to_degrees(),
                         a,
-                        aim,
+                        in_view,
                         field.at([o.x, o.y])
                     );
                 }
@@ -80,11 +63,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             succ as f64 / episodes as f64,
             spl / episodes as f64
         );
-        println!(
-            "  goal-bearing rule agrees with the expert on {:.3} of steps; goal in sight on {:.3}",
-            agree as f64 / steps as f64,
-            in_sight as f64 / steps as f64
-        );
+        println!("  goal in straight sight on {:.3} of steps", in_sight as f64 / steps as f64);
     }
     Ok(())
 }

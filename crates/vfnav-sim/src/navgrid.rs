@@ -24,6 +24,28 @@ impl Default for NavParams {
     }
 }
 
+/// The 16 moves of the distance fields, `(di, dj, length in cells)`: one-cell steps and knight's
+/// moves, in scan order (dj, then di, from −2 to 2), the order [`DistanceField::path_from`]
+/// breaks ties by.
+const MOVES: [(i32, i32, f32); 16] = [
+    (-1, -2, 2.236_068),
+    (1, -2, 2.236_068),
+    (-2, -1, 2.236_068),
+    (-1, -1, std::f32::consts::SQRT_2),
+    (0, -1, 1.0),
+    (1, -1, std::f32::consts::SQRT_2),
+    (2, -1, 2.236_068),
+    (-1, 0, 1.0),
+    (1, 0, 1.0),
+    (-2, 1, 2.236_068),
+    (-1, 1, std::f32::consts::SQRT_2),
+    (0, 1, 1.0),
+    (1, 1, std::f32::consts::SQRT_2),
+    (2, 1, 2.236_068),
+    (-1, 2, 2.236_068),
+    (1, 2, 2.236_068),
+];
+
 /// Where the robot's centre may be: a cell is free when every point of it is at least the robot's
 /// radius away from every obstacle cell (walls, windows, closed and exterior doors, outside,
 /// furniture). Conservative: a robot whose centre is in a free cell touches nothing.
@@ -265,24 +287,6 @@ impl NavGrid {
                 }
             }
         }
-        const MOVES: [(i32, i32, f32); 16] = [
-            (1, 0, 1.0),
-            (-1, 0, 1.0),
-            (0, 1, 1.0),
-            (0, -1, 1.0),
-            (1, 1, std::f32::consts::SQRT_2),
-            (1, -1, std::f32::consts::SQRT_2),
-            (-1, 1, std::f32::consts::SQRT_2),
-            (-1, -1, std::f32::consts::SQRT_2),
-            (2, 1, 2.236_068),
-            (2, -1, 2.236_068),
-            (-2, 1, 2.236_068),
-            (-2, -1, 2.236_068),
-            (1, 2, 2.236_068),
-            (1, -2, 2.236_068),
-            (-1, 2, 2.236_068),
-            (-1, -2, 2.236_068),
-        ];
         let res = s.res as f32;
         let free_at = |i: i64, j: i64| -> bool {
             i >= 0
@@ -386,7 +390,8 @@ impl DistanceField {
     }
 
     /// The shortest path from `p` towards the goal, at most `max_len_m` long: cell centres
-    /// found by steepest descent of the field over the 16 moves of [`NavGrid::distance_field`],
+    /// found by steepest descent of the field over the 16 moves of [`NavGrid::distance_field`]
+    /// (ties to the first in `MOVES`),
     /// ending with the goal itself when it is reached. Empty when `p` is off the grid or cut off.
     pub fn path_from(&self, p: Point, max_len_m: f64) -> Vec<Point> {
         let s = &self.spec;
@@ -400,23 +405,14 @@ impl DistanceField {
         while len < max_len_m {
             let here = self.dist[s.index(i, j)];
             let mut best = (here, i, j);
-            for dj in -2i64..=2 {
-                for di in -2i64..=2 {
-                    // The 16 moves: one-cell steps and knight's moves.
-                    if (di.abs() == 2 && dj.abs() != 1)
-                        || (dj.abs() == 2 && di.abs() != 1)
-                        || (di, dj) == (0, 0)
-                    {
-                        continue;
-                    }
-                    let (a, b) = (i as i64 + di, j as i64 + dj);
-                    if a < 0 || b < 0 || a as usize >= s.nx || b as usize >= s.ny {
-                        continue;
-                    }
-                    let d = self.dist[s.index(a as usize, b as usize)];
-                    if d < best.0 {
-                        best = (d, a as usize, b as usize);
-                    }
+            for &(di, dj, _) in &MOVES {
+                let (a, b) = (i as i64 + i64::from(di), j as i64 + i64::from(dj));
+                if a < 0 || b < 0 || a as usize >= s.nx || b as usize >= s.ny {
+                    continue;
+                }
+                let d = self.dist[s.index(a as usize, b as usize)];
+                if d < best.0 {
+                    best = (d, a as usize, b as usize);
                 }
             }
             if best.1 == i && best.2 == j {
