@@ -113,7 +113,7 @@ pub enum Command {
         /// Folder for image_encoder.pt, map_encoder.pt, descriptor.json and the report.
         #[arg(long, default_value = "fixtures/models")]
         out_dir: PathBuf,
-        /// Optimizer steps (default 4000).
+        /// Optimizer steps (default 8000).
         #[arg(long)]
         steps: Option<usize>,
         /// Seed.

@@ -23,8 +23,10 @@ pub enum TrainPreset {
 /// Which encoder sizes `train-descriptors` trains.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum EncoderPreset {
-    /// The committed models' sizes (plain strided CNN, 256 × 64 panoramas): trains on a CPU.
+    /// The committed models' sizes (a small ResNet over 256 × 64 panoramas): trains on a CPU.
     Default,
+    /// The first committed models' plain strided CNN (no residual blocks), same sizes.
+    Plain,
     /// The paper's ResNet-50 image branch over 512 × 128 panoramas (for a GPU).
     Resnet50,
 }
@@ -190,6 +192,7 @@ pub fn train_descriptors(
     } else {
         match preset {
             EncoderPreset::Default => DescConfig::default(),
+            EncoderPreset::Plain => DescConfig { encoder: EncoderConfig::plain(), ..DescConfig::default() },
             EncoderPreset::Resnet50 => {
                 DescConfig { encoder: EncoderConfig::resnet50(), ..DescConfig::default() }
             }

@@ -65,8 +65,17 @@ impl Default for EncoderConfig {
             height: 64,
             image_channels: vec![32, 64, 96, 128],
             map_channels: vec![64, 128, 128],
-            image_resnet: None,
+            image_resnet: Some(ResNetConfig::small()),
         }
+    }
+}
+
+impl ResNetConfig {
+    /// The CPU-sized default: a 16-channel stem, then one basic block per stage at widths 32,
+    /// 64, 128 (a ResNet-10 at a quarter of ResNet-18's widths; about 0.3 M parameters). Total
+    /// stride 16, so 256-pixel panoramas give one column per segment.
+    pub fn small() -> Self {
+        Self { stem: 16, blocks: vec![1, 1, 1], widths: vec![32, 64, 128], bottleneck: false }
     }
 }
 
@@ -82,6 +91,12 @@ impl EncoderConfig {
             map_channels: vec![8, 8, 8],
             image_resnet: None,
         }
+    }
+
+    /// The first committed models' image branch: four strided 3×3 convolutions with GroupNorm
+    /// (channels 32, 64, 96, 128), no residual connections.
+    pub fn plain() -> Self {
+        Self { image_resnet: None, ..Self::default() }
     }
 
     /// The paper's image branch: ResNet-50 (bottleneck blocks 3, 4, 6, 3; widths 64 … 512;
@@ -409,7 +424,7 @@ impl Default for TrainConfig {
         Self {
             encoder: EncoderConfig::default(),
             batch: 32,
-            steps: 4000,
+            steps: 8000,
             lr: 1e-3,
             margin: 0.5,
             houses: 64,
@@ -469,7 +484,8 @@ impl std::fmt::Debug for Trainer {
 }
 
 impl Trainer {
-    /// A fresh trainer, or one resumed from `ckpt` when it holds a run of the same encoders.
+    /// A fresh trainer, or one resumed from `ckpt` when it holds a checkpoint. A checkpoint of
+    /// other encoder sizes is an error (continuing would overwrite it).
     pub fn resume_or_new(cfg: TrainConfig, ckpt: &Path) -> Result<Self> {
         cfg.encoder.validate()?;
         tch::manual_seed(cfg.seed as i64);
@@ -501,17 +517,24 @@ impl Trainer {
                 path: path.clone(),
                 reason: format!("corrupt checkpoint: {e}"),
             })?;
-            let same = serde_json::from_value::<EncoderConfig>(doc["encoder"].clone()).ok()
-                == Some(t.cfg.encoder.clone());
-            if same {
-                t.progress = serde_json::from_value(doc["progress"].clone()).map_err(|e| {
-                    DescriptorError::Model { path: path.clone(), reason: format!("corrupt checkpoint: {e}") }
-                })?;
-                t.vs.load(ckpt.join("encoders.ot"))?;
-                t.rng = ChaCha8Rng::seed_from_u64(
-                    t.cfg.seed ^ (t.progress.steps as u64).wrapping_mul(0x9e37_79b9),
-                );
+            let stored = serde_json::from_value::<EncoderConfig>(doc["encoder"].clone()).ok();
+            if stored.as_ref() != Some(&t.cfg.encoder) {
+                // Going on would overwrite another run's weights with a fresh one.
+                return Err(DescriptorError::Model {
+                    path: path.clone(),
+                    reason: format!(
+                        "this checkpoint holds encoders of another configuration ({}); \
+                         pass another checkpoint folder or delete this one",
+                        stored.map_or_else(|| "unreadable".to_string(), |e| format!("{e:?}"))
+                    ),
+                });
             }
+            t.progress = serde_json::from_value(doc["progress"].clone()).map_err(|e| {
+                DescriptorError::Model { path: path.clone(), reason: format!("corrupt checkpoint: {e}") }
+            })?;
+            t.vs.load(ckpt.join("encoders.ot"))?;
+            t.rng =
+                ChaCha8Rng::seed_from_u64(t.cfg.seed ^ (t.progress.steps as u64).wrapping_mul(0x9e37_79b9));
         }
         Ok(t)
     }
@@ -986,6 +1009,26 @@ mod tests {
         std::fs::remove_file(dir.path().join("map_encoder.pt")).unwrap();
         let e = Encoders::load(dir.path()).unwrap_err().to_string();
         assert!(e.contains("map_encoder.pt"), "{e}");
+    }
+
+    #[test]
+    fn a_run_resumes_from_its_checkpoint_and_refuses_another_configuration() {
+        let dir = tempfile::tempdir().unwrap();
+        let cfg = cfg_tiny_steps(2);
+        let mut t = Trainer::resume_or_new(cfg.clone(), dir.path()).unwrap();
+        t.run(dir.path(), &mut |_, _| {}).unwrap();
+        let resumed = Trainer::resume_or_new(cfg.clone(), dir.path()).unwrap();
+        assert_eq!(resumed.progress.steps, 2);
+        assert_eq!(resumed.progress.loss, t.progress.loss);
+        let other = TrainConfig { encoder: EncoderConfig { d: 4, ..EncoderConfig::tiny() }, ..cfg };
+        let e = Trainer::resume_or_new(other, dir.path()).unwrap_err().to_string();
+        assert!(e.contains("another configuration") && e.contains("progress.json"), "{e}");
+        // The checkpoint is untouched.
+        assert_eq!(Trainer::resume_or_new(cfg_tiny_steps(2), dir.path()).unwrap().progress.steps, 2);
+    }
+
+    fn cfg_tiny_steps(steps: usize) -> TrainConfig {
+        TrainConfig { encoder: EncoderConfig::tiny(), batch: 2, houses: 1, steps, ..TrainConfig::default() }
     }
 
     #[test]
