@@ -315,6 +315,10 @@ pub struct EvalArgs {
     /// Run only shard I of N (episodes whose global index is I mod N); merge with `vfnav merge`.
     #[arg(long)]
     pub shard: Option<String>,
+    /// How the policy's actions are chosen: drawn from its distribution (seeded per episode) or
+    /// the most likely.
+    #[arg(long, value_enum, default_value_t = crate::navigator::Actions::Sample)]
+    pub actions: crate::navigator::Actions,
 }
 
 /// `vfnav loc-eval`.
@@ -437,6 +441,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 models: a.models,
                 plots: a.plots,
                 shard: a.shard.as_deref().map(crate::eval_cmds::parse_shard).transpose()?,
+                actions: a.actions,
             };
             let r = crate::eval_cmds::eval(&job)?;
             println!("{}", crate::eval_cmds::summary_line(&r));

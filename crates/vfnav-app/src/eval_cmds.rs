@@ -16,7 +16,7 @@ use vfnav_metrics::{EpisodeRecord, LocAccumulator, LocSummary, NavResults};
 use vfnav_sim::{EpisodeParams, sample_episode, stable_hash};
 
 use crate::navigator::{
-    Init, Method, ModelPaths, NavOptions, PlanContext, PoseSource, draw_episode, run_episode,
+    Actions, Init, Method, ModelPaths, NavOptions, PlanContext, PoseSource, draw_episode, run_episode,
 };
 
 /// Settings of an evaluation: what a partial run must match to be resumed.
@@ -36,6 +36,13 @@ pub struct EvalSettings {
     pub init: String,
     /// `I/N` or empty.
     pub shard: String,
+    /// `sample` or `greedy` (runs from before the choice existed were greedy).
+    #[serde(default = "greedy_name")]
+    pub actions: String,
+}
+
+fn greedy_name() -> String {
+    "greedy".into()
 }
 
 /// Reads plans from files and folders (recursively, `*.json`), sorted by name; plan names must
@@ -134,6 +141,8 @@ pub struct EvalJob {
     pub plots: Option<PathBuf>,
     /// `(I, N)`: only episodes with global index ≡ I (mod N).
     pub shard: Option<(u64, u64)>,
+    /// How the policy's actions are chosen.
+    pub actions: Actions,
 }
 
 /// Runs an evaluation, resumable: finished episodes go to `OUT.partial.jsonl` as they finish, and
@@ -152,6 +161,7 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
         pose_gt: job.pose_gt,
         init: format!("{:?}", job.init).to_lowercase(),
         shard: job.shard.map(|(i, n)| format!("{i}/{n}")).unwrap_or_default(),
+        actions: format!("{:?}", job.actions).to_lowercase(),
     };
     let models = ModelPaths::new(&job.models)?;
     let partial = partial_path(&job.out);
@@ -214,6 +224,7 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
         pose_gt: job.pose_gt,
         init: job.init,
         record_trajectory: job.plots.is_some(),
+        actions: job.actions,
         ..NavOptions::default()
     };
     let cache = default_cache_dir();

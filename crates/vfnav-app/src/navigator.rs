@@ -124,6 +124,17 @@ pub enum Init {
     Global,
 }
 
+/// How the policy's action is chosen each step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum Actions {
+    /// Drawn from the policy's distribution (as PPO trained it, and as habitat-baselines
+    /// evaluates), with a generator seeded per episode: the default.
+    #[default]
+    Sample,
+    /// The most likely action.
+    Greedy,
+}
+
 /// Knobs of a navigation run.
 #[derive(Clone, Debug)]
 pub struct NavOptions {
@@ -139,6 +150,8 @@ pub struct NavOptions {
     pub record_trajectory: bool,
     /// Step limit (BRIEF §5: 500).
     pub max_steps: usize,
+    /// How the policy's actions are chosen.
+    pub actions: Actions,
 }
 
 /// Algorithm 1's arrival radius in the navigator, metres (see [`NavOptions`]).
@@ -155,6 +168,7 @@ impl Default for NavOptions {
             planner: PlannerParams { arrive_m: ARRIVE_M, ..PlannerParams::default() },
             record_trajectory: false,
             max_steps: 500,
+            actions: Actions::Sample,
         }
     }
 }
@@ -367,6 +381,11 @@ pub fn run_episode(
     let index = episode.index;
     env.reset(episode).context("starting the episode")?;
     controller.reset();
+    match opts.actions {
+        // Seeded by the episode, not by the worker that happens to run it.
+        Actions::Sample => controller.sample_actions(env_seed ^ 0x5eed_ac71),
+        Actions::Greedy => controller.greedy_actions(),
+    }
     let start = env.observation().pose;
     let mut times = StepTimes::default();
 

@@ -90,7 +90,12 @@ pub fn train_policy(
     let final_episodes = if preset == TrainPreset::Smoke { cfg.eval_episodes } else { FINAL_EVAL_EPISODES };
     println!("evaluating on {final_episodes} short-goal episodes in unseen houses (ground-truth pose)...");
     let eval = trainer.evaluate(final_episodes)?;
-    println!("success {:.3}, SPL {:.3} over {} episodes", eval.success, eval.spl, eval.episodes);
+    println!("greedy: success {:.3}, SPL {:.3} over {} episodes", eval.success, eval.spl, eval.episodes);
+    let sampled = trainer.evaluate_sampled(final_episodes, 0)?;
+    println!(
+        "sampled: success {:.3}, SPL {:.3} over {} episodes",
+        sampled.success, sampled.spl, sampled.episodes
+    );
     let dart_steps = (cfg.dart_rollouts * cfg.rollout * cfg.envs) as u64;
     let method = format!(
         "DART warm start ({} rollouts of the shortest-path expert with a random move in {:.0} % of the \
@@ -108,6 +113,7 @@ pub fn train_policy(
     let report = serde_json::json!({
         "config": cfg,
         "final_eval": eval,
+        "final_eval_sampled": sampled,
         "bc_env_steps": trainer.progress.bc_steps,
         "ppo_env_steps": trainer.progress.ppo_steps,
         "ppo_updates": trainer.progress.ppo_updates,

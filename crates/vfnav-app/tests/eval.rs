@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use vfnav_app::eval_cmds::{EvalJob, eval, merge};
-use vfnav_app::navigator::{Init, Method};
+use vfnav_app::navigator::{Actions, Init, Method};
 use vfnav_app::train_cmds::{TrainPreset, train_policy};
 use vfnav_floorplan::{FloorPlan, R2vParams, Wall, import_r2v};
 
@@ -57,6 +57,7 @@ fn job(plans: &Path, models: &Path, out: PathBuf, method: Method, shard: Option<
         models: models.to_path_buf(),
         plots: None,
         shard,
+        actions: Actions::Sample,
     }
 }
 
@@ -102,11 +103,16 @@ fn eval_writes_results_shards_merge_and_resume() {
     let out = dir.path().join("resumed.json");
     let full = std::fs::read_to_string(dir.path().join("all.json")).unwrap();
     let r: vfnav_metrics::NavResults = serde_json::from_str(&full).unwrap();
-    let settings = serde_json::json!({"method": "vfnav", "plans": ["r2v-test"], "episodes_per_plan": 2, "seed": 3,
+    let mut settings = serde_json::json!({"method": "vfnav", "plans": ["r2v-test"], "episodes_per_plan": 2, "seed": 3,
         "pose_gt": false, "init": "known", "shard": ""});
     let line = serde_json::json!({"record": r.per_episode[0], "loc": null});
-    std::fs::write(dir.path().join("resumed.json.partial.jsonl"), format!("{settings}\n{line}\n{{\"rec"))
-        .unwrap();
+    let partial = dir.path().join("resumed.json.partial.jsonl");
+    // A partial run from before actions could be sampled (greedy) is not mixed into a sampling run.
+    std::fs::write(&partial, format!("{settings}\n{line}\n")).unwrap();
+    let e = eval(&job(&plans, &m, out.clone(), Method::Vfnav, None)).unwrap_err();
+    assert!(format!("{e:#}").contains("other settings"), "{e:#}");
+    settings["actions"] = "sample".into();
+    std::fs::write(&partial, format!("{settings}\n{line}\n{{\"rec")).unwrap();
     let res = eval(&job(&plans, &m, out, Method::Vfnav, None)).unwrap();
     assert_eq!(res.episodes, 2);
     assert_eq!(res.per_episode, all.per_episode, "the resumed run keeps episode 0 and runs episode 1");

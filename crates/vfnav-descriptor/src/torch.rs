@@ -72,7 +72,7 @@ impl Default for EncoderConfig {
 
 impl ResNetConfig {
     /// The CPU-sized default: a 16-channel stem, then one basic block per stage at widths 32,
-    /// 64, 128 (a ResNet-10 at a quarter of ResNet-18's widths; about 0.3 M parameters). Total
+    /// 64, 128 (half of ResNet-18's first three widths; 304,784 parameters in the trunk). Total
     /// stride 16, so 256-pixel panoramas give one column per segment.
     pub fn small() -> Self {
         Self { stem: 16, blocks: vec![1, 1, 1], widths: vec![32, 64, 128], bottleneck: false }
@@ -977,6 +977,17 @@ mod tests {
         assert!(EncoderConfig { width: 255, ..EncoderConfig::default() }.validate().is_err());
         EncoderConfig::default().validate().unwrap();
         EncoderConfig::tiny().validate().unwrap();
+        // The CPU default: stem 3·16·49, blocks 16→32, 32→64, 64→128 (two 3×3 and a 1×1 skip
+        // each), GroupNorm's two parameters per channel after every convolution.
+        let small = nn::VarStore::new(Device::Cpu);
+        let _image = ImageEncoder::new(&(small.root() / "image"), &EncoderConfig::default());
+        let trunk: i64 = small
+            .variables()
+            .iter()
+            .filter(|(k, _)| !k.starts_with("image.proj"))
+            .map(|(_, t)| t.numel() as i64)
+            .sum();
+        assert_eq!(trunk, 304_784);
     }
 
     #[test]

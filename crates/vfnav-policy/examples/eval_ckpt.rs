@@ -1,7 +1,8 @@
 //! Diagnostic: greedy episodes of a checkpoint (`policy.ot` + `progress.json` in a folder) in
 //! unseen houses; prints per-episode outcome and action counts.
 //!
-//! `cargo run --release -p vfnav-policy --example eval_ckpt -- CKPT_DIR [EPISODES]`
+//! `cargo run --release -p vfnav-policy --example eval_ckpt -- CKPT_DIR [EPISODES] [sample]`
+//! (`sample`: draw actions from the policy's distribution instead of taking the most likely).
 #![allow(clippy::print_stdout)]
 use std::sync::Arc;
 
@@ -15,6 +16,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
     let dir = std::path::PathBuf::from(args.get(1).ok_or("usage: eval_ckpt CKPT_DIR [EPISODES]")?);
     let episodes: usize = args.get(2).map_or(Ok(16), |s| s.parse())?;
+    let sample = args.get(3).is_some_and(|s| s == "sample");
+    tch::manual_seed(0);
     let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("progress.json"))?)?;
     let cfg: TrainConfig = serde_json::from_value(doc["config"].clone())?;
     let mut vs = nn::VarStore::new(Device::Cpu);
@@ -59,7 +62,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 )
             });
             state = ns;
-            let a = logits.argmax(1, false).int64_value(&[0]);
+            let a = if sample {
+                logits.softmax(1, tch::Kind::Float).multinomial(1, true).int64_value(&[0, 0])
+            } else {
+                logits.argmax(1, false).int64_value(&[0])
+            };
             counts[a as usize] += 1;
             let label = vfnav_policy::expert::expert_action(&field, w.nav(), o.pose, 0.2) as usize;
             agree += usize::from(label == a as usize);

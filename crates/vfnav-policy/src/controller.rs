@@ -3,6 +3,8 @@
 
 use std::path::{Path, PathBuf};
 
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 use tch::{CModule, Device, Kind, Tensor};
 use vfnav_floorplan::Point;
 use vfnav_sim::{Action, Image, Pose};
@@ -80,7 +82,7 @@ pub fn sidecar(model: &Path) -> PathBuf {
 }
 
 /// A policy exported by [`crate::export::export_policy`], run with `tch::CModule`; greedy
-/// (highest-probability action) by default.
+/// (highest-probability action) unless [`TorchController::sample_actions`] is called.
 #[derive(Debug)]
 pub struct TorchController {
     module: CModule,
@@ -89,6 +91,9 @@ pub struct TorchController {
     c: Tensor,
     prev: i64,
     mask: f32,
+    /// Draws actions from the policy's distribution (as PPO trains it) instead of taking the most
+    /// likely one.
+    sampler: Option<ChaCha8Rng>,
 }
 
 impl TorchController {
@@ -121,6 +126,7 @@ impl TorchController {
             config,
             prev: START_TOKEN,
             mask: 0.0,
+            sampler: None,
         };
         let probe = Image::new(ctl.config.image_size as usize, ctl.config.image_size as usize);
         let out = ctl.forward(&probe, PolarGoal { rho_m: 1.0, phi_rad: 0.0 }).map_err(|e| {
@@ -134,6 +140,19 @@ impl TorchController {
         }
         ctl.reset();
         Ok(ctl)
+    }
+
+    /// From now on draws each action from the policy's softmax with a generator seeded by `seed`
+    /// (seed it per episode for results that do not depend on the order episodes run in). A
+    /// greedy policy can repeat one action forever, turning in place for instance, where the
+    /// distribution it was trained with would break out.
+    pub fn sample_actions(&mut self, seed: u64) {
+        self.sampler = Some(ChaCha8Rng::seed_from_u64(seed));
+    }
+
+    /// From now on takes the most likely action (the default).
+    pub fn greedy_actions(&mut self) {
+        self.sampler = None;
     }
 
     /// The network's sizes.
@@ -177,8 +196,12 @@ impl Controller for TorchController {
     fn act(&mut self, input: &ControlInput<'_>) -> Result<Action> {
         let out = self.forward(input.image, input.goal)?;
         let hid = self.config.hidden;
-        let logits = out.narrow(1, 0, NUM_ACTIONS);
-        let a = logits.argmax(1, false).int64_value(&[0]);
+        let logits: Vec<f32> = Vec::<f32>::try_from(out.narrow(1, 0, NUM_ACTIONS).flatten(0, -1))?;
+        let (a, _) = match self.sampler.as_mut() {
+            Some(rng) => crate::train::sample(&logits, rng),
+            None => crate::train::greedy(&logits),
+        };
+        let a = a as i64;
         self.h = out.narrow(1, NUM_ACTIONS + 1, 2 * hid);
         self.c = out.narrow(1, NUM_ACTIONS + 1 + 2 * hid, 2 * hid);
         self.prev = a;

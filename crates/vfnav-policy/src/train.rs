@@ -861,7 +861,13 @@ impl Trainer {
     /// Greedy evaluation with the ground-truth pose on short goals in unseen houses (evaluation
     /// seeds), `episodes` episodes over 8 houses.
     pub fn evaluate(&self, episodes: usize) -> Result<EvalResult> {
-        evaluate_net(&self.net, &self.cfg, episodes, self.device)
+        evaluate_net(&self.net, &self.cfg, episodes, None, self.device)
+    }
+
+    /// The same episodes with actions drawn from the policy's distribution (generator seeded by
+    /// `seed`), as the navigator runs it by default.
+    pub fn evaluate_sampled(&self, episodes: usize, seed: u64) -> Result<EvalResult> {
+        evaluate_net(&self.net, &self.cfg, episodes, Some(seed), self.device)
     }
 
     /// Saves the variables and the progress into `dir`.
@@ -904,13 +910,16 @@ impl Trainer {
     }
 }
 
-/// Greedy ground-truth-pose evaluation of `net` on short goals in 8 unseen houses.
+/// Ground-truth-pose evaluation of `net` on short goals in 8 unseen houses: greedy, or with
+/// actions sampled from a generator seeded by `sample_seed`.
 pub fn evaluate_net(
     net: &PolicyNet,
     cfg: &TrainConfig,
     episodes: usize,
+    sample_seed: Option<u64>,
     device: Device,
 ) -> Result<EvalResult> {
+    let mut sampler = sample_seed.map(ChaCha8Rng::seed_from_u64);
     let worlds = make_worlds(EVAL_SEEDS.start + 900_000, 8)?;
     let ecfg = EnvConfig { jitter: false, max_steps: 500, ..env_config(cfg) };
     let n = 8.min(episodes.max(1));
@@ -952,7 +961,14 @@ pub fn evaluate_net(
             )
         });
         state = ns;
-        let acts: Vec<i64> = Vec::<i64>::try_from(logits.argmax(1, false).to_device(Device::Cpu))?;
+        let rows: Vec<f32> = Vec::<f32>::try_from(logits.to_device(Device::Cpu).flatten(0, -1))?;
+        let acts: Vec<i64> = rows
+            .chunks(NUM_ACTIONS as usize)
+            .map(|row| match sampler.as_mut() {
+                Some(rng) => sample(row, rng).0 as i64,
+                None => greedy(row).0 as i64,
+            })
+            .collect();
         for e in 0..n {
             if !active[e] {
                 continue;

@@ -7,7 +7,7 @@ use tch::{Device, Kind, Tensor, nn};
 use vfnav_policy::net::{PolicyConfig, PolicyNet, START_TOKEN};
 use vfnav_policy::ppo::PpoParams;
 use vfnav_policy::train::{Rollout, TrainConfig, Trainer, ppo_update, sample};
-use vfnav_policy::{ControlInput, PolarGoal, TorchController, export::export_policy};
+use vfnav_policy::{ControlInput, Controller, PolarGoal, TorchController, export::export_policy};
 
 fn tiny() -> PolicyConfig {
     PolicyConfig {
@@ -145,6 +145,34 @@ fn torchscript_export_equals_the_training_network() {
         assert!((logits[k] - want_l[k]).abs() < 1e-5, "logit {k}: {} vs {}", logits[k], want_l[k]);
     }
     assert!((value - want_v.double_value(&[0]) as f32).abs() < 1e-5);
+    // Greedy by default: the most likely action.
+    let mut ctl = ctl;
+    let input = ControlInput { image: &image, goal };
+    let best = (0..4).max_by(|&a, &b| logits[a].total_cmp(&logits[b])).unwrap();
+    ctl.reset();
+    assert_eq!((ctl.act(&input).unwrap() as usize), best);
+    // Sampling: the first action's frequencies follow the softmax, and a seed replays an episode.
+    let z: f32 = logits.iter().map(|l| l.exp()).sum();
+    let mut counts = [0usize; 4];
+    let draws = 2000;
+    for seed in 0..draws {
+        ctl.reset();
+        ctl.sample_actions(seed);
+        counts[ctl.act(&input).unwrap() as usize] += 1;
+    }
+    for k in 0..4 {
+        let (got, want) = (counts[k] as f32 / draws as f32, logits[k].exp() / z);
+        assert!((got - want).abs() < 0.04, "action {k}: sampled {got}, softmax {want}");
+    }
+    let mut run = |seed| {
+        ctl.reset();
+        ctl.sample_actions(seed);
+        (0..20).map(|_| ctl.act(&input).unwrap() as usize).collect::<Vec<_>>()
+    };
+    assert_eq!(run(7), run(7));
+    ctl.greedy_actions();
+    ctl.reset();
+    assert_eq!((ctl.act(&input).unwrap() as usize), best);
     // A corrupt model file is refused with its name.
     std::fs::write(&path, b"not a model").unwrap();
     let e = TorchController::load(&path).unwrap_err().to_string();
