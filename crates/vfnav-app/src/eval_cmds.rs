@@ -145,6 +145,12 @@ pub struct EvalJob {
     pub actions: Actions,
 }
 
+/// The simulator's (and the action sampler's) seed of navigation episode `episode` of `plan`
+/// under `seed`: what `vfnav eval` runs, so `vfnav figure` can replay the same episode.
+pub fn episode_env_seed(plan: &str, seed: u64, episode: u64) -> u64 {
+    stable_hash(format!("{plan}/{seed}/{episode}").as_bytes())
+}
+
 /// Runs an evaluation, resumable: finished episodes go to `OUT.partial.jsonl` as they finish, and
 /// a rerun with the same settings skips them. results.json is written only when every episode is
 /// done (through a temporary file, so a reader never sees half of it).
@@ -250,7 +256,7 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
                             format!("plan {}: cannot sample navigation episode {e}", plan.name)
                         })?;
                     let goal = ep.goal;
-                    let env_seed = stable_hash(format!("{}/{}/{e}", plan.name, job.seed).as_bytes());
+                    let env_seed = episode_env_seed(&plan.name, job.seed, e);
                     let log = run_episode(&ctx, enc.as_ref(), ctl, ep, job.method, &opts, env_seed)
                         .with_context(|| format!("plan {} episode {e}", plan.name))?;
                     if let Some(dir) = &job.plots {

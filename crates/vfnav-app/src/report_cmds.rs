@@ -8,7 +8,7 @@ use image::RgbImage;
 use vfnav_descriptor::torch::default_cache_dir;
 use vfnav_floorplan::{Point, draw_building, palette};
 use vfnav_metrics::{LocSummary, NavResults, loc_table, nav_table};
-use vfnav_sim::{EpisodeParams, sample_episode, stable_hash};
+use vfnav_sim::{EpisodeParams, sample_episode};
 
 use crate::eval_cmds::LocResults;
 use crate::navigator::{Method, ModelPaths, NavOptions, PlanContext, draw_episode, run_episode};
@@ -135,7 +135,8 @@ fn method_color(m: Method) -> [u8; 3] {
 }
 
 /// Fig. 6: one episode of `plan`, every method's true trajectory on the plan; Fig. 7: the
-/// `vfnav` run's ground truth, estimate and odometry.
+/// `vfnav` run's ground truth, estimate and odometry. Each run is the one `vfnav eval` makes of
+/// that episode (same seeds).
 pub fn figures(plan: &Path, models: &Path, episode: u64, seed: u64, out_dir: &Path) -> anyhow::Result<()> {
     let plan = crate::plan_cmds::read_plan(plan)?;
     let models = ModelPaths::new(models)?;
@@ -153,7 +154,8 @@ pub fn figures(plan: &Path, models: &Path, episode: u64, seed: u64, out_dir: &Pa
     let mut legend = Vec::new();
     let mut fig7 = None;
     for m in Method::ALL {
-        let log = run_episode(&ctx, Some(&enc), &mut ctl, ep.clone(), m, &opts, stable_hash(b"figure"))?;
+        let env_seed = crate::eval_cmds::episode_env_seed(&plan.name, seed, episode);
+        let log = run_episode(&ctx, Some(&enc), &mut ctl, ep.clone(), m, &opts, env_seed)?;
         let pts: Vec<Point> = log.trajectory.iter().map(|p| [p.truth[0], p.truth[1]]).collect();
         canvas.polyline(&pts, 2.5, method_color(m));
         legend.push((

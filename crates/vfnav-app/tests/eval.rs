@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use vfnav_app::eval_cmds::{EvalJob, eval, merge};
-use vfnav_app::navigator::{Actions, Init, Method};
+use vfnav_app::navigator::{Actions, Init, Method, ModelPaths, NavOptions, PlanContext, run_episode};
 use vfnav_app::train_cmds::{TrainPreset, train_policy};
 use vfnav_floorplan::{FloorPlan, R2vParams, Wall, import_r2v};
 
@@ -82,6 +82,19 @@ fn eval_writes_results_shards_merge_and_resume() {
     assert!(loc["t_error_m"].as_f64().unwrap() >= 0.0 && loc["recall_0_25m"].as_f64().unwrap() <= 1.0);
     assert_eq!(std::fs::read_dir(dir.path().join("plots")).unwrap().count(), 2);
     assert!(!dir.path().join("all.json.partial.jsonl").exists(), "the partial file is removed when done");
+
+    // One episode replayed outside the runner with its seeds (what `vfnav figure` does) is the
+    // runner's episode, plotted trajectory and all.
+    let p = vfnav_floorplan::FloorPlan::read(plans.join("r2v-test.json")).unwrap();
+    let paths = ModelPaths::new(&m).unwrap();
+    let enc = paths.encoders().unwrap();
+    let mut ctl = paths.controller().unwrap();
+    let ctx = PlanContext::new(&p, 3, Some(&enc), None).unwrap();
+    let ep = vfnav_sim::sample_episode(&ctx.world, 3, 1, &vfnav_sim::EpisodeParams::evaluation()).unwrap();
+    let opts = NavOptions { record_trajectory: true, ..NavOptions::default() };
+    let env_seed = vfnav_app::eval_cmds::episode_env_seed(&p.name, 3, 1);
+    let log = run_episode(&ctx, Some(&enc), &mut ctl, ep, Method::Vfnav, &opts, env_seed).unwrap();
+    assert_eq!(log.record, all.per_episode[1]);
 
     // Two shards merge to the same figures.
     let a = dir.path().join("s0.json");
