@@ -1,10 +1,10 @@
 //! A* on the occupancy grid, and the look-ahead point of the A* baseline.
 
-use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
 use vfnav_floorplan::Point;
 
+use crate::heap::MinEntry;
 use crate::occupancy::OccupancyGrid;
 
 /// A path on the grid.
@@ -41,25 +41,6 @@ impl GridPath {
     }
 }
 
-#[derive(PartialEq)]
-struct Open {
-    f: f64,
-    g: f64,
-    cell: usize,
-}
-impl Eq for Open {}
-impl PartialOrd for Open {
-    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
-        Some(self.cmp(o))
-    }
-}
-impl Ord for Open {
-    // Min-heap on f, ties to the larger g (deeper), then the cell.
-    fn cmp(&self, o: &Self) -> Ordering {
-        o.f.total_cmp(&self.f).then_with(|| self.g.total_cmp(&o.g)).then_with(|| o.cell.cmp(&self.cell))
-    }
-}
-
 /// A* from `start` to `goal` (cells), octile heuristic, no corner cutting. `None` when the goal
 /// cannot be reached (or either end is blocked).
 pub fn astar(grid: &OccupancyGrid, start: usize, goal: usize) -> Option<GridPath> {
@@ -72,9 +53,11 @@ pub fn astar(grid: &OccupancyGrid, start: usize, goal: usize) -> Option<GridPath
     let mut closed = vec![false; n];
     let mut heap = BinaryHeap::new();
     g[start] = 0.0;
-    heap.push(Open { f: grid.octile(start, goal), g: 0.0, cell: start });
+    // Keys [f, −g]: the smallest f first, ties to the larger g (deeper), then the cell.
+    heap.push(MinEntry { key: [grid.octile(start, goal), -0.0], cell: start });
     let mut expansions = 0;
-    while let Some(Open { g: gu, cell: u, .. }) = heap.pop() {
+    while let Some(MinEntry { key: [_, neg_g], cell: u }) = heap.pop() {
+        let gu = -neg_g;
         if closed[u] || gu > g[u] {
             continue;
         }
@@ -96,7 +79,7 @@ pub fn astar(grid: &OccupancyGrid, start: usize, goal: usize) -> Option<GridPath
                 if nv < g[v] {
                     g[v] = nv;
                     parent[v] = u;
-                    heap.push(Open { f: nv + grid.octile(v, goal), g: nv, cell: v });
+                    heap.push(MinEntry { key: [nv + grid.octile(v, goal), -nv], cell: v });
                 }
             }
         }
@@ -113,8 +96,8 @@ pub fn dijkstra_costs(grid: &OccupancyGrid, start: usize) -> Vec<f64> {
     }
     let mut heap = BinaryHeap::new();
     g[start] = 0.0;
-    heap.push(Open { f: 0.0, g: 0.0, cell: start });
-    while let Some(Open { g: gu, cell: u, .. }) = heap.pop() {
+    heap.push(MinEntry { key: 0.0, cell: start });
+    while let Some(MinEntry { key: gu, cell: u }) = heap.pop() {
         if gu > g[u] {
             continue;
         }
@@ -123,7 +106,7 @@ pub fn dijkstra_costs(grid: &OccupancyGrid, start: usize) -> Vec<f64> {
                 && gu + c < g[v]
             {
                 g[v] = gu + c;
-                heap.push(Open { f: g[v], g: g[v], cell: v });
+                heap.push(MinEntry { key: g[v], cell: v });
             }
         }
     }

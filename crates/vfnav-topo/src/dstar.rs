@@ -3,10 +3,10 @@
 //! (or free) and the robot moves. Its path costs equal A* from scratch after every change (a
 //! property test holds it).
 
-use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
 use crate::astar::GridPath;
+use crate::heap::MinEntry;
 use crate::occupancy::OccupancyGrid;
 
 type Key = [f64; 2];
@@ -23,26 +23,6 @@ fn key_less(a: Key, b: Key) -> bool {
     a[0] < b[0] || (a[0] == b[0] && a[1] < b[1])
 }
 
-#[derive(PartialEq)]
-struct QEntry {
-    key: Key,
-    cell: usize,
-}
-impl Eq for QEntry {}
-impl PartialOrd for QEntry {
-    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
-        Some(self.cmp(o))
-    }
-}
-impl Ord for QEntry {
-    fn cmp(&self, o: &Self) -> Ordering {
-        o.key[0]
-            .total_cmp(&self.key[0])
-            .then_with(|| o.key[1].total_cmp(&self.key[1]))
-            .then_with(|| o.cell.cmp(&self.cell))
-    }
-}
-
 /// The planner's state: g and rhs per cell, the priority queue (lazy deletion: an entry counts
 /// only if it carries the cell's current key), k_m and the last start.
 #[derive(Clone, Debug)]
@@ -55,20 +35,8 @@ pub struct DStarLite {
     g: Vec<f64>,
     rhs: Vec<f64>,
     queued: Vec<Option<Key>>,
-    heap: BinaryHeap<QEntry>,
+    heap: BinaryHeap<MinEntry<Key>>,
     expansions: u64,
-}
-
-impl std::fmt::Debug for QEntry {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{:?}@{}", self.key, self.cell)
-    }
-}
-
-impl Clone for QEntry {
-    fn clone(&self) -> Self {
-        Self { key: self.key, cell: self.cell }
-    }
 }
 
 impl DStarLite {
@@ -122,11 +90,11 @@ impl DStarLite {
 
     fn push(&mut self, s: usize, k: Key) {
         self.queued[s] = Some(k);
-        self.heap.push(QEntry { key: k, cell: s });
+        self.heap.push(MinEntry { key: k, cell: s });
     }
 
     /// The smallest live entry, stale ones discarded.
-    fn top(&mut self) -> Option<QEntry> {
+    fn top(&mut self) -> Option<MinEntry<Key>> {
         while let Some(e) = self.heap.peek() {
             if self.queued[e.cell] == Some(e.key) {
                 return Some(e.clone());
@@ -177,7 +145,7 @@ impl DStarLite {
             if !go {
                 break;
             }
-            let Some(QEntry { key: k_old, cell: u }) = top else { break };
+            let Some(MinEntry { key: k_old, cell: u }) = top else { break };
             self.heap.pop();
             self.queued[u] = None;
             self.expansions += 1;

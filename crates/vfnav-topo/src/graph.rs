@@ -1,7 +1,6 @@
 //! The topological graph of §4.3: rooms as nodes, doors as edges, built from a
 //! [`vfnav_floorplan::Building`] (rooms = connected free space with doors closed).
 
-use std::cmp::Ordering;
 use std::collections::{BinaryHeap, HashMap};
 use std::path::Path;
 
@@ -10,6 +9,7 @@ use serde::Serialize;
 use vfnav_floorplan::{Building, BuildingParams, FloorPlan, Point, dist};
 
 use crate::error::{Result, TopoError, finite};
+use crate::heap::MinEntry;
 
 /// Format tag of the JSON export.
 pub const FORMAT: &str = "vfnav-topo/1";
@@ -77,20 +77,6 @@ pub struct TopoGraph {
 }
 
 const NONE: u32 = u32::MAX;
-
-#[derive(PartialEq)]
-struct Entry(f64, usize);
-impl Eq for Entry {}
-impl PartialOrd for Entry {
-    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
-        Some(self.cmp(o))
-    }
-}
-impl Ord for Entry {
-    fn cmp(&self, o: &Self) -> Ordering {
-        o.0.total_cmp(&self.0).then_with(|| o.1.cmp(&self.1))
-    }
-}
 
 impl TopoGraph {
     /// Analyses `plan` on the default 0.1 m grid and builds its graph.
@@ -256,13 +242,13 @@ impl TopoGraph {
                     let e = dist(spec.center(i as usize, j as usize), p);
                     if e < d[c] {
                         d[c] = e;
-                        heap.push(Entry(e, c));
+                        heap.push(MinEntry { key: e, cell: c });
                     }
                 }
             }
         }
         let (nx, ny) = (spec.nx as i64, spec.ny as i64);
-        while let Some(Entry(du, u)) = heap.pop() {
+        while let Some(MinEntry { key: du, cell: u }) = heap.pop() {
             if du > d[u] {
                 continue;
             }
@@ -285,7 +271,7 @@ impl TopoGraph {
                 let nd = du + if diag { spec.res * std::f64::consts::SQRT_2 } else { spec.res };
                 if nd < d[v] {
                     d[v] = nd;
-                    heap.push(Entry(nd, v));
+                    heap.push(MinEntry { key: nd, cell: v });
                 }
             }
         }
@@ -334,9 +320,9 @@ impl TopoGraph {
                 // Breadth-first through passable cells, nearest centre first.
                 let mut seen = HashMap::new();
                 let mut heap = BinaryHeap::new();
-                heap.push(Entry(dist(spec.center(i, j), p), c));
+                heap.push(MinEntry { key: dist(spec.center(i, j), p), cell: c });
                 seen.insert(c, 0.0);
-                while let Some(Entry(du, u)) = heap.pop() {
+                while let Some(MinEntry { key: du, cell: u }) = heap.pop() {
                     if let Some(r) = b.room_of_cell(u) {
                         return Ok(r);
                     }
@@ -346,7 +332,7 @@ impl TopoGraph {
                     for v in spec.neighbours4(u) {
                         if b.passable()[v] && !seen.contains_key(&v) {
                             seen.insert(v, du + spec.res);
-                            heap.push(Entry(du + spec.res, v));
+                            heap.push(MinEntry { key: du + spec.res, cell: v });
                         }
                     }
                 }

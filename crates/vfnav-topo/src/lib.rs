@@ -33,6 +33,7 @@ mod draw;
 mod dstar;
 mod error;
 mod graph;
+mod heap;
 mod occupancy;
 mod planner;
 
