@@ -97,7 +97,7 @@ impl DStarLite {
     fn top(&mut self) -> Option<MinEntry<Key>> {
         while let Some(e) = self.heap.peek() {
             if self.queued[e.cell] == Some(e.key) {
-                return Some(e.clone());
+                return Some(*e);
             }
             self.heap.pop();
         }
