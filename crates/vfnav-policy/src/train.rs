@@ -343,9 +343,11 @@ impl Default for TrainConfig {
             dart_noise: 0.25,
             dart_epochs: 6,
             dagger_beta0: 0.0,
-            bc_steps: 30_000,
+            // The committed model's schedule (docs/RESULTS.md): 40 DAgger rollouts, 1,500 PPO
+            // updates (longer runs did not do better: 1.29 M steps evaluated at 0.33 / 0.36).
+            bc_steps: 20_480,
             bc_lr: 2e-3,
-            ppo_steps: 200_000,
+            ppo_steps: 768_000,
             value_warmup_updates: 10,
             max_episode_steps: 200,
             eval_every: 150,
