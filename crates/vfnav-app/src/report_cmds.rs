@@ -153,8 +153,8 @@ pub fn figures(plan: &Path, models: &Path, episode: u64, seed: u64, out_dir: &Pa
     let opts = NavOptions { record_trajectory: true, ..NavOptions::default() };
     let mut legend = Vec::new();
     let mut fig7 = None;
+    let env_seed = crate::eval_cmds::episode_env_seed(&plan.name, seed, episode);
     for m in Method::ALL {
-        let env_seed = crate::eval_cmds::episode_env_seed(&plan.name, seed, episode);
         let log = run_episode(&ctx, Some(&enc), &mut ctl, ep.clone(), m, &opts, env_seed)?;
         let pts: Vec<Point> = log.trajectory.iter().map(|p| [p.truth[0], p.truth[1]]).collect();
         canvas.polyline(&pts, 2.5, method_color(m));

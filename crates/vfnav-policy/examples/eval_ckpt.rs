@@ -6,9 +6,11 @@
 #![allow(clippy::print_stdout)]
 use std::sync::Arc;
 
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 use tch::{Device, Tensor, nn};
 use vfnav_policy::net::{PolicyNet, START_TOKEN};
-use vfnav_policy::train::{TrainConfig, make_worlds};
+use vfnav_policy::train::{TrainConfig, greedy, make_worlds, sample};
 use vfnav_policy::{PolarGoal, images_to_tensor};
 use vfnav_sim::{Action, EVAL_SEEDS, Env, EnvConfig, EpisodeParams, sample_episode};
 
@@ -16,8 +18,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
     let dir = std::path::PathBuf::from(args.get(1).ok_or("usage: eval_ckpt CKPT_DIR [EPISODES]")?);
     let episodes: usize = args.get(2).map_or(Ok(16), |s| s.parse())?;
-    let sample = args.get(3).is_some_and(|s| s == "sample");
-    tch::manual_seed(0);
+    let mut sampler = args.get(3).is_some_and(|s| s == "sample").then(|| ChaCha8Rng::seed_from_u64(0));
     let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("progress.json"))?)?;
     let cfg: TrainConfig = serde_json::from_value(doc["config"].clone())?;
     let mut vs = nn::VarStore::new(Device::Cpu);
@@ -62,11 +63,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 )
             });
             state = ns;
-            let a = if sample {
-                logits.softmax(1, tch::Kind::Float).multinomial(1, true).int64_value(&[0, 0])
-            } else {
-                logits.argmax(1, false).int64_value(&[0])
-            };
+            let row: Vec<f32> = Vec::<f32>::try_from(logits.flatten(0, -1))?;
+            let a = match sampler.as_mut() {
+                Some(rng) => sample(&row, rng).0,
+                None => greedy(&row).0,
+            } as i64;
             counts[a as usize] += 1;
             let label = vfnav_policy::expert::expert_action(&field, w.nav(), o.pose, 0.2) as usize;
             agree += usize::from(label == a as usize);
