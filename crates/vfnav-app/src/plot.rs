@@ -6,6 +6,18 @@ use std::path::Path;
 use anyhow::Context;
 use image::{Rgb, RgbImage};
 
+/// `img` below a white band holding `lines` (text, colour), one 8-pixel line each, so a legend
+/// never covers the picture.
+pub fn with_legend(img: &RgbImage, lines: &[(String, [u8; 3])]) -> RgbImage {
+    let band = if lines.is_empty() { 0 } else { 12 * lines.len() as u32 + 6 };
+    let mut out = RgbImage::from_pixel(img.width(), img.height() + band, Rgb([255, 255, 255]));
+    image::imageops::overlay(&mut out, img, 0, i64::from(band));
+    for (k, (s, color)) in lines.iter().enumerate() {
+        text(&mut out, 6, 4 + 12 * k as i64, s, *color, 1);
+    }
+    out
+}
+
 /// Draws `text` with its top-left corner at (x, y), each font pixel `scale` pixels.
 pub fn text(img: &mut RgbImage, x: i64, y: i64, text: &str, color: [u8; 3], scale: u32) {
     let mut cx = x;
@@ -123,6 +135,18 @@ pub fn line_chart(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_legend_sits_above_the_picture_not_on_it() {
+        let img = RgbImage::from_pixel(200, 50, Rgb([10, 20, 30]));
+        let out = with_legend(&img, &[("one".into(), [255, 0, 0]), ("two".into(), [0, 0, 255])]);
+        assert_eq!((out.width(), out.height()), (200, 50 + 30));
+        // The picture is intact below the band; the text is in the band.
+        assert!((0..50).all(|y| (0..200).all(|x| out.get_pixel(x, 30 + y).0 == [10, 20, 30])));
+        assert!(out.pixels().take(200 * 30).any(|p| p.0 == [255, 0, 0]));
+        assert!(out.pixels().take(200 * 30).any(|p| p.0 == [0, 0, 255]));
+        assert_eq!(with_legend(&img, &[]).dimensions(), img.dimensions());
+    }
 
     #[test]
     fn chart_draws_series_and_text() {

@@ -4,7 +4,6 @@
 use std::path::Path;
 
 use anyhow::{Context, bail};
-use image::RgbImage;
 use vfnav_descriptor::torch::default_cache_dir;
 use vfnav_floorplan::{Point, draw_building, palette};
 use vfnav_metrics::{LocSummary, NavResults, loc_table, nav_table};
@@ -12,7 +11,7 @@ use vfnav_sim::{EpisodeParams, sample_episode};
 
 use crate::eval_cmds::LocResults;
 use crate::navigator::{Method, ModelPaths, NavOptions, PlanContext, draw_episode, run_episode};
-use crate::plot::text;
+use crate::plot::with_legend;
 
 /// The paper's Table 1 and 2 figures: SR %, SPL %, SoftSPL %, d_G m.
 pub fn paper_nav(method: &str) -> Option<[f64; 4]> {
@@ -173,16 +172,14 @@ pub fn figures(plan: &Path, models: &Path, episode: u64, seed: u64, out_dir: &Pa
     }
     canvas.disc([ep.start.x, ep.start.y], 7.0, palette::TRUTH);
     canvas.cross(goal, 14.0, 3.0, palette::ESTIMATE);
-    let mut img: RgbImage = canvas.image().clone();
-    for (k, (m, s)) in legend.iter().enumerate() {
-        text(&mut img, 6, 6 + 12 * k as i64, s, method_color(*m), 1);
-    }
+    let lines: Vec<(String, [u8; 3])> = legend.into_iter().map(|(m, s)| (s, method_color(m))).collect();
+    let img = with_legend(canvas.image(), &lines);
     let f6 = out_dir.join("fig6-methods.png");
     img.save(&f6).with_context(|| format!("writing {}", f6.display()))?;
     if let Some(log) = fig7 {
         let c = draw_episode(&ctx, &log, goal);
-        let mut img: RgbImage = c.image().clone();
-        text(&mut img, 6, 6, "truth (black), CANN estimate (red), odometry (blue)", [0, 0, 0], 1);
+        let caption = "truth black, CANN estimate red, odometry blue, topo path green";
+        let img = with_legend(c.image(), &[(caption.to_string(), [0, 0, 0])]);
         let f7 = out_dir.join("fig7-localization.png");
         img.save(&f7).with_context(|| format!("writing {}", f7.display()))?;
     }
