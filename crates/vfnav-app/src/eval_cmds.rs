@@ -145,6 +145,23 @@ pub struct EvalJob {
     pub actions: Actions,
 }
 
+/// The legend above an episode's picture: outcome, steps and collisions; for a localizing
+/// method, the mean position error and the share of steps within 1 m.
+pub fn episode_caption(log: &crate::navigator::EpisodeLog) -> Vec<String> {
+    let r = &log.record;
+    let mut lines = vec![format!(
+        "{} SPL {:.2}, {} steps, {} collisions",
+        if r.success { "success" } else { "fail" },
+        r.spl,
+        r.steps,
+        r.collisions
+    )];
+    if let Some(l) = log.loc.as_ref().and_then(LocAccumulator::summary) {
+        lines.push(format!("pose error {:.2} m, {:.0}% of steps < 1 m", l.t_error_m, 100.0 * l.recall_1m));
+    }
+    lines
+}
+
 /// The simulator's (and the action sampler's) seed of navigation episode `episode` of `plan`
 /// under `seed`: what `vfnav eval` runs, so `vfnav figure` can replay the same episode.
 pub fn episode_env_seed(plan: &str, seed: u64, episode: u64) -> u64 {
@@ -265,7 +282,10 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
                             job.method.name(),
                             plan.name.replace('/', "_")
                         ));
-                        draw_episode(&ctx, &log, goal).save(&f)?;
+                        let caption: Vec<_> =
+                            episode_caption(&log).into_iter().map(|l| (l, [0, 0, 0])).collect();
+                        crate::plot::with_legend(draw_episode(&ctx, &log, goal).image(), &caption)
+                            .save(&f)?;
                     }
                     let line = PartialLine { record: log.record, loc: log.loc };
                     if let Ok(mut w) = writer.lock() {

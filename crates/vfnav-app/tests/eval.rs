@@ -95,6 +95,11 @@ fn eval_writes_results_shards_merge_and_resume() {
     let env_seed = vfnav_app::eval_cmds::episode_env_seed(&p.name, 3, 1);
     let log = run_episode(&ctx, Some(&enc), &mut ctl, ep, Method::Vfnav, &opts, env_seed).unwrap();
     assert_eq!(log.record, all.per_episode[1]);
+    // The caption over its picture: outcome first, then the localization of a localizing method.
+    let caption = vfnav_app::eval_cmds::episode_caption(&log);
+    assert!(caption[0].starts_with(if log.record.success { "success" } else { "fail" }), "{caption:?}");
+    assert!(caption[0].contains(&format!("{} steps", log.record.steps)), "{caption:?}");
+    assert!(caption.len() == 2 && caption[1].starts_with("pose error"), "{caption:?}");
 
     // Two shards merge to the same figures.
     let a = dir.path().join("s0.json");
