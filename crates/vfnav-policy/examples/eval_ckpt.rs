@@ -1,4 +1,4 @@
-//! Diagnostic: greedy episodes of a checkpoint (`policy.ot` + `progress.json` in a folder) in
+//! Diagnostic: greedy (or sampled) episodes of a checkpoint (`policy.ot` + `progress.json` in a folder) in
 //! unseen houses; prints per-episode outcome and action counts.
 //!
 //! `cargo run --release -p vfnav-policy --example eval_ckpt -- CKPT_DIR [EPISODES] [sample]`
@@ -10,13 +10,13 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use tch::{Device, Tensor, nn};
 use vfnav_policy::net::{PolicyNet, START_TOKEN};
-use vfnav_policy::train::{TrainConfig, greedy, make_worlds, sample};
+use vfnav_policy::train::{TrainConfig, choose, make_worlds};
 use vfnav_policy::{PolarGoal, images_to_tensor};
 use vfnav_sim::{Action, EVAL_SEEDS, Env, EnvConfig, EpisodeParams, sample_episode};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
-    let dir = std::path::PathBuf::from(args.get(1).ok_or("usage: eval_ckpt CKPT_DIR [EPISODES]")?);
+    let dir = std::path::PathBuf::from(args.get(1).ok_or("usage: eval_ckpt CKPT_DIR [EPISODES] [sample]")?);
     let episodes: usize = args.get(2).map_or(Ok(16), |s| s.parse())?;
     let mut sampler = args.get(3).is_some_and(|s| s == "sample").then(|| ChaCha8Rng::seed_from_u64(0));
     let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("progress.json"))?)?;
@@ -64,10 +64,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             });
             state = ns;
             let row: Vec<f32> = Vec::<f32>::try_from(logits.flatten(0, -1))?;
-            let a = match sampler.as_mut() {
-                Some(rng) => sample(&row, rng).0,
-                None => greedy(&row).0,
-            } as i64;
+            let a = choose(&row, sampler.as_mut()).0 as i64;
             counts[a as usize] += 1;
             let label = vfnav_policy::expert::expert_action(&field, w.nav(), o.pose, 0.2) as usize;
             agree += usize::from(label == a as usize);

@@ -197,11 +197,7 @@ impl Controller for TorchController {
         let out = self.forward(input.image, input.goal)?;
         let hid = self.config.hidden;
         let logits: Vec<f32> = Vec::<f32>::try_from(out.narrow(1, 0, NUM_ACTIONS).flatten(0, -1))?;
-        let (a, _) = match self.sampler.as_mut() {
-            Some(rng) => crate::train::sample(&logits, rng),
-            None => crate::train::greedy(&logits),
-        };
-        let a = a as i64;
+        let a = crate::train::choose(&logits, self.sampler.as_mut()).0 as i64;
         self.h = out.narrow(1, NUM_ACTIONS + 1, 2 * hid);
         self.c = out.narrow(1, NUM_ACTIONS + 1 + 2 * hid, 2 * hid);
         self.prev = a;

@@ -270,6 +270,15 @@ pub fn sample(logits: &[f32], rng: &mut impl Rng) -> (usize, f32) {
     (a, ((exps[a] / z).ln()) as f32)
 }
 
+/// An action of categorical logits: drawn with `sampler` when there is one ([`sample`]), else
+/// the most likely ([`greedy`]); with its log-probability.
+pub fn choose(logits: &[f32], sampler: Option<&mut ChaCha8Rng>) -> (usize, f32) {
+    match sampler {
+        Some(rng) => sample(logits, rng),
+        None => greedy(logits),
+    }
+}
+
 /// The most likely action of categorical logits and its log-probability.
 pub fn greedy(logits: &[f32]) -> (usize, f32) {
     let mut a = 0;
@@ -964,13 +973,8 @@ pub fn evaluate_net(
         });
         state = ns;
         let rows: Vec<f32> = Vec::<f32>::try_from(logits.to_device(Device::Cpu).flatten(0, -1))?;
-        let acts: Vec<i64> = rows
-            .chunks(NUM_ACTIONS as usize)
-            .map(|row| match sampler.as_mut() {
-                Some(rng) => sample(row, rng).0 as i64,
-                None => greedy(row).0 as i64,
-            })
-            .collect();
+        let acts: Vec<i64> =
+            rows.chunks(NUM_ACTIONS as usize).map(|row| choose(row, sampler.as_mut()).0 as i64).collect();
         for e in 0..n {
             if !active[e] {
                 continue;
