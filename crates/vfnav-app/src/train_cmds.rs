@@ -81,8 +81,15 @@ pub fn train_policy(
         // Without a terminal the bar is hidden: log a line now and then instead.
         if bar.is_hidden() && (prog.log.len() % 20 == 0 || p.eval.is_some()) {
             println!(
-                "{} steps ({:.0} s): {} SR {:.2} SPL {:.2} reward {:.3} loss {:.3}{eval}",
-                p.env_steps, prog.seconds, p.phase, p.train_success, p.train_spl, p.reward, p.update.loss
+                "{} steps ({:.0} s): {} SR {:.2} SPL {:.2} reward {:.3} loss {:.3} aux {:.4}{eval}",
+                p.env_steps,
+                prog.seconds,
+                p.phase,
+                p.train_success,
+                p.train_spl,
+                p.reward,
+                p.update.loss,
+                p.update.aux
             );
         }
     })?;
@@ -110,6 +117,26 @@ pub fn train_policy(
         trainer.progress.ppo_steps,
         trainer.progress.ppo_updates
     );
+    let method = if cfg.aux.is_on() {
+        format!(
+            "{method}; every phase also trains an auxiliary head on the LSTM's output to predict the \
+             free distance in {} directions around the robot (capped at {} m, weight {}), a head the \
+             exported policy does not contain",
+            cfg.aux.bearings, cfg.aux.range_m, cfg.aux.weight
+        )
+    } else {
+        method
+    };
+    let method = if cfg.aux.is_on() {
+        format!(
+            "{method}; every phase also trains an auxiliary head on the LSTM's output to predict the \
+             free distance in {} directions around the robot (capped at {} m, weight {}), a head the \
+             exported policy does not contain",
+            cfg.aux.bearings, cfg.aux.range_m, cfg.aux.weight
+        )
+    } else {
+        method
+    };
     let report = serde_json::json!({
         "config": cfg,
         "final_eval": eval,

@@ -19,7 +19,7 @@ fn main() {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
     let mut opt = tch::nn::Adam::default().build(t.var_store(), 2e-3).expect("opt");
     for pass in 0..30 {
-        let s = bc_update(t.net(), &mut opt, &ro, 1, 4, &mut rng, tch::Device::Cpu);
+        let s = bc_update(t.net(), &mut opt, &ro, 1, 4, t.aux(), &mut rng, tch::Device::Cpu);
         if pass % 5 == 0 {
             println!("pass {pass}: loss {:.3} entropy {:.3}", s.policy, s.entropy);
         }

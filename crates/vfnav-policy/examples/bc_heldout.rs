@@ -46,7 +46,7 @@ fn main() {
         let mut opt = tch::nn::Adam::default().build(t.var_store(), 1e-3).expect("opt");
         for pass in 0..passes {
             for ro in &data {
-                bc_update(t.net(), &mut opt, ro, 1, 4, &mut rng, tch::Device::Cpu);
+                bc_update(t.net(), &mut opt, ro, 1, 4, t.aux(), &mut rng, tch::Device::Cpu);
             }
             if pass % 5 == 4 {
                 let (a, l) = accuracy(&t, &held, variant == "no-prev");

@@ -13,6 +13,7 @@
 //! # Ok::<(), vfnav_policy::PolicyError>(())
 //! ```
 
+pub mod aux;
 mod controller;
 mod error;
 pub mod expert;

@@ -249,6 +249,20 @@ impl PolicyNet {
         masks: &Tensor,
         state: &State,
     ) -> (Tensor, Tensor) {
+        let (logits, values, _) = self.sequence_with_core(images, goals, prev_actions, masks, state);
+        (logits, values)
+    }
+
+    /// As [`PolicyNet::sequence`], with the LSTM's outputs `[T, B, hidden]` as well (for
+    /// auxiliary heads).
+    pub fn sequence_with_core(
+        &self,
+        images: &Tensor,
+        goals: &Tensor,
+        prev_actions: &Tensor,
+        masks: &Tensor,
+        state: &State,
+    ) -> (Tensor, Tensor, Tensor) {
         let t = images.size()[0];
         let b = images.size()[1];
         let flat = |x: &Tensor| {
@@ -267,7 +281,7 @@ impl PolicyNet {
             outs.push(o);
         }
         let out = Tensor::stack(&outs, 0);
-        (out.apply(&self.actor), out.apply(&self.critic).squeeze_dim(2))
+        (out.apply(&self.actor), out.apply(&self.critic).squeeze_dim(2), out)
     }
 
     /// The packed single-tensor step used for TorchScript: `[B, 4 + 1 + 4·hidden]` = logits,

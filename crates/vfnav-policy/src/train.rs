@@ -14,6 +14,7 @@ use vfnav_sim::{
     World, generate_house, sample_episode,
 };
 
+use crate::aux::{AUX_PATH, AuxHead, AuxParams, free_distances};
 use crate::controller::{PolarGoal, images_to_tensor};
 use crate::error::{PolicyError, Result};
 use crate::expert::expert_action;
@@ -49,6 +50,8 @@ pub struct Rollout {
     pub last_values: Vec<f32>,
     /// Expert actions (DAgger labels).
     pub labels: Vec<i64>,
+    /// Targets of the auxiliary task `[t, n, bearings]` (empty when it is off).
+    pub aux: Vec<f32>,
     /// LSTM state before the first step.
     pub init_state: State,
 }
@@ -84,6 +87,7 @@ impl Rollout {
             not_done: self.not_done.clone(),
             last_values: self.last_values.clone(),
             labels: self.labels.clone(),
+            aux: self.aux.clone(),
             init_state: (self.init_state.0.shallow_clone(), self.init_state.1.shallow_clone()),
         }
     }
@@ -95,7 +99,9 @@ impl Rollout {
             |v: &[f32], w: i64| Tensor::from_slice(v).view([t, n, w]).index_select(1, &idx).to_device(device);
         let pick_i = |v: &[i64]| Tensor::from_slice(v).view([t, n]).index_select(1, &idx).to_device(device);
         let images = self.images.index_select(1, &idx).to_device(device);
+        let k = self.aux.len() as i64 / (t * n).max(1);
         Batch {
+            aux: (k > 0).then(|| pick_f(&self.aux, k)),
             images,
             goals: pick_f(&self.goals, 3),
             prev: pick_i(&self.prev_actions),
@@ -127,6 +133,7 @@ struct Batch {
     labels: Tensor,
     log_probs: Tensor,
     values: Tensor,
+    aux: Option<Tensor>,
     state: State,
 }
 
@@ -141,6 +148,9 @@ pub struct UpdateStats {
     pub value: f64,
     /// Mean entropy.
     pub entropy: f64,
+    /// Mean auxiliary loss (0 when the task is off).
+    #[serde(default)]
+    pub aux: f64,
 }
 
 fn env_groups(n: usize, minibatches: usize, rng: &mut ChaCha8Rng) -> Vec<Vec<i64>> {
@@ -153,15 +163,31 @@ fn env_groups(n: usize, minibatches: usize, rng: &mut ChaCha8Rng) -> Vec<Vec<i64
     (0..m).map(|k| order.iter().skip(k).step_by(m).copied().collect()).collect()
 }
 
+/// An auxiliary head and the weight of its loss.
+pub type Aux<'a> = Option<(&'a AuxHead, f64)>;
+
+/// `base` plus the weighted auxiliary loss of a batch (counted in `stats`), when there is a head
+/// and the batch has targets.
+fn with_aux(base: Tensor, aux: Aux<'_>, core: &Tensor, b: &Batch, stats: &mut UpdateStats) -> Tensor {
+    let (Some((head, w)), Some(target)) = (aux, b.aux.as_ref()) else {
+        return base;
+    };
+    let a = w * head.loss(core, target);
+    stats.aux += a.double_value(&[]);
+    base + a
+}
+
 /// PPO epochs over a rollout: GAE, normalized advantages, clipped surrogate and value loss,
-/// entropy bonus, gradient-norm clipping. With `value_only` the policy term is left out (critic
-/// warm-up after behaviour cloning).
+/// entropy bonus, gradient-norm clipping; plus the auxiliary loss when `aux` is given. With
+/// `value_only` the policy term is left out (critic warm-up after behaviour cloning).
+#[allow(clippy::too_many_arguments)]
 pub fn ppo_update(
     net: &PolicyNet,
     opt: &mut nn::Optimizer,
     ro: &Rollout,
     p: &PpoParams,
     value_only: bool,
+    aux: Aux<'_>,
     rng: &mut ChaCha8Rng,
     device: Device,
 ) -> UpdateStats {
@@ -181,7 +207,8 @@ pub fn ppo_update(
             let idx = Tensor::from_slice(&envs);
             let a = adv_t.index_select(1, &idx).to_device(device);
             let r = ret_t.index_select(1, &idx).to_device(device);
-            let (logits, values) = net.sequence(&b.images, &b.goals, &b.prev, &b.masks, &b.state);
+            let (logits, values, core) =
+                net.sequence_with_core(&b.images, &b.goals, &b.prev, &b.masks, &b.state);
             let lp = log_prob(&logits, &b.actions);
             let ent = entropy(&logits);
             let loss = ppo_loss(
@@ -194,7 +221,8 @@ pub fn ppo_update(
                 &ent.flatten(0, -1),
                 p,
             );
-            let objective = if value_only { p.value_coef * &loss.value } else { loss.total.shallow_clone() };
+            let base = if value_only { p.value_coef * &loss.value } else { loss.total.shallow_clone() };
+            let objective = with_aux(base, aux, &core, &b, &mut stats);
             opt.zero_grad();
             objective.backward();
             opt.clip_grad_norm(p.max_grad_norm);
@@ -210,16 +238,20 @@ pub fn ppo_update(
     stats.policy /= count;
     stats.value /= count;
     stats.entropy /= count;
+    stats.aux /= count;
     stats
 }
 
-/// Behaviour cloning on a rollout's expert labels (cross-entropy over whole sequences).
+/// Behaviour cloning on a rollout's expert labels (cross-entropy over whole sequences), plus the
+/// auxiliary loss when `aux` is given.
+#[allow(clippy::too_many_arguments)]
 pub fn bc_update(
     net: &PolicyNet,
     opt: &mut nn::Optimizer,
     ro: &Rollout,
     epochs: usize,
     minibatches: usize,
+    aux: Aux<'_>,
     rng: &mut ChaCha8Rng,
     device: Device,
 ) -> UpdateStats {
@@ -236,13 +268,14 @@ pub fn bc_update(
             let keep: Vec<bool> = (0..n).map(|_| rng.random::<f64>() >= BC_PREV_DROPOUT).collect();
             let keep = Tensor::from_slice(&keep).view(b.prev.size().as_slice()).to_device(device);
             let prev = b.prev.where_self(&keep, &Tensor::from(START_TOKEN).to_device(device));
-            let (logits, _) = net.sequence(&b.images, &b.goals, &prev, &b.masks, &b.state);
-            let loss = logits.view([-1, NUM_ACTIONS]).cross_entropy_for_logits(&b.labels.view([-1]));
+            let (logits, _, core) = net.sequence_with_core(&b.images, &b.goals, &prev, &b.masks, &b.state);
+            let ce = logits.view([-1, NUM_ACTIONS]).cross_entropy_for_logits(&b.labels.view([-1]));
+            stats.policy += ce.double_value(&[]);
+            let loss = with_aux(ce, aux, &core, &b, &mut stats);
             opt.zero_grad();
             loss.backward();
             opt.clip_grad_norm(1.0);
             opt.step();
-            stats.policy += loss.double_value(&[]);
             stats.entropy += entropy(&logits).mean(Kind::Float).double_value(&[]);
             count += 1.0;
         }
@@ -250,6 +283,7 @@ pub fn bc_update(
     stats.policy /= count;
     stats.loss = stats.policy;
     stats.entropy /= count;
+    stats.aux /= count;
     stats
 }
 
@@ -336,6 +370,9 @@ pub struct TrainConfig {
     pub eval_every: usize,
     /// Evaluation episodes (unseen houses from the evaluation range, ground-truth pose).
     pub eval_episodes: usize,
+    /// The auxiliary free-space task (off in runs written before it existed).
+    #[serde(default = "AuxParams::off")]
+    pub aux: AuxParams,
     /// Seed of everything.
     pub seed: u64,
 }
@@ -361,6 +398,7 @@ impl Default for TrainConfig {
             max_episode_steps: 200,
             eval_every: 150,
             eval_episodes: 64,
+            aux: AuxParams::default(),
             seed: 0,
         }
     }
@@ -467,6 +505,7 @@ pub struct Trainer {
     device: Device,
     vs: nn::VarStore,
     net: PolicyNet,
+    aux_head: Option<AuxHead>,
     worlds: Vec<Arc<World>>,
     batch: BatchEnv,
     slots: Vec<Slot>,
@@ -518,6 +557,10 @@ impl Trainer {
         let device = Device::cuda_if_available();
         let vs = nn::VarStore::new(device);
         let net = PolicyNet::new(&vs.root(), &cfg.policy);
+        let aux_head = cfg
+            .aux
+            .is_on()
+            .then(|| AuxHead::new(&(vs.root() / AUX_PATH), cfg.policy.hidden, cfg.aux.bearings));
         let worlds = make_worlds(TRAIN_SEEDS.start + cfg.seed * 10_000, cfg.houses)?;
         let ecfg = env_config(&cfg);
         let envs = (0..cfg.envs)
@@ -529,6 +572,7 @@ impl Trainer {
             device,
             vs,
             net,
+            aux_head,
             worlds,
             batch: BatchEnv { envs },
             slots: Vec::new(),
@@ -558,6 +602,11 @@ impl Trainer {
     /// The configuration.
     pub fn config(&self) -> &TrainConfig {
         &self.cfg
+    }
+
+    /// The auxiliary head and its weight, when the task is on.
+    pub fn aux(&self) -> Aux<'_> {
+        self.aux_head.as_ref().map(|h| (h, self.cfg.aux.weight))
     }
 
     fn new_episode(&mut self, e: usize) -> Result<Slot> {
@@ -638,6 +687,7 @@ impl Trainer {
             not_done: Vec::new(),
             last_values: Vec::new(),
             labels: Vec::new(),
+            aux: Vec::new(),
             init_state,
         };
         for _ in 0..t_len {
@@ -666,6 +716,10 @@ impl Trainer {
                     let m = row.iter().copied().fold(f32::NEG_INFINITY, f32::max);
                     let z: f32 = row.iter().map(|l| (l - m).exp()).sum();
                     lp = row[a] - m - z.ln();
+                }
+                if self.aux_head.is_some() {
+                    let (b, r) = (self.cfg.aux.bearings, self.cfg.aux.range_m);
+                    ro.aux.extend(free_distances(env.world().nav(), env.observation().pose, b, r));
                 }
                 actions.push(Action::ALL[a]);
                 ro.actions.push(a as i64);
@@ -749,12 +803,28 @@ impl Trainer {
                 let ro = self.collect(Some(beta))?;
                 let t1 = std::time::Instant::now();
                 // DAgger aggregates: train on the new rollout and on older ones from a buffer.
-                let mut stats =
-                    bc_update(&self.net, &mut opt, &ro, 1, BC_MINIBATCHES, &mut self.rng, self.device);
+                let mut stats = bc_update(
+                    &self.net,
+                    &mut opt,
+                    &ro,
+                    1,
+                    BC_MINIBATCHES,
+                    self.aux_head.as_ref().map(|h| (h, self.cfg.aux.weight)),
+                    &mut self.rng,
+                    self.device,
+                );
                 for _ in 0..BC_REPLAYS.min(buffer.len()) {
                     let old = &buffer[self.rng.random_range(0..buffer.len())];
-                    let s =
-                        bc_update(&self.net, &mut opt, old, 1, BC_MINIBATCHES, &mut self.rng, self.device);
+                    let s = bc_update(
+                        &self.net,
+                        &mut opt,
+                        old,
+                        1,
+                        BC_MINIBATCHES,
+                        self.aux_head.as_ref().map(|h| (h, self.cfg.aux.weight)),
+                        &mut self.rng,
+                        self.device,
+                    );
                     stats.policy = 0.5 * (stats.policy + s.policy);
                 }
                 stats.loss = stats.policy;
@@ -790,7 +860,8 @@ impl Trainer {
             let t1 = std::time::Instant::now();
             let warm = self.progress.ppo_updates < self.cfg.value_warmup_updates && self.cfg.bc_steps > 0;
             let ppo = self.cfg.ppo.clone();
-            let stats = ppo_update(&self.net, &mut opt, &ro, &ppo, warm, &mut self.rng, self.device);
+            let aux = self.aux_head.as_ref().map(|h| (h, self.cfg.aux.weight));
+            let stats = ppo_update(&self.net, &mut opt, &ro, &ppo, warm, aux, &mut self.rng, self.device);
             self.timing = [(t1 - t0).as_secs_f64(), t1.elapsed().as_secs_f64()];
             self.progress.ppo_steps += per;
             self.progress.ppo_updates += 1;
@@ -838,8 +909,16 @@ impl Trainer {
             }
             let mut stats = UpdateStats::default();
             for &k in &order {
-                let s =
-                    bc_update(&self.net, &mut opt, &data[k], 1, BC_MINIBATCHES, &mut self.rng, self.device);
+                let s = bc_update(
+                    &self.net,
+                    &mut opt,
+                    &data[k],
+                    1,
+                    BC_MINIBATCHES,
+                    self.aux_head.as_ref().map(|h| (h, self.cfg.aux.weight)),
+                    &mut self.rng,
+                    self.device,
+                );
                 stats.policy += s.policy / order.len() as f64;
                 stats.entropy += s.entropy / order.len() as f64;
             }
@@ -907,12 +986,22 @@ impl Trainer {
             // The same run: equal configuration except for how long each phase lasts.
             let neutral = |c: &TrainConfig| TrainConfig { bc_steps: 0, ppo_steps: 0, ..c.clone() };
             let saved = serde_json::from_value::<TrainConfig>(doc["config"].clone()).ok();
+            // The auxiliary task may be switched on or off for a continuation.
+            let neutral = |c: &TrainConfig| TrainConfig { aux: AuxParams::off(), ..neutral(c) };
             let same = saved.as_ref().map(neutral) == Some(neutral(&t.cfg));
             if same {
                 let progress: Progress = serde_json::from_value(doc["progress"].clone()).map_err(|e| {
                     PolicyError::Model { path: path.clone(), reason: format!("corrupt checkpoint: {e}") }
                 })?;
-                t.vs.load(dir.join("policy.ot"))?;
+                // A run continued with the auxiliary task on has no head in its checkpoint yet: the
+                // head starts fresh; anything else missing is an error.
+                let missing = t.vs.load_partial(dir.join("policy.ot"))?;
+                if let Some(name) = missing.iter().find(|n| !n.starts_with(AUX_PATH)) {
+                    return Err(PolicyError::Model {
+                        path: dir.join("policy.ot"),
+                        reason: format!("checkpoint lacks the variable {name}"),
+                    });
+                }
                 t.rng = ChaCha8Rng::seed_from_u64(t.cfg.seed ^ progress.episodes.wrapping_mul(0x9e37_79b9));
                 t.progress = progress;
             }

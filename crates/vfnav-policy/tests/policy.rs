@@ -4,6 +4,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use tch::nn::OptimizerConfig;
 use tch::{Device, Kind, Tensor, nn};
+use vfnav_policy::aux::AuxParams;
 use vfnav_policy::net::{PolicyConfig, PolicyNet, START_TOKEN};
 use vfnav_policy::ppo::PpoParams;
 use vfnav_policy::train::{Rollout, TrainConfig, Trainer, ppo_update, sample};
@@ -76,6 +77,7 @@ fn ppo_solves_a_bandit() {
             not_done: vec![0.0; t * n],
             last_values: vec![0.0; n],
             labels: vec![0; t * n],
+            aux: vec![],
             init_state: net.zero_state(n as i64),
         };
         let mut correct = 0;
@@ -111,7 +113,7 @@ fn ppo_solves_a_bandit() {
             eprintln!("solved after {update} updates");
             break;
         }
-        ppo_update(&net, &mut opt, &ro, &p, false, &mut rng, Device::Cpu);
+        ppo_update(&net, &mut opt, &ro, &p, false, None, &mut rng, Device::Cpu);
     }
     assert!(accuracy > 0.95, "greedy accuracy {accuracy}");
 }
@@ -222,4 +224,32 @@ fn trainer_smoke_run_checkpoints_and_resumes() {
     assert_eq!(phases.first().map(String::as_str), Some("dart-epoch-1"), "{phases:?}");
     assert_eq!(phases.iter().filter(|p| p.starts_with("dart-epoch-")).count(), 1, "{phases:?}");
     assert!(cut.progress.dart_done && cut.progress.ppo_steps >= cfg.ppo_steps);
+}
+
+#[test]
+fn a_run_without_the_auxiliary_task_continues_with_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let off = TrainConfig { aux: AuxParams::off(), dart_rollouts: 0, ..TrainConfig::smoke() };
+    let mut t = Trainer::resume_or_new(off.clone(), dir.path()).unwrap();
+    t.run(dir.path(), 1, &mut |p, _| assert_eq!(p.update.aux, 0.0)).unwrap();
+    assert!(!t.var_store().variables().keys().any(|k| k.starts_with("aux")));
+    let actor = t.var_store().variables()["actor.weight"].copy();
+    let done = t.progress.clone();
+
+    // The same run, longer, with the task on: resumed (weights and progress kept), a fresh head.
+    let on = TrainConfig { aux: AuxParams::default(), ppo_steps: off.ppo_steps + 32, ..off.clone() };
+    let mut more = Trainer::resume_or_new(on.clone(), dir.path()).unwrap();
+    assert_eq!(more.progress, done);
+    assert!(more.var_store().variables()["actor.weight"].allclose(&actor, 0.0, 0.0, false));
+    assert!(more.var_store().variables().keys().any(|k| k.starts_with("aux")));
+    let mut aux = Vec::new();
+    more.run(dir.path(), 1, &mut |p, _| aux.push(p.update.aux)).unwrap();
+    assert_eq!(aux.len(), 2, "{aux:?}");
+    assert!(aux.iter().all(|a| a.is_finite() && *a > 0.0), "{aux:?}");
+    // Its checkpoint now holds the head, and says so.
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("progress.json")).unwrap()).unwrap();
+    assert_eq!(doc["config"]["aux"]["bearings"], 16);
+    let again = Trainer::resume_or_new(on, dir.path()).unwrap();
+    assert_eq!(again.progress.ppo_steps, more.progress.ppo_steps);
 }
