@@ -273,14 +273,26 @@ impl PolicyNet {
             x.reshape(shape)
         };
         let f = self.features(&flat(images), &flat(goals), &prev_actions.reshape([t * b])).view([t, b, -1]);
+        // The LSTM runs over whole chunks of time in which no environment starts an episode (one
+        // fused call each, as habitat-baselines packs sequences) instead of step by step: the
+        // state is reset where the mask is 0, which only happens at a chunk's first step.
+        let cpu: Vec<f32> =
+            Vec::<f32>::try_from(masks.to_device(tch::Device::Cpu).flatten(0, -1)).unwrap_or_default();
+        let starts: Vec<i64> = (0..t)
+            .filter(|&k| k == 0 || cpu[(k * b) as usize..((k + 1) * b) as usize].iter().any(|&m| m == 0.0))
+            .collect();
         let mut s = (state.0.shallow_clone(), state.1.shallow_clone());
-        let mut outs = Vec::with_capacity(t as usize);
-        for k in 0..t {
-            let (o, next) = self.core(&f.get(k), &masks.get(k), &s);
-            s = next;
-            outs.push(o);
+        let mut outs = Vec::with_capacity(starts.len());
+        for (i, &k0) in starts.iter().enumerate() {
+            let k1 = starts.get(i + 1).copied().unwrap_or(t);
+            let m = masks.get(k0).view([1, -1, 1]);
+            let init = nn::LSTMState((&s.0 * &m, &s.1 * &m));
+            let (out, nn::LSTMState((h, c))) =
+                self.lstm.seq_init(&f.narrow(0, k0, k1 - k0).transpose(0, 1), &init);
+            s = (h, c);
+            outs.push(out.transpose(0, 1));
         }
-        let out = Tensor::stack(&outs, 0);
+        let out = Tensor::cat(&outs, 0);
         (out.apply(&self.actor), out.apply(&self.critic).squeeze_dim(2), out)
     }
 

@@ -253,3 +253,33 @@ fn a_run_without_the_auxiliary_task_continues_with_it() {
     let again = Trainer::resume_or_new(on, dir.path()).unwrap();
     assert_eq!(again.progress.ppo_steps, more.progress.ppo_steps);
 }
+
+#[test]
+fn a_sequence_equals_its_steps_one_by_one() {
+    tch::manual_seed(1);
+    let vs = nn::VarStore::new(Device::Cpu);
+    let net = PolicyNet::new(&vs.root(), &tiny());
+    let (t, b) = (12i64, 3i64);
+    let images = Tensor::rand([t, b, 3, 8, 8], (Kind::Float, Device::Cpu)) * 255.0;
+    let goals = Tensor::rand([t, b, 3], (Kind::Float, Device::Cpu));
+    let prev = Tensor::randint(5, [t, b], (Kind::Int64, Device::Cpu));
+    // Episode starts at different times in different environments, and none in the last one.
+    let mut m = vec![1.0f32; (t * b) as usize];
+    for (k, e) in [(0, 0), (3, 0), (4, 1), (9, 1), (9, 0)] {
+        m[k * b as usize + e] = 0.0;
+    }
+    let masks = Tensor::from_slice(&m).view([t, b]);
+    let state = (
+        Tensor::randn([2, b, 16], (Kind::Float, Device::Cpu)),
+        Tensor::randn([2, b, 16], (Kind::Float, Device::Cpu)),
+    );
+    let (logits, values) = net.sequence(&images, &goals, &prev, &masks, &state);
+    let mut s = (state.0.shallow_clone(), state.1.shallow_clone());
+    for k in 0..t {
+        let (l, v, next) = net.step(&images.get(k), &goals.get(k), &prev.get(k), &masks.get(k), &s);
+        s = next;
+        let dl = (logits.get(k) - l).abs().max().double_value(&[]);
+        let dv = (values.get(k) - v).abs().max().double_value(&[]);
+        assert!(dl < 1e-5 && dv < 1e-5, "step {k}: logits {dl}, values {dv}");
+    }
+}
