@@ -276,10 +276,11 @@ impl PolicyNet {
         // The LSTM runs over whole chunks of time in which no environment starts an episode (one
         // fused call each, as habitat-baselines packs sequences) instead of step by step: the
         // state is reset where the mask is 0, which only happens at a chunk's first step.
-        let cpu: Vec<f32> =
-            Vec::<f32>::try_from(masks.to_device(tch::Device::Cpu).flatten(0, -1)).unwrap_or_default();
+        // (Should the masks not convert, every step starts a chunk: the step-by-step result.)
+        let cpu: Vec<f32> = Vec::<f32>::try_from(masks.to_device(tch::Device::Cpu).flatten(0, -1))
+            .unwrap_or_else(|_| vec![0.0; (t * b) as usize]);
         let starts: Vec<i64> = (0..t)
-            .filter(|&k| k == 0 || cpu[(k * b) as usize..((k + 1) * b) as usize].iter().any(|&m| m == 0.0))
+            .filter(|&k| k == 0 || cpu[(k * b) as usize..((k + 1) * b) as usize].contains(&0.0))
             .collect();
         let mut s = (state.0.shallow_clone(), state.1.shallow_clone());
         let mut outs = Vec::with_capacity(starts.len());
