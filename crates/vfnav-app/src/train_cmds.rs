@@ -117,25 +117,21 @@ pub fn train_policy(
         trainer.progress.ppo_steps,
         trainer.progress.ppo_updates
     );
-    let method = if cfg.aux.is_on() {
-        format!(
-            "{method}; every phase also trains an auxiliary head on the LSTM's output to predict the \
-             free distance in {} directions around the robot (capped at {} m, weight {}), a head the \
-             exported policy does not contain",
-            cfg.aux.bearings, cfg.aux.range_m, cfg.aux.weight
-        )
-    } else {
-        method
-    };
-    let method = if cfg.aux.is_on() {
-        format!(
-            "{method}; every phase also trains an auxiliary head on the LSTM's output to predict the \
-             free distance in {} directions around the robot (capped at {} m, weight {}), a head the \
-             exported policy does not contain",
-            cfg.aux.bearings, cfg.aux.range_m, cfg.aux.weight
-        )
-    } else {
-        method
+    let method = match (cfg.aux.is_on(), trainer.progress.aux_since) {
+        (true, Some(since)) => {
+            let when = if since == 0 {
+                "every phase also trained".to_string()
+            } else {
+                format!("from step {since} of the learning curve (DAgger + PPO steps) on, PPO also trained")
+            };
+            format!(
+                "{method}; {when} an auxiliary head on the LSTM's output to predict the free distance \
+                 in {} directions around the robot (capped at {} m, weight {}), a head the exported \
+                 policy does not contain",
+                cfg.aux.bearings, cfg.aux.range_m, cfg.aux.weight
+            )
+        }
+        _ => method,
     };
     let report = serde_json::json!({
         "config": cfg,

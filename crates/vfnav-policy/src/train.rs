@@ -389,11 +389,11 @@ impl Default for TrainConfig {
             dart_noise: 0.25,
             dart_epochs: 6,
             dagger_beta0: 0.0,
-            // The committed model's schedule (docs/RESULTS.md): 40 DAgger rollouts, 1,500 PPO
-            // updates (longer runs did not do better: 1.29 M steps evaluated at 0.33 / 0.36).
+            // The committed model's schedule (docs/RESULTS.md): 40 DAgger rollouts, 2,750 PPO
+            // updates (the committed run had the auxiliary task on only from 768,000 PPO steps).
             bc_steps: 20_480,
             bc_lr: 2e-3,
-            ppo_steps: 768_000,
+            ppo_steps: 1_408_000,
             value_warmup_updates: 10,
             max_episode_steps: 200,
             eval_every: 150,
@@ -488,6 +488,10 @@ pub struct Progress {
     pub log: Vec<LogPoint>,
     /// Wall-clock seconds spent, summed over resumed runs.
     pub seconds: f64,
+    /// Learning-curve step (DAgger + PPO steps) from which the auxiliary task was on (0: from
+    /// the start; none: never).
+    #[serde(default)]
+    pub aux_since: Option<u64>,
 }
 
 /// Images, goals, previous actions, masks.
@@ -784,6 +788,9 @@ impl Trainer {
         let start = std::time::Instant::now();
         let base_seconds = self.progress.seconds;
         let mut since = 0;
+        if self.cfg.aux.is_on() && self.progress.aux_since.is_none() {
+            self.progress.aux_since = Some(self.progress.bc_steps + self.progress.ppo_steps);
+        }
         if self.cfg.dart_rollouts > 0 && !self.progress.dart_done {
             self.dart(
                 ckpt,

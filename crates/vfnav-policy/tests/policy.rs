@@ -191,6 +191,8 @@ fn trainer_smoke_run_checkpoints_and_resumes() {
     let mut points = 0;
     t.run(dir.path(), 1, &mut |_, _| points += 1).unwrap();
     assert!(points >= 4, "{points} learning-curve points");
+    // The auxiliary task is on by default, from the start.
+    assert_eq!(t.progress.aux_since, Some(0));
     assert!(dir.path().join("policy.ot").exists());
     let done = t.progress.clone();
     assert!(done.bc_steps >= cfg.bc_steps && done.ppo_steps >= cfg.ppo_steps);
@@ -232,6 +234,7 @@ fn a_run_without_the_auxiliary_task_continues_with_it() {
     let off = TrainConfig { aux: AuxParams::off(), dart_rollouts: 0, ..TrainConfig::smoke() };
     let mut t = Trainer::resume_or_new(off.clone(), dir.path()).unwrap();
     t.run(dir.path(), 1, &mut |p, _| assert_eq!(p.update.aux, 0.0)).unwrap();
+    assert_eq!(t.progress.aux_since, None);
     assert!(!t.var_store().variables().keys().any(|k| k.starts_with("aux")));
     let actor = t.var_store().variables()["actor.weight"].copy();
     let done = t.progress.clone();
@@ -244,6 +247,8 @@ fn a_run_without_the_auxiliary_task_continues_with_it() {
     assert!(more.var_store().variables().keys().any(|k| k.starts_with("aux")));
     let mut aux = Vec::new();
     more.run(dir.path(), 1, &mut |p, _| aux.push(p.update.aux)).unwrap();
+    // The progress says from which step on the task was trained.
+    assert_eq!(more.progress.aux_since, Some(done.bc_steps + done.ppo_steps));
     assert_eq!(aux.len(), 2, "{aux:?}");
     assert!(aux.iter().all(|a| a.is_finite() && *a > 0.0), "{aux:?}");
     // Its checkpoint now holds the head, and says so.
