@@ -522,8 +522,16 @@ pub fn run_episode(
         } else {
             let obs = env.observation();
             let image = obs.forward.as_ref().context("no forward image")?;
-            let mut a =
-                controller.act(&ControlInput { image, goal: PolarGoal::from_pose(pose_of(est), target) })?;
+            let input = ControlInput { image, goal: PolarGoal::from_pose(pose_of(est), target) };
+            // With the planner, the final STOP is Algorithm 1's (within `arrive_m` of the
+            // estimate, above): on the last leg the policy chooses among the moving actions. Its
+            // own STOP, learnt for "within 0.3 m of the goal", lands outside the success radius
+            // whenever the estimate is off the other way.
+            let mut a = if is_final && goal_src == GoalSource::Topo {
+                controller.act_moving(&input)?
+            } else {
+                controller.act(&input)?
+            };
             if a == Action::Stop && !is_final {
                 // STOP at an intermediate goal: the door (or look-ahead point) counts as reached.
                 if let Some((p, cur)) = topo.as_mut()

@@ -49,6 +49,14 @@ pub trait Controller: Send {
     fn reset(&mut self);
     /// The next action.
     fn act(&mut self, input: &ControlInput<'_>) -> Result<Action>;
+    /// The next action among the moving ones (never STOP), for a caller that decides the stop
+    /// itself. The default takes [`Controller::act`] and drives forward instead of stopping.
+    fn act_moving(&mut self, input: &ControlInput<'_>) -> Result<Action> {
+        Ok(match self.act(input)? {
+            Action::Stop => Action::Forward,
+            a => a,
+        })
+    }
 }
 
 /// Converts images (RGB u8, all the same size) to a float tensor `[B, 3, H, W]` of 0–255.
@@ -194,9 +202,24 @@ impl Controller for TorchController {
     }
 
     fn act(&mut self, input: &ControlInput<'_>) -> Result<Action> {
+        self.act_with(input, true)
+    }
+
+    /// STOP's probability is taken out and the rest renormalized (greedy: the likeliest moving
+    /// action; sampled: drawn among the moving actions).
+    fn act_moving(&mut self, input: &ControlInput<'_>) -> Result<Action> {
+        self.act_with(input, false)
+    }
+}
+
+impl TorchController {
+    fn act_with(&mut self, input: &ControlInput<'_>, allow_stop: bool) -> Result<Action> {
         let out = self.forward(input.image, input.goal)?;
         let hid = self.config.hidden;
-        let logits: Vec<f32> = Vec::<f32>::try_from(out.narrow(1, 0, NUM_ACTIONS).flatten(0, -1))?;
+        let mut logits: Vec<f32> = Vec::<f32>::try_from(out.narrow(1, 0, NUM_ACTIONS).flatten(0, -1))?;
+        if !allow_stop {
+            logits[0] = f32::NEG_INFINITY;
+        }
         let a = crate::train::choose(&logits, self.sampler.as_mut()).0 as i64;
         self.h = out.narrow(1, NUM_ACTIONS + 1, 2 * hid);
         self.c = out.narrow(1, NUM_ACTIONS + 1 + 2 * hid, 2 * hid);

@@ -288,3 +288,33 @@ fn a_sequence_equals_its_steps_one_by_one() {
         assert!(dl < 1e-5 && dv < 1e-5, "step {k}: logits {dl}, values {dv}");
     }
 }
+
+#[test]
+fn acting_among_moving_actions_never_stops() {
+    tch::manual_seed(3);
+    let cfg = tiny();
+    let vs = nn::VarStore::new(Device::Cpu);
+    let _net = PolicyNet::new(&vs.root(), &cfg);
+    // A policy that wants to stop: STOP's bias dominates, LEFT comes second.
+    tch::no_grad(|| {
+        let mut bias = vs.variables()["actor.bias"].shallow_clone();
+        bias.copy_(&Tensor::from_slice(&[20.0f32, 0.0, 10.0, 0.0]));
+    });
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("policy.pt");
+    export_policy(&vs, &cfg, &path, serde_json::json!({})).unwrap();
+    let mut ctl = TorchController::load(&path).unwrap();
+    let image = vfnav_sim::Image::new(8, 8);
+    let input = ControlInput { image: &image, goal: PolarGoal { rho_m: 1.0, phi_rad: 0.3 } };
+    assert_eq!(ctl.act(&input).unwrap(), vfnav_sim::Action::Stop);
+    ctl.reset();
+    assert_eq!(ctl.act_moving(&input).unwrap(), vfnav_sim::Action::Left);
+    ctl.sample_actions(0);
+    let mut counts = [0usize; 4];
+    for _ in 0..500 {
+        ctl.reset();
+        counts[ctl.act_moving(&input).unwrap() as usize] += 1;
+    }
+    assert_eq!(counts[0], 0, "{counts:?}");
+    assert!(counts[2] > 450, "LEFT is e^10 times as likely as the others: {counts:?}");
+}
