@@ -88,28 +88,9 @@ pub const AUX_PATH: &str = "aux";
 #[cfg(test)]
 mod tests {
     use super::*;
-    use vfnav_floorplan::{FloorPlan, Point, Wall};
-
-    fn room() -> NavGrid {
-        let wall = |a: Point, b: Point| Wall { a, b, thickness: 0.1 };
-        let plan = FloorPlan {
-            name: "room".into(),
-            walls: vec![
-                wall([0.0, 0.0], [6.0, 0.0]),
-                wall([6.0, 0.0], [6.0, 6.0]),
-                wall([6.0, 6.0], [0.0, 6.0]),
-                wall([0.0, 6.0], [0.0, 0.0]),
-            ],
-            doors: vec![],
-            windows: vec![],
-            rooms: vec![],
-        };
-        NavGrid::new(&plan, &[], vfnav_sim::NavParams::default()).unwrap()
-    }
-
     #[test]
     fn free_distances_follow_the_walls_and_the_heading() {
-        let nav = room();
+        let nav = crate::testing::empty_room();
         // Facing +x from (1, 3): ahead 4.6 m of room (capped at 3), behind 1 − 0.05 − 0.15 m.
         let d = free_distances(&nav, Pose { x: 1.0, y: 3.0, yaw: 0.0 }, 4, 3.0);
         assert_eq!(d.len(), 4);

@@ -104,9 +104,7 @@ pub fn expert_action(field: &DistanceField, nav: &NavGrid, pose: Pose, stop_m: f
 mod tests {
     use super::*;
     use std::sync::Arc;
-    use vfnav_sim::{
-        Env, EnvConfig, EpisodeParams, HouseParams, NavGrid, World, generate_house, sample_episode,
-    };
+    use vfnav_sim::{Env, EnvConfig, EpisodeParams, HouseParams, World, generate_house, sample_episode};
 
     #[test]
     fn expert_reaches_goals_in_furnished_houses() {
@@ -144,20 +142,7 @@ mod tests {
 
     #[test]
     fn in_sight_the_action_is_a_function_of_the_bearing() {
-        let wall = |a: Point, b: Point| vfnav_floorplan::Wall { a, b, thickness: 0.1 };
-        let plan = vfnav_floorplan::FloorPlan {
-            name: "room".into(),
-            walls: vec![
-                wall([0.0, 0.0], [6.0, 0.0]),
-                wall([6.0, 0.0], [6.0, 6.0]),
-                wall([6.0, 6.0], [0.0, 6.0]),
-                wall([0.0, 6.0], [0.0, 0.0]),
-            ],
-            doors: vec![],
-            windows: vec![],
-            rooms: vec![],
-        };
-        let nav = NavGrid::new(&plan, &[], vfnav_sim::NavParams::default()).unwrap();
+        let nav = crate::testing::empty_room();
         let field = expert_field(&nav, [5.0, 3.0]).unwrap();
         let at = |yaw_deg: f64| {
             expert_action(&field, &nav, Pose { x: 1.0, y: 3.0, yaw: yaw_deg.to_radians() }, 0.2)

@@ -20,6 +20,8 @@ pub mod expert;
 pub mod export;
 pub mod net;
 pub mod ppo;
+#[cfg(test)]
+mod testing;
 pub mod train;
 
 pub use controller::{ControlInput, Controller, PolarGoal, TorchController, images_to_tensor, sidecar};
