@@ -309,7 +309,8 @@ pub struct EvalArgs {
     /// Models folder.
     #[arg(long, default_value = "fixtures/models")]
     pub models: PathBuf,
-    /// Write a trajectory picture per episode into this folder.
+    /// Write a trajectory picture per episode into this folder, and METHOD-episodes.jsonl (each
+    /// episode's record and its own localization figures).
     #[arg(long)]
     pub plots: Option<PathBuf>,
     /// Run only shard I of N (episodes whose global index is I mod N); merge with `vfnav merge`.

@@ -137,7 +137,8 @@ pub struct EvalJob {
     pub init: Init,
     /// Models folder.
     pub models: PathBuf,
-    /// Per-episode trajectory pictures.
+    /// Per-episode trajectory pictures, and `METHOD-episodes.jsonl` with each episode's record
+    /// and localization figures.
     pub plots: Option<PathBuf>,
     /// `(I, N)`: only episodes with global index ≡ I (mod N).
     pub shard: Option<(u64, u64)>,
@@ -310,6 +311,9 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
         }
     }
     pb.finish_and_clear();
+    if let Some(dir) = &job.plots {
+        write_episode_lines(&dir.join(format!("{}-episodes.jsonl", job.method.name())), &done)?;
+    }
     let mut loc: Option<LocAccumulator> = None;
     let mut records = Vec::new();
     for l in done {
@@ -322,6 +326,18 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
     write_atomic(&job.out, &(res.to_json() + "\n"))?;
     std::fs::remove_file(&partial).ok();
     Ok(res)
+}
+
+/// Beside the pictures: one JSON line per episode, its record (as in results.json's
+/// `per_episode`) and, for a localizing method, its own localization figures.
+fn write_episode_lines(path: &Path, done: &[PartialLine]) -> anyhow::Result<()> {
+    let mut text = String::new();
+    for l in done {
+        let loc = l.loc.as_ref().and_then(LocAccumulator::summary);
+        text += &serde_json::to_string(&serde_json::json!({ "record": l.record, "localization": loc }))?;
+        text.push('\n');
+    }
+    write_atomic(path, &text)
 }
 
 fn partial_path(out: &Path) -> PathBuf {

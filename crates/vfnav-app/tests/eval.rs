@@ -80,7 +80,25 @@ fn eval_writes_results_shards_merge_and_resume() {
     assert_eq!(v["method"], "vfnav");
     let loc = &v["localization"];
     assert!(loc["t_error_m"].as_f64().unwrap() >= 0.0 && loc["recall_0_25m"].as_f64().unwrap() <= 1.0);
-    assert_eq!(std::fs::read_dir(dir.path().join("plots")).unwrap().count(), 2);
+    let pictures = std::fs::read_dir(dir.path().join("plots"))
+        .unwrap()
+        .filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "png"))
+        .count();
+    assert_eq!(pictures, 2);
+    // Beside them, each episode's record and its own localization figures.
+    let lines = std::fs::read_to_string(dir.path().join("plots/vfnav-episodes.jsonl")).unwrap();
+    let lines: Vec<serde_json::Value> = lines.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(lines.len(), 2);
+    let mut errors = Vec::new();
+    for l in &lines {
+        errors.push(l["localization"]["t_error_m"].as_f64().unwrap());
+        let k = l["record"]["episode"].as_u64().unwrap() as usize;
+        assert_eq!(l["record"], v["per_episode"][k], "{l}");
+    }
+    // The run's error is the step-weighted mean of the episodes' errors.
+    let (lo, hi) = (errors[0].min(errors[1]), errors[0].max(errors[1]));
+    let overall = loc["t_error_m"].as_f64().unwrap();
+    assert!(lo - 1e-9 <= overall && overall <= hi + 1e-9, "{errors:?} vs {overall}");
     assert!(!dir.path().join("all.json.partial.jsonl").exists(), "the partial file is removed when done");
 
     // One episode replayed outside the runner with its seeds (what `vfnav figure` does) is the
