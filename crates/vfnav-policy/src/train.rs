@@ -166,6 +166,11 @@ fn env_groups(n: usize, minibatches: usize, rng: &mut ChaCha8Rng) -> Vec<Vec<i64
 /// An auxiliary head and the weight of its loss.
 pub type Aux<'a> = Option<(&'a AuxHead, f64)>;
 
+/// The head and its weight, when there is a head.
+fn aux_of<'a>(head: &'a Option<AuxHead>, params: &AuxParams) -> Aux<'a> {
+    head.as_ref().map(|h| (h, params.weight))
+}
+
 /// `base` plus the weighted auxiliary loss of a batch (counted in `stats`), when there is a head
 /// and the batch has targets.
 fn with_aux(base: Tensor, aux: Aux<'_>, core: &Tensor, b: &Batch, stats: &mut UpdateStats) -> Tensor {
@@ -610,7 +615,7 @@ impl Trainer {
 
     /// The auxiliary head and its weight, when the task is on.
     pub fn aux(&self) -> Aux<'_> {
-        self.aux_head.as_ref().map(|h| (h, self.cfg.aux.weight))
+        aux_of(&self.aux_head, &self.cfg.aux)
     }
 
     fn new_episode(&mut self, e: usize) -> Result<Slot> {
@@ -816,7 +821,7 @@ impl Trainer {
                     &ro,
                     1,
                     BC_MINIBATCHES,
-                    self.aux_head.as_ref().map(|h| (h, self.cfg.aux.weight)),
+                    aux_of(&self.aux_head, &self.cfg.aux),
                     &mut self.rng,
                     self.device,
                 );
@@ -828,7 +833,7 @@ impl Trainer {
                         old,
                         1,
                         BC_MINIBATCHES,
-                        self.aux_head.as_ref().map(|h| (h, self.cfg.aux.weight)),
+                        aux_of(&self.aux_head, &self.cfg.aux),
                         &mut self.rng,
                         self.device,
                     );
@@ -867,7 +872,7 @@ impl Trainer {
             let t1 = std::time::Instant::now();
             let warm = self.progress.ppo_updates < self.cfg.value_warmup_updates && self.cfg.bc_steps > 0;
             let ppo = self.cfg.ppo.clone();
-            let aux = self.aux_head.as_ref().map(|h| (h, self.cfg.aux.weight));
+            let aux = aux_of(&self.aux_head, &self.cfg.aux);
             let stats = ppo_update(&self.net, &mut opt, &ro, &ppo, warm, aux, &mut self.rng, self.device);
             self.timing = [(t1 - t0).as_secs_f64(), t1.elapsed().as_secs_f64()];
             self.progress.ppo_steps += per;
@@ -922,7 +927,7 @@ impl Trainer {
                     &data[k],
                     1,
                     BC_MINIBATCHES,
-                    self.aux_head.as_ref().map(|h| (h, self.cfg.aux.weight)),
+                    aux_of(&self.aux_head, &self.cfg.aux),
                     &mut self.rng,
                     self.device,
                 );
