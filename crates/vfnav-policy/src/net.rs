@@ -227,16 +227,18 @@ impl PolicyNet {
         state: &State,
     ) -> (Tensor, Tensor, State) {
         let f = self.features(images, goals, prev_actions);
-        let (out, state) = self.core(&f, masks, state);
+        let (out, state) = self.core(&f.unsqueeze(1), masks, state);
+        let out = out.squeeze_dim(1);
         (out.apply(&self.actor), out.apply(&self.critic).squeeze_dim(1), state)
     }
 
-    /// One LSTM step on features `[B, F]`; the state is zeroed first where `masks` is 0.
-    fn core(&self, features: &Tensor, masks: &Tensor, state: &State) -> (Tensor, State) {
+    /// The LSTM over a chunk of features `[B, L, F]` in one call, outputs `[B, L, hidden]`; the
+    /// state is zeroed first where `masks` (`[B]`) is 0.
+    fn core(&self, chunk: &Tensor, masks: &Tensor, state: &State) -> (Tensor, State) {
         let m = masks.view([1, -1, 1]);
         let s = nn::LSTMState((&state.0 * &m, &state.1 * &m));
-        let (out, nn::LSTMState((h, c))) = self.lstm.seq_init(&features.unsqueeze(1), &s);
-        (out.squeeze_dim(1), (h, c))
+        let (out, nn::LSTMState((h, c))) = self.lstm.seq_init(chunk, &s);
+        (out, (h, c))
     }
 
     /// A whole sequence for a batch of environments: tensors `[T, B, ...]`, masks `[T, B]`, from
@@ -286,11 +288,8 @@ impl PolicyNet {
         let mut outs = Vec::with_capacity(starts.len());
         for (i, &k0) in starts.iter().enumerate() {
             let k1 = starts.get(i + 1).copied().unwrap_or(t);
-            let m = masks.get(k0).view([1, -1, 1]);
-            let init = nn::LSTMState((&s.0 * &m, &s.1 * &m));
-            let (out, nn::LSTMState((h, c))) =
-                self.lstm.seq_init(&f.narrow(0, k0, k1 - k0).transpose(0, 1), &init);
-            s = (h, c);
+            let (out, next) = self.core(&f.narrow(0, k0, k1 - k0).transpose(0, 1), &masks.get(k0), &s);
+            s = next;
             outs.push(out.transpose(0, 1));
         }
         let out = Tensor::cat(&outs, 0);
