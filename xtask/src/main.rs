@@ -30,7 +30,8 @@ cargo xtask <command>
           after an interruption): the descriptor encoders, then the policy. With --check,
           only verify that every committed model and its report are present
   eval    the standard benchmark: all seven methods on 4 unseen generated houses (62 episodes
-          each) and every 30th R2V plan (4 each), localization over 800 shortest-path
+          each) and every 30th R2V plan (4 each), `vfnav` once more without the navigator's
+          watchdog (out/eval/unstick-off/), localization over 800 shortest-path
           trajectories, tables and figures into out/eval/ (resumes; --quick: a small run
           into out/eval-quick/)
   help    this text
@@ -250,6 +251,21 @@ fn eval(root: &Path, quick: bool) -> anyhow::Result<()> {
                 .args(["--method", m, "--episodes-per-plan", &n.to_string(), "--seed", "0", "--out"])
                 .arg(&res))?;
         }
+    }
+    // The full method again with the paper's navigator (no watchdog), beside the default.
+    let paper = out.join("unstick-off");
+    for (set, plans, n) in [("houses", &houses, per_house), ("r2v", &r2v, per_r2v)] {
+        let res = paper.join(format!("nav-{set}-vfnav.json"));
+        if res.is_file() {
+            say(&format!("{} exists: kept", res.display()));
+            continue;
+        }
+        run(Command::new(&vfnav)
+            .args(["eval", "--plans"])
+            .arg(plans)
+            .args(["--method", "vfnav", "--unstick", "off", "--episodes-per-plan", &n.to_string()])
+            .args(["--seed", "0", "--out"])
+            .arg(&res))?;
     }
     for m in ["cann", "matching", "odometry"] {
         let res = out.join(format!("loc-{m}.json"));

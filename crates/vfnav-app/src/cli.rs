@@ -320,6 +320,10 @@ pub struct EvalArgs {
     /// the most likely.
     #[arg(long, value_enum, default_value_t = crate::navigator::Actions::Sample)]
     pub actions: crate::navigator::Actions,
+    /// The navigator's watchdog for a stuck policy (pressing into something, turning in
+    /// place; docs/PLANNING.md): `off` runs the paper's navigator.
+    #[arg(long, default_value = "on", value_parser = ["on", "off"])]
+    pub unstick: String,
 }
 
 /// `vfnav loc-eval`.
@@ -443,6 +447,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 plots: a.plots,
                 shard: a.shard.as_deref().map(crate::eval_cmds::parse_shard).transpose()?,
                 actions: a.actions,
+                unstick: (a.unstick == "on").then(crate::unstick::UnstickParams::default),
             };
             let r = crate::eval_cmds::eval(&job)?;
             println!("{}", crate::eval_cmds::summary_line(&r));

@@ -18,6 +18,7 @@ use vfnav_sim::{EpisodeParams, sample_episode, stable_hash};
 use crate::navigator::{
     Actions, Init, Method, ModelPaths, NavOptions, PlanContext, PoseSource, draw_episode, run_episode,
 };
+use crate::unstick::UnstickParams;
 
 /// Settings of an evaluation: what a partial run must match to be resumed.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -39,6 +40,9 @@ pub struct EvalSettings {
     /// `sample` or `greedy` (runs from before the choice existed were greedy).
     #[serde(default = "greedy_name")]
     pub actions: String,
+    /// The navigator's watchdog ([`crate::unstick`]) on (runs from before it existed had none).
+    #[serde(default)]
+    pub unstick: bool,
 }
 
 fn greedy_name() -> String {
@@ -144,6 +148,8 @@ pub struct EvalJob {
     pub shard: Option<(u64, u64)>,
     /// How the policy's actions are chosen.
     pub actions: Actions,
+    /// The navigator's watchdog (see [`NavOptions::unstick`]).
+    pub unstick: Option<UnstickParams>,
 }
 
 /// The legend above an episode's picture: outcome, steps and collisions; for a localizing
@@ -186,6 +192,7 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
         init: format!("{:?}", job.init).to_lowercase(),
         shard: job.shard.map(|(i, n)| format!("{i}/{n}")).unwrap_or_default(),
         actions: format!("{:?}", job.actions).to_lowercase(),
+        unstick: job.unstick.is_some(),
     };
     let models = ModelPaths::new(&job.models)?;
     let partial = partial_path(&job.out);
@@ -249,6 +256,7 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
         init: job.init,
         record_trajectory: job.plots.is_some(),
         actions: job.actions,
+        unstick: job.unstick,
         ..NavOptions::default()
     };
     let cache = default_cache_dir();

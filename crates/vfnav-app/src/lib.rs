@@ -19,3 +19,4 @@ pub mod report_cmds;
 pub mod sim_cmds;
 pub mod topo_cmds;
 pub mod train_cmds;
+pub mod unstick;

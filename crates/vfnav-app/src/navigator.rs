@@ -19,6 +19,8 @@ use vfnav_policy::{ControlInput, Controller, PolarGoal, TorchController};
 use vfnav_sim::{Action, Env, EnvConfig, Episode, Pose, World};
 use vfnav_topo::{DStarLite, OccupancyGrid, PlannerParams, ShortTermGoalPlanner, TopoGraph, astar};
 
+use crate::unstick::{Override, Unstick, UnstickParams};
+
 /// Occupancy grid of the grid baselines: cell size and robot radius, m.
 pub const GRID_RES_M: f64 = crate::topo_cmds::GRID_RES_M;
 /// Look-ahead of the grid baselines' intermediate goal along the path (paper §5.3), m.
@@ -152,6 +154,9 @@ pub struct NavOptions {
     pub max_steps: usize,
     /// How the policy's actions are chosen.
     pub actions: Actions,
+    /// The watchdog that frees the robot when the policy is stuck pressing into something or
+    /// turning in place ([`crate::unstick`]; on by default); `None`: the paper's navigator.
+    pub unstick: Option<UnstickParams>,
 }
 
 /// Algorithm 1's arrival radius in the navigator, metres (see [`NavOptions`]).
@@ -169,6 +174,7 @@ impl Default for NavOptions {
             record_trajectory: false,
             max_steps: 500,
             actions: Actions::Sample,
+            unstick: Some(UnstickParams::default()),
         }
     }
 }
@@ -374,6 +380,7 @@ pub fn run_episode(
         jitter: false,
         ..EnvConfig::default()
     };
+    let step_m = cfg.robot.step_m;
     let mut env = Env::new(Arc::clone(&ctx.world), cfg, env_seed);
     let goal = episode.goal;
     let geodesic = episode.geodesic_m;
@@ -443,6 +450,7 @@ pub fn run_episode(
     let mut last_action = Action::Stop;
     let mut last_collided = false;
     let mut success = false;
+    let mut unstick = opts.unstick.map(Unstick::new);
     while !env.is_done() {
         // Short-term goal.
         let t0 = Instant::now();
@@ -517,8 +525,19 @@ pub fn run_episode(
 
         // Control.
         let t0 = Instant::now();
+        let forced = match unstick.as_mut().map(Unstick::before) {
+            Some(Override::Take { action, reset }) => {
+                if reset {
+                    controller.reset();
+                }
+                Some(action)
+            }
+            _ => None,
+        };
         let action = if arrived {
             Action::Stop
+        } else if let Some(f) = forced {
+            f
         } else {
             let obs = env.observation();
             let image = obs.forward.as_ref().context("no forward image")?;
@@ -548,6 +567,10 @@ pub fn run_episode(
                     a = Action::Forward;
                 }
             }
+            if let Some(f) = unstick.as_mut().and_then(|u| u.after_policy(a)) {
+                controller.reset();
+                a = f;
+            }
             a
         };
         times.act_ms += t0.elapsed().as_secs_f64() * 1e3;
@@ -561,6 +584,9 @@ pub fn run_episode(
         success = r.success;
         let obs = env.observation();
         let o = obs.odometry;
+        if let Some(u) = unstick.as_mut() {
+            u.observe(action, o.d, step_m);
+        }
         dead = o.apply(dead);
         if r.done && action == Action::Stop {
             // The episode is over; the last estimate stands.

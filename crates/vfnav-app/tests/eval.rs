@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use vfnav_app::eval_cmds::{EvalJob, eval, merge};
 use vfnav_app::navigator::{Actions, Init, Method, ModelPaths, NavOptions, PlanContext, run_episode};
 use vfnav_app::train_cmds::{TrainPreset, train_policy};
+use vfnav_app::unstick::UnstickParams;
 use vfnav_floorplan::{FloorPlan, R2vParams, Wall, import_r2v};
 
 fn repo() -> PathBuf {
@@ -58,6 +59,7 @@ fn job(plans: &Path, models: &Path, out: PathBuf, method: Method, shard: Option<
         plots: None,
         shard,
         actions: Actions::Sample,
+        unstick: Some(UnstickParams::default()),
     }
 }
 
@@ -147,7 +149,12 @@ fn eval_writes_results_shards_merge_and_resume() {
     std::fs::write(&partial, format!("{settings}\n{line}\n")).unwrap();
     let e = eval(&job(&plans, &m, out.clone(), Method::Vfnav, None)).unwrap_err();
     assert!(format!("{e:#}").contains("other settings"), "{e:#}");
+    // Nor one from before the watchdog (off) into a run with it.
     settings["actions"] = "sample".into();
+    std::fs::write(&partial, format!("{settings}\n{line}\n")).unwrap();
+    let e = eval(&job(&plans, &m, out.clone(), Method::Vfnav, None)).unwrap_err();
+    assert!(format!("{e:#}").contains("other settings"), "{e:#}");
+    settings["unstick"] = true.into();
     std::fs::write(&partial, format!("{settings}\n{line}\n{{\"rec")).unwrap();
     let res = eval(&job(&plans, &m, out, Method::Vfnav, None)).unwrap();
     assert_eq!(res.episodes, 2);
