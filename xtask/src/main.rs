@@ -238,9 +238,10 @@ fn eval(root: &Path, quick: bool) -> anyhow::Result<()> {
     } else {
         (EVAL_EPISODES_PER_HOUSE, EVAL_EPISODES_PER_R2V, LOC_TRAJECTORIES_PER_HOUSE)
     };
-    for m in METHODS {
+    // One navigation run into `dir`, kept if its results are there.
+    let nav = |dir: &Path, m: &str, unstick: &str| -> anyhow::Result<()> {
         for (set, plans, n) in [("houses", &houses, per_house), ("r2v", &r2v, per_r2v)] {
-            let res = out.join(format!("nav-{set}-{m}.json"));
+            let res = dir.join(format!("nav-{set}-{m}.json"));
             if res.is_file() {
                 say(&format!("{} exists: kept", res.display()));
                 continue;
@@ -248,25 +249,17 @@ fn eval(root: &Path, quick: bool) -> anyhow::Result<()> {
             run(Command::new(&vfnav)
                 .args(["eval", "--plans"])
                 .arg(plans)
-                .args(["--method", m, "--episodes-per-plan", &n.to_string(), "--seed", "0", "--out"])
+                .args(["--method", m, "--unstick", unstick, "--episodes-per-plan", &n.to_string()])
+                .args(["--seed", "0", "--out"])
                 .arg(&res))?;
         }
+        Ok(())
+    };
+    for m in METHODS {
+        nav(&out, m, "on")?;
     }
     // The full method again with the paper's navigator (no watchdog), beside the default.
-    let paper = out.join("unstick-off");
-    for (set, plans, n) in [("houses", &houses, per_house), ("r2v", &r2v, per_r2v)] {
-        let res = paper.join(format!("nav-{set}-vfnav.json"));
-        if res.is_file() {
-            say(&format!("{} exists: kept", res.display()));
-            continue;
-        }
-        run(Command::new(&vfnav)
-            .args(["eval", "--plans"])
-            .arg(plans)
-            .args(["--method", "vfnav", "--unstick", "off", "--episodes-per-plan", &n.to_string()])
-            .args(["--seed", "0", "--out"])
-            .arg(&res))?;
-    }
+    nav(&out.join("unstick-off"), "vfnav", "off")?;
     for m in ["cann", "matching", "odometry"] {
         let res = out.join(format!("loc-{m}.json"));
         if res.is_file() {
