@@ -37,8 +37,8 @@ impl Default for UnstickParams {
 pub enum Override {
     /// Ask the policy.
     Policy,
-    /// Take this action instead; with `reset`, clear the policy's memory afterwards (the escape
-    /// is over, the policy starts afresh from where it ends).
+    /// Take this action instead of asking the policy; with `reset` (the escape's last action),
+    /// clear the policy's memory now, so that it starts afresh from where the escape ends.
     Take { action: Action, reset: bool },
 }
 
