@@ -309,8 +309,9 @@ pub struct EvalArgs {
     /// Models folder.
     #[arg(long, default_value = "fixtures/models")]
     pub models: PathBuf,
-    /// Write a trajectory picture per episode into this folder, and METHOD-episodes.jsonl (each
-    /// episode's record and its own localization figures).
+    /// Write a trajectory picture and a per-step CSV (true pose, estimate, odometry) per episode
+    /// into this folder, and METHOD-episodes.jsonl (each episode's record and its own
+    /// localization figures).
     #[arg(long)]
     pub plots: Option<PathBuf>,
     /// Run only shard I of N (episodes whose global index is I mod N); merge with `vfnav merge`.
@@ -324,6 +325,10 @@ pub struct EvalArgs {
     /// place; docs/PLANNING.md): `off` runs the paper's navigator.
     #[arg(long, default_value = "on", value_parser = ["on", "off"])]
     pub unstick: String,
+    /// The head-direction ring takes visual evidence only this many degrees either side of its
+    /// peak (docs/LOCALIZATION.md); 180 = the whole ring, as the paper.
+    #[arg(long, default_value_t = vfnav_cann::HeadDirectionParams::default().input_window_deg)]
+    pub hd_window_deg: f32,
 }
 
 /// `vfnav loc-eval`.
@@ -356,6 +361,10 @@ pub struct LocEvalArgs {
     /// Override the head-direction input gain.
     #[arg(long)]
     pub hd_gain: Option<f32>,
+    /// Override the head-direction input window, degrees either side of the ring's peak (180 =
+    /// the whole ring, as the paper).
+    #[arg(long)]
+    pub hd_window_deg: Option<f32>,
     /// Override the score floor of Eq. 14.
     #[arg(long)]
     pub score_floor: Option<f32>,
@@ -448,6 +457,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 shard: a.shard.as_deref().map(crate::eval_cmds::parse_shard).transpose()?,
                 actions: a.actions,
                 unstick: (a.unstick == "on").then(crate::unstick::UnstickParams::default),
+                hd_window_deg: a.hd_window_deg,
             };
             let r = crate::eval_cmds::eval(&job)?;
             println!("{}", crate::eval_cmds::summary_line(&r));
@@ -461,6 +471,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             }
             if let Some(g) = a.hd_gain {
                 params.hd.input_gain = g;
+            }
+            if let Some(w) = a.hd_window_deg {
+                params.hd.input_window_deg = w;
             }
             if let Some(f) = a.score_floor {
                 params.grid.score_floor = f;

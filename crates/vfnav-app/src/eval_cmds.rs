@@ -43,6 +43,14 @@ pub struct EvalSettings {
     /// The navigator's watchdog ([`crate::unstick`]) on (runs from before it existed had none).
     #[serde(default)]
     pub unstick: bool,
+    /// The head-direction input window, degrees (runs from before it existed: 180, the whole
+    /// ring).
+    #[serde(default = "whole_ring")]
+    pub hd_window_deg: f32,
+}
+
+fn whole_ring() -> f32 {
+    180.0
 }
 
 fn greedy_name() -> String {
@@ -141,8 +149,8 @@ pub struct EvalJob {
     pub init: Init,
     /// Models folder.
     pub models: PathBuf,
-    /// Per-episode trajectory pictures, and `METHOD-episodes.jsonl` with each episode's record
-    /// and localization figures.
+    /// Per-episode trajectory pictures and per-step CSVs (true pose, estimate, odometry), and
+    /// `METHOD-episodes.jsonl` with each episode's record and localization figures.
     pub plots: Option<PathBuf>,
     /// `(I, N)`: only episodes with global index ≡ I (mod N).
     pub shard: Option<(u64, u64)>,
@@ -150,6 +158,9 @@ pub struct EvalJob {
     pub actions: Actions,
     /// The navigator's watchdog (see [`NavOptions::unstick`]).
     pub unstick: Option<UnstickParams>,
+    /// The head-direction input window, degrees (`LocalizerParams::hd`; 180 = the paper's
+    /// whole ring).
+    pub hd_window_deg: f32,
 }
 
 /// The legend above an episode's picture: outcome, steps and collisions; for a localizing
@@ -193,6 +204,7 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
         shard: job.shard.map(|(i, n)| format!("{i}/{n}")).unwrap_or_default(),
         actions: format!("{:?}", job.actions).to_lowercase(),
         unstick: job.unstick.is_some(),
+        hd_window_deg: job.hd_window_deg,
     };
     let models = ModelPaths::new(&job.models)?;
     let partial = partial_path(&job.out);
@@ -251,7 +263,7 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
             .open(&partial)
             .with_context(|| format!("opening {}", partial.display()))?,
     );
-    let opts = NavOptions {
+    let mut opts = NavOptions {
         pose_gt: job.pose_gt,
         init: job.init,
         record_trajectory: job.plots.is_some(),
@@ -259,6 +271,7 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
         unstick: job.unstick,
         ..NavOptions::default()
     };
+    opts.localizer.hd.input_window_deg = job.hd_window_deg;
     let cache = default_cache_dir();
     let started = std::time::Instant::now();
     for (pi, plan) in plans.iter().enumerate() {
@@ -295,6 +308,7 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
                             episode_caption(&log).into_iter().map(|l| (l, [0, 0, 0])).collect();
                         crate::plot::with_legend(draw_episode(&ctx, &log, goal).image(), &caption)
                             .save(&f)?;
+                        write_atomic(&f.with_extension("csv"), &trajectory_csv(&log.trajectory))?;
                     }
                     let line = PartialLine { record: log.record, loc: log.loc };
                     if let Ok(mut w) = writer.lock() {
@@ -346,6 +360,18 @@ fn write_episode_lines(path: &Path, done: &[PartialLine]) -> anyhow::Result<()> 
         text.push('\n');
     }
     write_atomic(path, &text)
+}
+
+/// A recorded trajectory as CSV: one row per step, true pose, estimate and integrated odometry
+/// (metres, radians).
+pub fn trajectory_csv(t: &[crate::navigator::TrajPoint]) -> String {
+    let mut s = String::from("step,truth_x,truth_y,truth_yaw,est_x,est_y,est_yaw,odo_x,odo_y,odo_yaw\n");
+    for (k, p) in t.iter().enumerate() {
+        let row: Vec<String> =
+            p.truth.iter().chain(&p.est).chain(&p.odo).map(|v| format!("{v:.4}")).collect();
+        s += &format!("{k},{}\n", row.join(","));
+    }
+    s
 }
 
 fn partial_path(out: &Path) -> PathBuf {

@@ -442,6 +442,7 @@ pub fn run_episode(
         _ => None,
     };
 
+    let mut astar_path: Option<(usize, vfnav_topo::GridPath)> = None;
     let mut trajectory = Vec::new();
     if opts.record_trajectory {
         trajectory.push(TrajPoint { truth: arr(start), est, odo: arr(dead) });
@@ -470,11 +471,17 @@ pub fn run_episode(
                 }
             }
             GoalSource::Astar => {
-                if let (Some(s), Some(t)) = (occ.nearest_free(xy, 1.0), goal_cell)
-                    && let Some(path) = astar(occ, s, t)
-                {
-                    target = path.lookahead(occ, LOOKAHEAD_M);
-                    is_final = vfnav_floorplan::dist(target, occ.center(t)) < 1e-6;
+                if let (Some(s), Some(t)) = (occ.nearest_free(xy, 1.0), goal_cell) {
+                    // A fresh search every step, except from the cell of the last one: the grid
+                    // does not change, so A* would return the same path (turns in place, small
+                    // estimate moves).
+                    if astar_path.as_ref().is_none_or(|(from, _)| *from != s) {
+                        astar_path = astar(occ, s, t).map(|p| (s, p));
+                    }
+                    if let Some((_, path)) = &astar_path {
+                        target = path.lookahead(occ, LOOKAHEAD_M);
+                        is_final = vfnav_floorplan::dist(target, occ.center(t)) < 1e-6;
+                    }
                 }
             }
             GoalSource::DstarLite => {

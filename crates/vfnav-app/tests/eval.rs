@@ -60,6 +60,7 @@ fn job(plans: &Path, models: &Path, out: PathBuf, method: Method, shard: Option<
         shard,
         actions: Actions::Sample,
         unstick: Some(UnstickParams::default()),
+        hd_window_deg: 90.0,
     }
 }
 
@@ -96,6 +97,17 @@ fn eval_writes_results_shards_merge_and_resume() {
         errors.push(l["localization"]["t_error_m"].as_f64().unwrap());
         let k = l["record"]["episode"].as_u64().unwrap() as usize;
         assert_eq!(l["record"], v["per_episode"][k], "{l}");
+        // And its per-step CSV: a row per pose (the start and one per step), ending where the
+        // record says the robot ended (d_G from the last true position, within the CSV's rounding
+        // and the geodesic ≥ straight-line bound).
+        let csv =
+            std::fs::read_to_string(dir.path().join(format!("plots/vfnav-r2v-test-{k:03}.csv"))).unwrap();
+        let rows: Vec<Vec<f64>> =
+            csv.lines().skip(1).map(|r| r.split(',').map(|x| x.parse().unwrap()).collect()).collect();
+        assert_eq!(csv.lines().next().unwrap().split(',').count(), 10);
+        assert_eq!(rows.len() as u64, l["record"]["steps"].as_u64().unwrap() + 1);
+        assert!(rows.iter().all(|r| r.len() == 10 && r.iter().all(|x| x.is_finite())));
+        assert_eq!(rows[0][1..4], rows[0][4..7], "the estimate starts at the known start pose");
     }
     // The run's error is the step-weighted mean of the episodes' errors.
     let (lo, hi) = (errors[0].min(errors[1]), errors[0].max(errors[1]));
@@ -155,6 +167,11 @@ fn eval_writes_results_shards_merge_and_resume() {
     let e = eval(&job(&plans, &m, out.clone(), Method::Vfnav, None)).unwrap_err();
     assert!(format!("{e:#}").contains("other settings"), "{e:#}");
     settings["unstick"] = true.into();
+    // Nor one from before the head-direction window (the whole ring) into a run with one.
+    std::fs::write(&partial, format!("{settings}\n{line}\n")).unwrap();
+    let e = eval(&job(&plans, &m, out.clone(), Method::Vfnav, None)).unwrap_err();
+    assert!(format!("{e:#}").contains("other settings"), "{e:#}");
+    settings["hd_window_deg"] = 90.0.into();
     std::fs::write(&partial, format!("{settings}\n{line}\n{{\"rec")).unwrap();
     let res = eval(&job(&plans, &m, out, Method::Vfnav, None)).unwrap();
     assert_eq!(res.episodes, 2);

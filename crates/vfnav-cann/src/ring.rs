@@ -29,6 +29,17 @@ pub struct HeadDirectionParams {
     pub subtract_min: bool,
     /// Kernel truncation, a fraction of the centre tap.
     pub kernel_cutoff: f32,
+    /// Half-width (degrees) of the arc around the ring's peak that the heading scores may excite
+    /// once the localizer tracks (see [`HeadDirection::activate_near`]); 180 = the whole ring
+    /// (the paper, which is silent). Where a place looks alike from opposite directions (a
+    /// corridor) the whole ring lets a second bump grow at the wrong heading while the robot turns
+    /// in place, until it wins and the estimate walks backwards (docs/LOCALIZATION.md).
+    #[serde(default = "default_input_window_deg")]
+    pub input_window_deg: f32,
+}
+
+fn default_input_window_deg() -> f32 {
+    HeadDirectionParams::default().input_window_deg
 }
 
 impl Default for HeadDirectionParams {
@@ -42,6 +53,7 @@ impl Default for HeadDirectionParams {
             input_gain: 0.2,
             subtract_min: true,
             kernel_cutoff: 1e-4,
+            input_window_deg: 90.0,
         }
     }
 }
@@ -56,6 +68,9 @@ impl HeadDirectionParams {
         param("hd.inhibition_gain", nonneg(self.inhibition_gain), || "must be ≥ 0".into())?;
         param("hd.global_inhibition", nonneg(self.global_inhibition), || "must be ≥ 0".into())?;
         param("hd.input_gain", nonneg(self.input_gain), || "must be ≥ 0".into())?;
+        param("hd.input_window_deg", self.input_window_deg > 0.0 && self.input_window_deg <= 180.0, || {
+            format!("{} (must be in (0, 180])", self.input_window_deg)
+        })?;
         param("hd.kernel_cutoff", self.kernel_cutoff > 0.0 && self.kernel_cutoff < 1.0, || {
             "must be in (0, 1)".into()
         })?;
@@ -156,6 +171,13 @@ impl HeadDirection {
     /// interpolated linearly onto the ring, less their minimum if configured, times the gain.
     /// Scores must be finite (the caller checks).
     pub fn activate(&mut self, heading_scores: &[f32]) {
+        self.activate_near(heading_scores, std::f64::consts::PI);
+    }
+
+    /// [`HeadDirection::activate`], but only the cells within `window_rad` of the ring's peak (as
+    /// it is before the activation) take the input; the others keep their activity. With `π` or
+    /// more, the whole ring.
+    pub fn activate_near(&mut self, heading_scores: &[f32], window_rad: f64) {
         let v = heading_scores.len();
         if v == 0 {
             return;
@@ -166,7 +188,13 @@ impl HeadDirection {
         } else {
             0.0
         };
+        let peak = (0..n).fold(0, |b, c| if self.p[c] > self.p[b] { c } else { b });
+        let half = window_rad * self.cells_per_rad();
         for c in 0..n {
+            let d = (c as f64 - peak as f64).rem_euclid(n as f64);
+            if d.min(n as f64 - d) > half + 1e-9 {
+                continue;
+            }
             let u = c as f64 * v as f64 / n as f64;
             let k0 = u.floor() as usize % v;
             let w = (u - u.floor()) as f32;
@@ -243,6 +271,40 @@ mod tests {
         h.shift(-2.0);
         let want = (1.0f64 - 2.0).rem_euclid(TAU);
         assert!((h.decode(4).0 - want).abs() < 0.01, "{}", h.decode(4).0);
+    }
+
+    /// Scores that favour the heading opposite the bump, every step, while the robot turns in
+    /// place (the corridor case): the whole ring grows a second bump there that takes over; the
+    /// window keeps the estimate with the odometry.
+    #[test]
+    fn the_input_window_keeps_an_opposite_bump_from_taking_over() {
+        let run = |window_deg: f64| {
+            let mut h = HeadDirection::new(HeadDirectionParams::default()).unwrap();
+            let mut yaw = 0.3f64;
+            h.set_bump(yaw);
+            for _ in 0..60 {
+                let turn = 10f64.to_radians();
+                yaw += turn;
+                h.shift(turn);
+                // V = 16 scores: highest around yaw + π, a weaker true peak at yaw.
+                let s: Vec<f32> = (0..16)
+                    .map(|k| {
+                        let a = k as f64 * TAU / 16.0;
+                        let near = |c: f64| (a - c).cos().max(0.0).powi(4);
+                        (0.5 + 0.3 * near(yaw + std::f64::consts::PI) + 0.15 * near(yaw)) as f32
+                    })
+                    .collect();
+                h.activate_near(&s, window_deg.to_radians());
+                h.dynamics();
+            }
+            let (est, _) = h.decode(3);
+            let e = (est - yaw).rem_euclid(TAU);
+            e.min(TAU - e).to_degrees()
+        };
+        let whole = run(180.0);
+        let windowed = run(90.0);
+        assert!(whole > 150.0, "the whole ring should flip to the opposite heading: {whole}°");
+        assert!(windowed < 10.0, "the window should hold the odometry's heading: {windowed}°");
     }
 
     #[test]
