@@ -265,6 +265,22 @@ pub enum BenchCmd {
     },
     /// A* from scratch against D* Lite repair after a blocked path, on a plan's grid.
     Plan(BenchPlanArgs),
+    /// The full score map against the bounded search for its best cell (what matching reads),
+    /// one thread, on panoramas from evaluation start poses.
+    Score {
+        /// The plan.
+        #[arg(long)]
+        plan: PathBuf,
+        /// Models folder.
+        #[arg(long, default_value = "fixtures/models")]
+        models: PathBuf,
+        /// Panoramas.
+        #[arg(long, default_value_t = 50)]
+        views: u64,
+        /// Print one JSON line.
+        #[arg(long)]
+        json: bool,
+    },
     /// The whole navigation step of `vfnav` and its parts, one thread.
     Step {
         /// The plan.
@@ -513,6 +529,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Demo { plan, models, out, seed, method } => {
             crate::eval_cmds::demo(plan.as_deref(), &models, &out, seed, method).map(|_| ())
+        }
+        Command::Bench(BenchCmd::Score { plan, models, views, json }) => {
+            crate::eval_cmds::bench_score(&plan, &models, views, json)
         }
         Command::Bench(BenchCmd::Step { plan, models, steps, json }) => {
             crate::eval_cmds::bench_step(&plan, &models, steps, json)

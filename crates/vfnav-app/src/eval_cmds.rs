@@ -622,3 +622,71 @@ pub fn bench_step(plan: &Path, models: &Path, steps: u64, json: bool) -> anyhow:
     }
     Ok(())
 }
+
+/// `vfnav bench score`: the full score map and its best cell against
+/// [`vfnav_descriptor::MapDescriptors::best_window`] (what matching reads), on panoramas from the
+/// start poses of evaluation episodes, one thread. Both must find the same cell; the report has
+/// both times and the share of points the bounds left to score.
+pub fn bench_score(plan: &Path, models: &Path, views: u64, json: bool) -> anyhow::Result<()> {
+    use std::time::Instant;
+    use vfnav_descriptor::ScoreMap;
+    use vfnav_sim::{Env, EnvConfig};
+    let plan = crate::plan_cmds::read_plan(plan)?;
+    let models = ModelPaths::new(models)?;
+    tch::set_num_threads(1);
+    let enc = models.encoders()?;
+    let ctx = PlanContext::new(&plan, 0, Some(&enc), Some(&default_cache_dir()))?;
+    let (map, peak) = match (ctx.map.as_ref(), ctx.peak.as_ref()) {
+        (Some(m), Some(p)) => (m, p),
+        _ => bail!("plan {} has no map descriptors", plan.name),
+    };
+    let cfg = EnvConfig {
+        panorama: Some((enc.config().width as usize, enc.config().height as usize)),
+        forward: None,
+        jitter: false,
+        ..EnvConfig::default()
+    };
+    let mut env = Env::new(std::sync::Arc::clone(&ctx.world), cfg, 0);
+    let (mut full_ms, mut best_ms, mut exact, mut differ) = (0.0, 0.0, 0usize, 0u64);
+    let mut win = ScoreMap::zeros(map.spec(), map.v);
+    for k in 0..views {
+        let ep = sample_episode(&ctx.world, 0, k, &EpisodeParams::evaluation())?;
+        env.reset(ep)?;
+        let pano = env.observation().panorama.as_ref().context("no panorama")?;
+        let desc = enc.describe(pano)?;
+        let t0 = Instant::now();
+        let full = map.score_map(&desc)?;
+        let mut top = (0usize, f32::NEG_INFINITY);
+        for c in 0..full.spec.len() {
+            let b =
+                full.values[c * full.v..(c + 1) * full.v].iter().copied().fold(f32::NEG_INFINITY, f32::max);
+            if b > top.1 {
+                top = (c, b);
+            }
+        }
+        full_ms += t0.elapsed().as_secs_f64() * 1e3;
+        let t0 = Instant::now();
+        let b = map.best_window(peak, &desc, 4, &mut win)?.context("a map without points")?;
+        best_ms += t0.elapsed().as_secs_f64() * 1e3;
+        exact += b.exact_points;
+        if map.spec().index(b.i, b.j) != top.0 {
+            differ += 1;
+        }
+    }
+    if differ > 0 {
+        bail!("best_window found another cell than the full map in {differ} of {views} views");
+    }
+    let n = views.max(1) as f64;
+    let report = serde_json::json!({
+        "plan": plan.name, "views": views, "points": map.len(),
+        "full_map_and_argmax_ms": full_ms / n, "best_window_ms": best_ms / n,
+        "speedup": full_ms / best_ms.max(1e-9),
+        "points_scored_share": exact as f64 / n / map.len().max(1) as f64,
+    });
+    if json {
+        println!("{report}");
+    } else {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    }
+    Ok(())
+}

@@ -12,7 +12,7 @@ use vfnav_cann::{
     CellRect, Grid, Localizer, LocalizerParams, Mode, Odometry as CannOdometry, Pose as CannPose, Scores,
 };
 use vfnav_descriptor::torch::Encoders;
-use vfnav_descriptor::{MapDescriptors, ScoreMap};
+use vfnav_descriptor::{MapDescriptors, PeakIndex, ScoreMap};
 use vfnav_floorplan::{Canvas, FloorPlan, Point, draw_building, palette};
 use vfnav_metrics::{EpisodeOutcome, EpisodeRecord, LocAccumulator};
 use vfnav_policy::{ControlInput, Controller, PolarGoal, TorchController};
@@ -224,6 +224,8 @@ pub struct PlanContext {
     pub occupancy: OccupancyGrid,
     /// Map descriptors (score maps), when a method needs them.
     pub map: Option<MapDescriptors>,
+    /// The map's bounds for finding a score map's best cell without the full map (matching).
+    pub peak: Option<PeakIndex>,
     /// Cells that may hold the robot (interior floor and open doorways), for the localizer.
     pub mask: Vec<bool>,
 }
@@ -256,7 +258,8 @@ impl PlanContext {
         };
         // Interior floor and open doorways: the bump must be able to cross a door.
         let mask = world.building().passable().to_vec();
-        Ok(Self { world, topo, occupancy, map, mask })
+        let peak = map.as_ref().map(MapDescriptors::peak_index);
+        Ok(Self { world, topo, occupancy, map, peak, mask })
     }
 }
 
@@ -653,8 +656,19 @@ fn localize(
         times.describe_ms += t0.elapsed().as_secs_f64() * 1e3;
         let t0 = Instant::now();
         let spec = map.spec();
-        let w = loc.needed_window(odo.d_m).unwrap_or(CellRect { i0: 0, i1: spec.nx, j0: 0, j1: spec.ny });
-        map.score_window(&desc, w.i0, w.i1, w.j0, w.j1, &mut local.scores)?;
+        match (loc.params().mode, ctx.peak.as_ref()) {
+            // Matching reads the best cell and Eq. 17's window around it: found without
+            // scoring every point, the same estimate as from the full map.
+            (Mode::Matching, Some(peak)) => {
+                let r = loc.params().heading_window_cells.ceil() as usize + 1;
+                map.best_window(peak, &desc, r, &mut local.scores)?;
+            }
+            _ => {
+                let w =
+                    loc.needed_window(odo.d_m).unwrap_or(CellRect { i0: 0, i1: spec.nx, j0: 0, j1: spec.ny });
+                map.score_window(&desc, w.i0, w.i1, w.j0, w.j1, &mut local.scores)?;
+            }
+        }
         times.score_ms += t0.elapsed().as_secs_f64() * 1e3;
         scores = Some(());
     }

@@ -247,6 +247,32 @@ fn dot(a: &[bf16], x: &[f32]) -> f32 {
     acc.iter().sum::<f32>() + tail
 }
 
+/// Per point and frequency, the norms [`MapDescriptors::best_window`] bounds scores with (from
+/// [`MapDescriptors::peak_index`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PeakIndex {
+    n: usize,
+    nw: usize,
+    norms: Vec<f32>,
+}
+
+/// The best cell of a score map, from [`MapDescriptors::best_window`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BestCell {
+    /// Column.
+    pub i: usize,
+    /// Row.
+    pub j: usize,
+    /// Its best score over the rotations.
+    pub score: f32,
+    /// Points scored exactly to find it (of the map's `len()`).
+    pub exact_points: usize,
+}
+
+/// [`MapDescriptors::best_window`]'s cascade: the frequencies ω ≤ each level's entry computed
+/// exactly, the rest bounded (measured with `vfnav bench score`: docs/BENCHMARKS.md).
+const BOUND_LEVELS: &[usize] = &[1, 3];
+
 /// Points scored per block (keeps the scratch in cache).
 const BLOCK: usize = 1024;
 
@@ -369,6 +395,22 @@ impl MapDescriptors {
     /// then per point Ĉ[ω] = M̂[ω] · conj(F̂[ω]) and the inverse DFT gives
     /// `c[s] = Σ_k ⟨m^{k+s}, f^k⟩`, `S[p, s] = c[s] / 2V + 0.5`.
     fn score_points(&self, qy: &Query, p0: usize, p1: usize, scratch: &mut Vec<f32>, out: &mut ScoreMap) {
+        let v = self.v;
+        self.score_points_with(qy, p0, p1, scratch, |p, scores| {
+            let cell = self.cells[p] as usize;
+            out.values[cell * v..(cell + 1) * v].copy_from_slice(scores);
+        });
+    }
+
+    /// [`MapDescriptors::score_points`], handing each point's V scores to `emit(point, scores)`.
+    fn score_points_with(
+        &self,
+        qy: &Query,
+        p0: usize,
+        p1: usize,
+        scratch: &mut Vec<f32>,
+        mut emit: impl FnMut(usize, &[f32]),
+    ) {
         let (v, d, n) = (self.v, self.d, self.len());
         let Query { rows, q, cos_t, sin_t, nw } = qy;
         let nw = *nw;
@@ -391,6 +433,7 @@ impl MapDescriptors {
             }
             let mut re_c = vec![0.0f32; nw];
             let mut im_c = vec![0.0f32; nw];
+            let mut o = vec![0.0f32; v];
             for b in 0..m {
                 re_c.iter_mut().for_each(|x| *x = 0.0);
                 im_c.iter_mut().for_each(|x| *x = 0.0);
@@ -405,8 +448,6 @@ impl MapDescriptors {
                         im_c[w] -= g[1];
                     }
                 }
-                let cell = self.cells[p + b] as usize;
-                let o = &mut out.values[cell * v..(cell + 1) * v];
                 for (s, o) in o.iter_mut().enumerate() {
                     let mut c = 0.0f32;
                     for w in 0..nw {
@@ -414,6 +455,7 @@ impl MapDescriptors {
                     }
                     *o = c * inv + 0.5;
                 }
+                emit(p + b, &o);
             }
             p = e;
         }
@@ -461,6 +503,152 @@ impl MapDescriptors {
             }
         }
         Ok(())
+    }
+
+    /// What [`MapDescriptors::best_window`] needs besides the spectra: per point and frequency ω
+    /// the norm ‖M̂_p[ω]‖ over the D features (Re and Im), from the stored values. One pass over
+    /// the map; build it once per map.
+    pub fn peak_index(&self) -> PeakIndex {
+        let (v, d, n) = (self.v, self.d, self.len());
+        let nw = v / 2 + 1;
+        let mut sq = vec![0.0f64; n * nw];
+        for (r, &(w, _)) in spectrum_rows(v).iter().enumerate() {
+            for p in 0..n {
+                let row = &self.spectrum[(r * n + p) * d..(r * n + p + 1) * d];
+                sq[p * nw + w] += row.iter().map(|&b| f64::from(widen(b)).powi(2)).sum::<f64>();
+            }
+        }
+        PeakIndex { n, nw, norms: sq.into_iter().map(|x| x.sqrt() as f32).collect() }
+    }
+
+    /// The cell of the full score map's best score (the first such cell in row-major order, as a
+    /// scan of [`MapDescriptors::score_map`] finds it), and `out` set to the score map within
+    /// `radius` cells of it (the others 0), equal there to the full map. What matching needs
+    /// (the best cell, and Eq. 17's headings around it) without scoring every point: a point's
+    /// ω = 0 term plus Cauchy–Schwarz on the others, Σ_ω ‖M̂_p[ω]‖ ‖F̂[ω]‖, bounds its score from
+    /// above; points are scored exactly in order of their bounds until the next bound is below
+    /// the best score found. `None` for a map without points.
+    pub fn best_window(
+        &self,
+        index: &PeakIndex,
+        image: &Descriptor,
+        radius: usize,
+        out: &mut ScoreMap,
+    ) -> Result<Option<BestCell>> {
+        let (v, d, n) = (self.v, self.d, self.len());
+        let nw = v / 2 + 1;
+        if index.n != n || index.nw != nw {
+            return Err(DescriptorError::Shape {
+                what: "peak index (from another map?)",
+                expected: format!("{n} points x {nw} frequencies"),
+                got: index.norms.len(),
+            });
+        }
+        let img = self.check_image(image)?;
+        let qy = self.query(&img);
+        if n == 0 {
+            let spec = self.spec();
+            *out = ScoreMap::zeros(spec, v);
+            return Ok(None);
+        }
+        // ‖F̂[ω]‖ from the query's [Re F̂, Im F̂] pairs (each Re row holds its ω's pair).
+        let mut nf = vec![0.0f64; nw];
+        for (r, &(w, im)) in qy.rows.iter().enumerate() {
+            if !im {
+                nf[w] = qy.q[r * 2 * d..(r + 1) * 2 * d]
+                    .iter()
+                    .map(|&x| f64::from(x).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+            }
+        }
+        // Upper bound on point p's best score: S = c / 2V + 0.5 with c[s] = Σ_ω (twice_ω / V)
+        // Re(Ĉ[ω] e^{2πiωs/V}); the terms ω ≤ low are computed (max over s), each other at most
+        // (twice_ω / V) |Ĉ[ω]| ≤ (twice_ω / V) ‖M̂_p[ω]‖ ‖F̂[ω]‖.
+        let inv = 1.0 / (2.0 * v as f64);
+        let mut re_c = vec![0.0f64; nw];
+        let mut im_c = vec![0.0f64; nw];
+        let mut bound = |p: usize, low: usize| -> f32 {
+            re_c.iter_mut().for_each(|x| *x = 0.0);
+            im_c.iter_mut().for_each(|x| *x = 0.0);
+            for (r, &(w, im)) in qy.rows.iter().enumerate().filter(|(_, (w, _))| *w <= low) {
+                let (x, y) = qy.q[r * 2 * d..(r + 1) * 2 * d].split_at(d);
+                let row = &self.spectrum[(r * n + p) * d..(r * n + p + 1) * d];
+                let (gx, gy) = (f64::from(dot(row, x)), f64::from(dot(row, y)));
+                if im {
+                    re_c[w] += gy;
+                    im_c[w] += gx;
+                } else {
+                    re_c[w] += gx;
+                    im_c[w] -= gy;
+                }
+            }
+            let mut top = f64::NEG_INFINITY;
+            for s in 0..v {
+                let c: f64 = (0..=low)
+                    .map(|w| {
+                        re_c[w] * f64::from(qy.cos_t[w * v + s]) - im_c[w] * f64::from(qy.sin_t[w * v + s])
+                    })
+                    .sum();
+                top = top.max(c);
+            }
+            let rest: f64 = (low + 1..nw)
+                .map(|w| f64::from(qy.cos_t[w * v]) * f64::from(index.norms[p * nw + w]) * nf[w])
+                .sum();
+            // The margin covers f32 rounding in the exact scores and the bound's own.
+            ((top + rest) * inv + 0.5 + 1e-4 * (1.0 + (top.abs() + rest) * inv)) as f32
+        };
+        let mut best: Option<(f32, usize)> = None;
+        let mut scratch = Vec::new();
+        let mut exact = 0usize;
+        let mut score_exactly = |p: usize, best: &mut Option<(f32, usize)>| {
+            exact += 1;
+            self.score_points_with(&qy, p, p + 1, &mut scratch, |p, scores| {
+                let top = scores.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+                // Ties go to the lower point (= lower cell), as a row-major scan keeps the first.
+                if best.is_none_or(|(b, q)| top > b || (top == b && p < q)) {
+                    *best = Some((top, p));
+                }
+            });
+        };
+        // A cascade: coarse bounds for every point, finer ones for the points whose coarse bound
+        // reaches the best score found so far (the exact score of the point with the highest
+        // bound), then exact scores in order of the finest bounds until one falls short.
+        let mut cand: Vec<(f32, u32)> = Vec::with_capacity(n);
+        for (level, &low) in BOUND_LEVELS.iter().enumerate() {
+            let low = low.min(nw - 1);
+            if level == 0 {
+                cand.extend((0..n).map(|p| (bound(p, low), p as u32)));
+            } else if cand.is_empty() {
+                break;
+            } else {
+                cand.iter_mut().for_each(|c| c.0 = bound(c.1 as usize, low));
+            }
+            let top = cand.iter().copied().fold((f32::NEG_INFINITY, 0), |b, c| if c.0 > b.0 { c } else { b });
+            score_exactly(top.1 as usize, &mut best);
+            let floor = best.map_or(f32::NEG_INFINITY, |(b, _)| b);
+            cand.retain(|c| c.0 >= floor && c.1 != top.1);
+        }
+        cand.sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+        for (b, p) in cand {
+            if best.is_some_and(|(s, _)| b < s) {
+                break;
+            }
+            score_exactly(p as usize, &mut best);
+        }
+        let Some((score, p)) = best else { return Ok(None) };
+        let spec = self.spec();
+        let cell = self.cells[p] as usize;
+        let (i, j) = (cell % spec.nx, cell / spec.nx);
+        self.score_window(
+            image,
+            i.saturating_sub(radius),
+            i + radius + 1,
+            j.saturating_sub(radius),
+            j + radius + 1,
+            out,
+        )?;
+        Ok(Some(BestCell { i, j, score, exact_points: exact }))
     }
 
     /// The score map by direct loops over Eq. 2 and Eq. 3 (reference for tests).
@@ -561,6 +749,107 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The best cell as a row-major scan of the full map finds it (the first of equal maxima).
+    fn scan_best(map: &ScoreMap) -> (usize, f32) {
+        let v = map.v;
+        let mut best = (0, f32::NEG_INFINITY);
+        for c in 0..map.spec.len() {
+            let b = map.values[c * v..(c + 1) * v].iter().copied().fold(f32::NEG_INFINITY, f32::max);
+            if b > best.1 {
+                best = (c, b);
+            }
+        }
+        best
+    }
+
+    #[test]
+    fn best_window_finds_the_full_maps_best_cell_and_equals_it_around() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let spec = GridSpec { x0: 0.0, y0: 0.0, res: 0.1, nx: 41, ny: 33 };
+        let cells: Vec<u32> = (0..spec.len() as u32).filter(|c| c % 5 != 2).collect();
+        // Smooth descriptors (a few random fields over the plan) as real maps have, so the
+        // bounds prune; then a copy of the best point elsewhere for a tie.
+        let bases: Vec<Vec<f32>> =
+            (0..4).map(|_| (0..V * D).map(|_| rng.random_range(-1.0..1.0)).collect()).collect();
+        let mut data = Vec::with_capacity(cells.len() * V * D);
+        for &c in &cells {
+            let (x, y) = ((c as usize % spec.nx) as f32 / 10.0, (c as usize / spec.nx) as f32 / 10.0);
+            let w = [x.sin(), y.cos(), (x + y).sin(), (x * y).cos()];
+            for e in 0..V * D {
+                data.push((0..4).map(|b| w[b] * bases[b][e]).sum::<f32>() + rng.random_range(-0.1..0.1));
+            }
+        }
+        for round in 0..12 {
+            let img = if round < 6 {
+                random(V, D, &mut rng)
+            } else {
+                // A view from near a map point: its descriptor rotated, plus noise.
+                let p = rng.random_range(0..cells.len());
+                let m = Descriptor::new(V, D, data[p * V * D..(p + 1) * V * D].to_vec()).unwrap();
+                let r = m.rotate(rng.random_range(0..V));
+                Descriptor::new(V, D, r.data.iter().map(|x| x + rng.random_range(-0.2..0.2)).collect())
+                    .unwrap()
+            };
+            let mut data = data.clone();
+            if round % 3 == 2 {
+                // Duplicate the full map's best point at a later and an earlier cell: a tie.
+                let map = MapDescriptors::new(&spec, V, D, cells.clone(), data.clone()).unwrap();
+                let (c, _) = scan_best(&map.score_map(&img).unwrap());
+                let p = cells.binary_search(&(c as u32)).unwrap();
+                let src = data[p * V * D..(p + 1) * V * D].to_vec();
+                for q in [0, cells.len() - 1] {
+                    data[q * V * D..(q + 1) * V * D].copy_from_slice(&src);
+                }
+            }
+            let map = MapDescriptors::new(&spec, V, D, cells.clone(), data).unwrap();
+            let full = map.score_map(&img).unwrap();
+            let (c, score) = scan_best(&full);
+            let index = map.peak_index();
+            let mut out = ScoreMap::zeros(spec, V);
+            let b = map.best_window(&index, &img, 4, &mut out).unwrap().unwrap();
+            assert_eq!((b.i, b.j), (c % spec.nx, c / spec.nx), "round {round}");
+            assert_eq!(b.score, score);
+            assert!(b.exact_points >= 1 && b.exact_points <= cells.len());
+            if round >= 6 {
+                assert!(
+                    b.exact_points < cells.len() / 2,
+                    "round {round}: {} of {}",
+                    b.exact_points,
+                    cells.len()
+                );
+            }
+            for j in 0..spec.ny {
+                for i in 0..spec.nx {
+                    let k = spec.index(i, j);
+                    let inside = i.abs_diff(b.i) <= 4 && j.abs_diff(b.j) <= 4;
+                    let want = if inside { &full.values[k * V..(k + 1) * V] } else { &[0.0; V][..] };
+                    assert_eq!(
+                        &out.values[k * V..(k + 1) * V],
+                        want,
+                        "round {round} cell ({i}, {j}) best ({}, {})",
+                        b.i,
+                        b.j
+                    );
+                }
+            }
+        }
+        // An index of another map is refused.
+        let other = MapDescriptors::new(&spec, V, D, cells[..10].to_vec(), vec![0.5; 10 * V * D]).unwrap();
+        let mut out = ScoreMap::zeros(spec, V);
+        assert!(
+            other
+                .best_window(
+                    &MapDescriptors::new(&spec, V, D, cells[..3].to_vec(), vec![0.5; 3 * V * D])
+                        .unwrap()
+                        .peak_index(),
+                    &random(V, D, &mut rng),
+                    4,
+                    &mut out
+                )
+                .is_err()
+        );
     }
 
     #[test]

@@ -28,7 +28,8 @@ mod rays;
 pub mod torch;
 
 pub use descriptor::{
-    D, Descriptor, MapDescriptors, ScoreMap, V, normalize_segments, sample_cells, similarity, spectrum_rows,
+    BestCell, D, Descriptor, MapDescriptors, PeakIndex, ScoreMap, V, normalize_segments, sample_cells,
+    similarity, spectrum_rows,
 };
 pub use error::{DescriptorError, Result};
 pub use rays::{MAX_RANGE_M, RAY_FEATURES, RAYS, ray_features};
