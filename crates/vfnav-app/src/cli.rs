@@ -345,6 +345,10 @@ pub struct EvalArgs {
     /// peak (docs/LOCALIZATION.md); 180 = the whole ring, as the paper.
     #[arg(long, default_value_t = vfnav_cann::HeadDirectionParams::default().input_window_deg)]
     pub hd_window_deg: f32,
+    /// The short-term goal handed to the policy lies this far past a door's centre, into the
+    /// next room (docs/PLANNING.md); 0 = the door centre, as the paper.
+    #[arg(long, default_value_t = crate::navigator::NavOptions::default().planner.door_push_m)]
+    pub door_push_m: f64,
 }
 
 /// `vfnav loc-eval`.
@@ -474,6 +478,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 actions: a.actions,
                 unstick: (a.unstick == "on").then(crate::unstick::UnstickParams::default),
                 hd_window_deg: a.hd_window_deg,
+                door_push_m: a.door_push_m,
             };
             let r = crate::eval_cmds::eval(&job)?;
             println!("{}", crate::eval_cmds::summary_line(&r));

@@ -47,6 +47,9 @@ pub struct EvalSettings {
     /// ring).
     #[serde(default = "whole_ring")]
     pub hd_window_deg: f32,
+    /// `PlannerParams::door_push_m` (runs from before it was set: 0, the door centre).
+    #[serde(default)]
+    pub door_push_m: f64,
 }
 
 fn whole_ring() -> f32 {
@@ -161,6 +164,9 @@ pub struct EvalJob {
     /// The head-direction input window, degrees (`LocalizerParams::hd`; 180 = the paper's
     /// whole ring).
     pub hd_window_deg: f32,
+    /// How far past a door's centre the short-term goal handed to the policy lies
+    /// (`PlannerParams::door_push_m`; 0 = the paper's door centre).
+    pub door_push_m: f64,
 }
 
 /// The legend above an episode's picture: outcome, steps and collisions; for a localizing
@@ -205,6 +211,7 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
         actions: format!("{:?}", job.actions).to_lowercase(),
         unstick: job.unstick.is_some(),
         hd_window_deg: job.hd_window_deg,
+        door_push_m: job.door_push_m,
     };
     let models = ModelPaths::new(&job.models)?;
     let partial = partial_path(&job.out);
@@ -272,6 +279,7 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
         ..NavOptions::default()
     };
     opts.localizer.hd.input_window_deg = job.hd_window_deg;
+    opts.planner.door_push_m = job.door_push_m;
     let cache = default_cache_dir();
     let started = std::time::Instant::now();
     for (pi, plan) in plans.iter().enumerate() {

@@ -61,6 +61,7 @@ fn job(plans: &Path, models: &Path, out: PathBuf, method: Method, shard: Option<
         actions: Actions::Sample,
         unstick: Some(UnstickParams::default()),
         hd_window_deg: 90.0,
+        door_push_m: 0.0,
     }
 }
 
