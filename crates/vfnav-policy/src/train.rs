@@ -398,7 +398,7 @@ impl Default for TrainConfig {
             // updates (the committed run had the auxiliary task on only from 768,000 PPO steps).
             bc_steps: 20_480,
             bc_lr: 2e-3,
-            ppo_steps: 3_604_480,
+            ppo_steps: 4_392_960,
             value_warmup_updates: 10,
             max_episode_steps: 200,
             eval_every: 150,
