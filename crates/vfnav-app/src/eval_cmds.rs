@@ -663,21 +663,15 @@ pub fn bench_score(plan: &Path, models: &Path, views: u64, json: bool) -> anyhow
         let pano = env.observation().panorama.as_ref().context("no panorama")?;
         let desc = enc.describe(pano)?;
         let t0 = Instant::now();
-        let full = map.score_map(&desc)?;
-        let mut top = (0usize, f32::NEG_INFINITY);
-        for c in 0..full.spec.len() {
-            let b =
-                full.values[c * full.v..(c + 1) * full.v].iter().copied().fold(f32::NEG_INFINITY, f32::max);
-            if b > top.1 {
-                top = (c, b);
-            }
-        }
+        let grid = map.score_map(&desc)?.grid_scores();
+        // The first best cell, as matching's scan keeps it.
+        let top = (0..grid.len()).fold(0, |b, c| if grid[c] > grid[b] { c } else { b });
         full_ms += t0.elapsed().as_secs_f64() * 1e3;
         let t0 = Instant::now();
         let b = map.best_window(peak, &desc, 4, &mut win)?.context("a map without points")?;
         best_ms += t0.elapsed().as_secs_f64() * 1e3;
         exact += b.exact_points;
-        if map.spec().index(b.i, b.j) != top.0 {
+        if map.spec().index(b.i, b.j) != top {
             differ += 1;
         }
     }

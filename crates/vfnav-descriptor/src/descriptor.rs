@@ -525,9 +525,11 @@ impl MapDescriptors {
     /// scan of [`MapDescriptors::score_map`] finds it), and `out` set to the score map within
     /// `radius` cells of it (the others 0), equal there to the full map. What matching needs
     /// (the best cell, and Eq. 17's headings around it) without scoring every point: a point's
-    /// ω = 0 term plus Cauchy–Schwarz on the others, Σ_ω ‖M̂_p[ω]‖ ‖F̂[ω]‖, bounds its score from
-    /// above; points are scored exactly in order of their bounds until the next bound is below
-    /// the best score found. `None` for a map without points.
+    /// terms for the lowest frequencies, computed, plus Cauchy–Schwarz on the others,
+    /// Σ_ω ‖M̂_p[ω]‖ ‖F̂[ω]‖, bound its score from above. A cascade (`BOUND_LEVELS`: ω ≤ 1 for
+    /// every point, ω ≤ 3 for those whose first bound reaches the best score found so far), then
+    /// exact scores in order of the last bounds until the next one is below the best score.
+    /// `None` for a map without points.
     pub fn best_window(
         &self,
         index: &PeakIndex,
@@ -547,8 +549,7 @@ impl MapDescriptors {
         let img = self.check_image(image)?;
         let qy = self.query(&img);
         if n == 0 {
-            let spec = self.spec();
-            *out = ScoreMap::zeros(spec, v);
+            *out = ScoreMap::zeros(self.spec(), v);
             return Ok(None);
         }
         // ‖F̂[ω]‖ from the query's [Re F̂, Im F̂] pairs (each Re row holds its ω's pair).
