@@ -644,7 +644,7 @@ pub fn bench_score(plan: &Path, models: &Path, views: u64, json: bool) -> anyhow
     tch::set_num_threads(1);
     let enc = models.encoders()?;
     let ctx = PlanContext::new(&plan, 0, Some(&enc), Some(&default_cache_dir()))?;
-    let (map, peak) = match (ctx.map.as_ref(), ctx.peak.as_ref()) {
+    let (map, peak) = match (ctx.map.as_ref(), ctx.peak()) {
         (Some(m), Some(p)) => (m, p),
         _ => bail!("plan {} has no map descriptors", plan.name),
     };

@@ -4,7 +4,7 @@
 //! swapped (BRIEF §5).
 
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 use std::time::Instant;
 
 use anyhow::{Context, bail};
@@ -224,8 +224,9 @@ pub struct PlanContext {
     pub occupancy: OccupancyGrid,
     /// Map descriptors (score maps), when a method needs them.
     pub map: Option<MapDescriptors>,
-    /// The map's bounds for finding a score map's best cell without the full map (matching).
-    pub peak: Option<PeakIndex>,
+    /// The map's bounds for finding a score map's best cell without the full map: built on
+    /// first use (only matching needs it), see [`PlanContext::peak`].
+    peak: OnceLock<Option<PeakIndex>>,
     /// Cells that may hold the robot (interior floor and open doorways), for the localizer.
     pub mask: Vec<bool>,
 }
@@ -258,8 +259,12 @@ impl PlanContext {
         };
         // Interior floor and open doorways: the bump must be able to cross a door.
         let mask = world.building().passable().to_vec();
-        let peak = map.as_ref().map(MapDescriptors::peak_index);
-        Ok(Self { world, topo, occupancy, map, peak, mask })
+        Ok(Self { world, topo, occupancy, map, peak: OnceLock::new(), mask })
+    }
+
+    /// The map's [`PeakIndex`] (built on the first call), if the plan has map descriptors.
+    pub fn peak(&self) -> Option<&PeakIndex> {
+        self.peak.get_or_init(|| self.map.as_ref().map(MapDescriptors::peak_index)).as_ref()
     }
 }
 
@@ -656,7 +661,7 @@ fn localize(
         times.describe_ms += t0.elapsed().as_secs_f64() * 1e3;
         let t0 = Instant::now();
         let spec = map.spec();
-        match (loc.params().mode, ctx.peak.as_ref()) {
+        match (loc.params().mode, ctx.peak()) {
             // Matching reads the best cell and Eq. 17's window around it: found without
             // scoring every point, the same estimate as from the full map.
             (Mode::Matching, Some(peak)) => {

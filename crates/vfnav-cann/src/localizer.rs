@@ -345,9 +345,9 @@ impl Localizer {
         let a = phi + o.alpha_rad;
         let res = self.grid.res_m;
         self.gc.path_integrate(o.d_m * a.cos() / res, o.d_m * a.sin() / res);
-        let uniform_phase = self.global_left > 0;
+        // A global start's first activations: Q ≡ 1, and the whole head-direction ring.
+        let uniform = self.global_left > 0;
         if let Some(s) = scores {
-            let uniform = self.global_left > 0;
             self.gc.activate(s, uniform);
             self.global_left = self.global_left.saturating_sub(1);
         }
@@ -360,7 +360,7 @@ impl Localizer {
             let h = std::mem::take(&mut self.heading_buf);
             // Tracking: only near the current heading (`hd.input_window_deg`); a global start
             // (a flat ring) takes evidence everywhere.
-            let window = if uniform_phase { 180.0 } else { f64::from(self.params.hd.input_window_deg) };
+            let window = if uniform { 180.0 } else { f64::from(self.params.hd.input_window_deg) };
             self.hd.activate_near(&h, window.to_radians());
             self.heading_buf = h;
         }

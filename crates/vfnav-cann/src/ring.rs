@@ -188,7 +188,7 @@ impl HeadDirection {
         } else {
             0.0
         };
-        let peak = (0..n).fold(0, |b, c| if self.p[c] > self.p[b] { c } else { b });
+        let peak = self.peak();
         let half = window_rad * self.cells_per_rad();
         for c in 0..n {
             let d = (c as f64 - peak as f64).rem_euclid(n as f64);
@@ -235,16 +235,16 @@ impl HeadDirection {
         }
     }
 
+    /// The most active cell (the first of equals).
+    fn peak(&self) -> usize {
+        (0..self.p.len()).fold(0, |b, c| if self.p[c] > self.p[b] { c } else { b })
+    }
+
     /// The decoded heading (radians in [0, 2π)): the peak refined by the circular mean of the
     /// cells within `radius` of it, and the share of the activity in that window.
     pub fn decode(&self, radius: usize) -> (f64, f64) {
         let n = self.params.cells;
-        let mut peak = 0;
-        for c in 0..n {
-            if self.p[c] > self.p[peak] {
-                peak = c;
-            }
-        }
+        let peak = self.peak();
         let (mut sx, mut sy, mut s) = (0.0f64, 0.0f64, 0.0f64);
         let r = radius.min(n / 2 - 1) as isize;
         for o in -r..=r {
