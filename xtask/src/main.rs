@@ -29,11 +29,13 @@ cargo xtask <command>
           train and export the committed models into fixtures/models/ (resumable: rerun
           after an interruption): the descriptor encoders, then the policy. With --check,
           only verify that every committed model and its report are present
-  eval    the standard benchmark: all seven methods on 4 unseen generated houses (62 episodes
-          each) and every 30th R2V plan (4 each), `vfnav` once more without the navigator's
-          watchdog (out/eval/unstick-off/), localization over 800 shortest-path
+  eval [--quick] [--ablations]
+          the standard benchmark: all seven methods on 4 unseen generated houses (62 episodes
+          each) and every 30th R2V plan (4 each), localization over 800 shortest-path
           trajectories, tables and figures into out/eval/ (resumes; --quick: a small run
-          into out/eval-quick/)
+          into out/eval-quick/). --ablations: then `vfnav` twice more, without the
+          navigator's watchdog (out/eval/unstick-off/) and without door crossing
+          (out/eval/cross-off/)
   help    this text
 ";
 
@@ -45,7 +47,13 @@ fn main() -> anyhow::Result<()> {
         Some("setup") => setup(&root),
         Some("test") => test(&root),
         Some("demo") => demo(&root),
-        Some("eval") => eval(&root, args.iter().any(|a| a == "--quick")),
+        Some("eval") => {
+            let flag = |f: &str| args.iter().any(|a| a == f);
+            if let Some(a) = args[1..].iter().find(|a| !matches!(a.as_str(), "--quick" | "--ablations")) {
+                bail!("unknown option `{a}` of `cargo xtask eval`\n\n{HELP}");
+            }
+            eval(&root, flag("--quick"), flag("--ablations"))
+        }
         Some("fixtures") => fixtures(&root, args.iter().any(|a| a == "--check")),
         None | Some("help" | "--help" | "-h") => {
             print!("{HELP}");
@@ -207,8 +215,9 @@ fn r2v_files(dir: &Path, out: &mut Vec<PathBuf>) -> anyhow::Result<()> {
 
 /// The standard benchmark: every method on the unseen houses and the R2V slice, localization
 /// along shortest-path trajectories, the tables and figures. Each step resumes (results already
-/// written are kept).
-fn eval(root: &Path, quick: bool) -> anyhow::Result<()> {
+/// written are kept). `ablations`: afterwards, `vfnav` without the watchdog and without door
+/// crossing, each into its own folder.
+fn eval(root: &Path, quick: bool, ablations: bool) -> anyhow::Result<()> {
     setup(root)?;
     run(cargo().args(["build", "--release", "-p", "vfnav-app"]))?;
     let vfnav = root.join("target/release/vfnav");
@@ -239,7 +248,7 @@ fn eval(root: &Path, quick: bool) -> anyhow::Result<()> {
         (EVAL_EPISODES_PER_HOUSE, EVAL_EPISODES_PER_R2V, LOC_TRAJECTORIES_PER_HOUSE)
     };
     // One navigation run into `dir`, kept if its results are there.
-    let nav = |dir: &Path, m: &str, unstick: &str| -> anyhow::Result<()> {
+    let nav = |dir: &Path, m: &str, extra: &[&str]| -> anyhow::Result<()> {
         for (set, plans, n) in [("houses", &houses, per_house), ("r2v", &r2v, per_r2v)] {
             let res = dir.join(format!("nav-{set}-{m}.json"));
             if res.is_file() {
@@ -249,17 +258,16 @@ fn eval(root: &Path, quick: bool) -> anyhow::Result<()> {
             run(Command::new(&vfnav)
                 .args(["eval", "--plans"])
                 .arg(plans)
-                .args(["--method", m, "--unstick", unstick, "--episodes-per-plan", &n.to_string()])
+                .args(["--method", m, "--episodes-per-plan", &n.to_string()])
+                .args(extra)
                 .args(["--seed", "0", "--out"])
                 .arg(&res))?;
         }
         Ok(())
     };
     for m in METHODS {
-        nav(&out, m, "on")?;
+        nav(&out, m, &[])?;
     }
-    // The full method again with the paper's navigator (no watchdog), beside the default.
-    nav(&out.join("unstick-off"), "vfnav", "off")?;
     for m in ["cann", "matching", "odometry"] {
         let res = out.join(format!("loc-{m}.json"));
         if res.is_file() {
@@ -283,6 +291,18 @@ fn eval(root: &Path, quick: bool) -> anyhow::Result<()> {
         start.elapsed().as_secs_f64(),
         out.display()
     ));
+    if ablations {
+        // The full method again without each of the navigator's two additions to the paper.
+        let t0 = std::time::Instant::now();
+        nav(&out.join("unstick-off"), "vfnav", &["--unstick", "off"])?;
+        nav(&out.join("cross-off"), "vfnav", &["--cross-m", "0"])?;
+        say(&format!(
+            "ablations done in {:.0} s: {} and {}",
+            t0.elapsed().as_secs_f64(),
+            out.join("unstick-off").display(),
+            out.join("cross-off").display()
+        ));
+    }
     Ok(())
 }
 

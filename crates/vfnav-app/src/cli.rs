@@ -349,6 +349,10 @@ pub struct EvalArgs {
     /// next room (docs/PLANNING.md); 0 = the door centre, as the paper.
     #[arg(long, default_value_t = crate::navigator::NavOptions::default().planner.door_push_m)]
     pub door_push_m: f64,
+    /// Door crossing: on reaching a door, the short-term goal becomes the point this far past it
+    /// until the estimate is in the next room (docs/PLANNING.md); 0 = the paper's Algorithm 1.
+    #[arg(long, default_value_t = crate::navigator::NavOptions::default().planner.cross_m)]
+    pub cross_m: f64,
 }
 
 /// `vfnav loc-eval`.
@@ -479,6 +483,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 unstick: (a.unstick == "on").then(crate::unstick::UnstickParams::default),
                 hd_window_deg: a.hd_window_deg,
                 door_push_m: a.door_push_m,
+                cross_m: a.cross_m,
             };
             let r = crate::eval_cmds::eval(&job)?;
             println!("{}", crate::eval_cmds::summary_line(&r));

@@ -50,6 +50,9 @@ pub struct EvalSettings {
     /// `PlannerParams::door_push_m` (runs from before it was set: 0, the door centre).
     #[serde(default)]
     pub door_push_m: f64,
+    /// `PlannerParams::cross_m` (runs from before it existed: 0, no crossing stage).
+    #[serde(default)]
+    pub cross_m: f64,
 }
 
 fn whole_ring() -> f32 {
@@ -167,6 +170,8 @@ pub struct EvalJob {
     /// How far past a door's centre the short-term goal handed to the policy lies
     /// (`PlannerParams::door_push_m`; 0 = the paper's door centre).
     pub door_push_m: f64,
+    /// Door crossing distance (`PlannerParams::cross_m`; 0 = the paper's Algorithm 1).
+    pub cross_m: f64,
 }
 
 /// The legend above an episode's picture: outcome, steps and collisions; for a localizing
@@ -212,6 +217,7 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
         unstick: job.unstick.is_some(),
         hd_window_deg: job.hd_window_deg,
         door_push_m: job.door_push_m,
+        cross_m: job.cross_m,
     };
     let models = ModelPaths::new(&job.models)?;
     let partial = partial_path(&job.out);
@@ -280,6 +286,7 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
     };
     opts.localizer.hd.input_window_deg = job.hd_window_deg;
     opts.planner.door_push_m = job.door_push_m;
+    opts.planner.cross_m = job.cross_m;
     let cache = default_cache_dir();
     let started = std::time::Instant::now();
     for (pi, plan) in plans.iter().enumerate() {

@@ -17,7 +17,7 @@ use vfnav_floorplan::{Canvas, FloorPlan, Point, draw_building, palette};
 use vfnav_metrics::{EpisodeOutcome, EpisodeRecord, LocAccumulator};
 use vfnav_policy::{ControlInput, Controller, PolarGoal, TorchController};
 use vfnav_sim::{Action, Env, EnvConfig, Episode, Pose, World};
-use vfnav_topo::{DStarLite, OccupancyGrid, PlannerParams, ShortTermGoalPlanner, TopoGraph, astar};
+use vfnav_topo::{Branch, DStarLite, OccupancyGrid, PlannerParams, ShortTermGoalPlanner, TopoGraph, astar};
 
 use crate::unstick::{Override, Unstick, UnstickParams};
 
@@ -162,6 +162,11 @@ pub struct NavOptions {
 /// Algorithm 1's arrival radius in the navigator, metres (see [`NavOptions`]).
 pub const ARRIVE_M: f64 = 0.2;
 
+/// The navigator's door crossing (`PlannerParams::cross_m`), metres: on reaching a door, the
+/// policy's goal is the point this far past it until the estimate is in the next room
+/// (docs/PLANNING.md; 0 = the paper's Algorithm 1).
+pub const CROSS_M: f64 = 0.8;
+
 impl Default for NavOptions {
     fn default() -> Self {
         Self {
@@ -170,7 +175,9 @@ impl Default for NavOptions {
             localizer: LocalizerParams::default(),
             // Algorithm 1 stops within 0.2 m of the goal (paper: 0.3 m): the success radius is
             // 0.3 m around the *true* position, and the estimate is off by about 0.1 m.
-            planner: PlannerParams { arrive_m: ARRIVE_M, ..PlannerParams::default() },
+            // It crosses each door before heading for the next (the paper hands the next door
+            // over in the doorway).
+            planner: PlannerParams { arrive_m: ARRIVE_M, cross_m: CROSS_M, ..PlannerParams::default() },
             record_trajectory: false,
             max_steps: 500,
             actions: Actions::Sample,
@@ -531,7 +538,8 @@ pub fn run_episode(
         }
         if goal_src == GoalSource::Topo {
             let door = topo.as_ref().and_then(|(_, g)| g.door);
-            if door != last_door {
+            let crossing = topo.as_ref().is_some_and(|(_, g)| g.branch == Branch::Cross);
+            if door != last_door || crossing {
                 // A new short-term goal starts a new point-goal task for the policy.
                 controller.reset();
                 last_door = door;

@@ -62,6 +62,7 @@ fn job(plans: &Path, models: &Path, out: PathBuf, method: Method, shard: Option<
         unstick: Some(UnstickParams::default()),
         hd_window_deg: 90.0,
         door_push_m: 0.0,
+        cross_m: vfnav_app::navigator::CROSS_M,
     }
 }
 

@@ -21,11 +21,19 @@ pub struct PlannerParams {
     /// room makes a controller trained on point goals drive *through* the doorway rather than
     /// stop in it; the branch logic always uses the door centres.
     pub door_push_m: f64,
+    /// Door crossing (0: off, the paper's Algorithm 1). When the position reaches a door while
+    /// still in the room before it, the short-term goal becomes the point this far past the door
+    /// centre, into the next room, until the position is in that room (or within `reach_m` of
+    /// the point); only then does the plan move on to the next door. Without it the next door
+    /// is handed over at the doorway, and a controller that heads straight for it clips the
+    /// door's jamb — the usual failure at a door in a room's corner.
+    #[serde(default)]
+    pub cross_m: f64,
 }
 
 impl Default for PlannerParams {
     fn default() -> Self {
-        Self { reach_m: 0.3, arrive_m: 0.3, door_push_m: 0.0 }
+        Self { reach_m: 0.3, arrive_m: 0.3, door_push_m: 0.0, cross_m: 0.0 }
     }
 }
 
@@ -47,12 +55,16 @@ pub enum Branch {
     SkipToSecond,
     /// Lines 17–19: as above with n < 2; g_s = g_f.
     LastDoor,
+    /// Door reached from the room before it (`PlannerParams::cross_m` > 0): g_s = the point
+    /// `cross_m` past the door, until the position is in the next room.
+    Cross,
 }
 
 /// The controller's goal at one step.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ShortTermGoal {
-    /// The point to hand to the controller (the door pushed by `door_push_m`, or g_f).
+    /// The point to hand to the controller (the door pushed by `door_push_m`, the crossing
+    /// point, or g_f).
     pub point: Point,
     /// The door it stands for, if any (plan door index).
     pub door: Option<usize>,
@@ -77,6 +89,9 @@ pub struct ShortTermGoalPlanner<'g> {
     /// The current short-term goal: the door centre (or g_f), its door, and the room it leads
     /// into.
     current: (Point, Option<usize>, Option<usize>),
+    /// While the current door is being crossed (`cross_m`; g_s is the point past it): the room
+    /// being left.
+    crossing: Option<usize>,
 }
 
 impl<'g> ShortTermGoalPlanner<'g> {
@@ -100,15 +115,14 @@ impl<'g> ShortTermGoalPlanner<'g> {
                 reason: format!("{} (must be > 0)", params.arrive_m),
             });
         }
-        if !(params.door_push_m.is_finite() && params.door_push_m >= 0.0) {
-            return Err(TopoError::Param {
-                name: "door_push_m",
-                reason: format!("{} (must be ≥ 0)", params.door_push_m),
-            });
+        for (name, v) in [("door_push_m", params.door_push_m), ("cross_m", params.cross_m)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(TopoError::Param { name, reason: format!("{v} (must be ≥ 0)") });
+            }
         }
         finite("goal", goal)?;
         let goal_room = graph.l2t(goal)?;
-        let mut p = Self { graph, params, goal, goal_room, current: (goal, None, None) };
+        let mut p = Self { graph, params, goal, goal_room, current: (goal, None, None), crossing: None };
         let vx = graph.l2t(start)?;
         let out = if vx == goal_room {
             p.current = (goal, None, None);
@@ -143,35 +157,64 @@ impl<'g> ShortTermGoalPlanner<'g> {
         finite("position", x)?;
         let reach = self.params.reach_m;
         if dist(x, self.goal) <= self.params.arrive_m {
+            self.crossing = None;
             return Ok(ShortTermGoal { point: self.goal, door: None, branch: Branch::Arrived });
         }
         let vx = self.graph.l2t(x)?;
         if vx == self.goal_room {
             self.current = (self.goal, None, None);
+            self.crossing = None;
             return Ok(self.emit(Branch::SameRoom));
+        }
+        if let Some(leaving) = self.crossing {
+            // Crossing lasts while the position is in the room being left, short of the
+            // crossing point; a STOP does not end it (from the doorway the next door is often not
+            // reachable in a straight line).
+            let at_point = dist(x, self.emit(Branch::Cross).point) < reach;
+            if vx == leaving && !at_point {
+                return Ok(self.emit(Branch::Keep));
+            }
+            let path = self.graph.door_path(x, self.goal)?;
+            self.crossing = None;
+            return Ok(self.after_door(&path, Some(path.doors[0]) == self.current.1));
         }
         if !force && dist(x, self.current.0) >= reach {
             return Ok(self.emit(Branch::Keep));
         }
         let path = self.graph.door_path(x, self.goal)?;
         let at_first = dist(path.points[0], x) < reach || (force && Some(path.doors[0]) == self.current.1);
+        if at_first && self.params.cross_m > 0.0 {
+            self.current = (path.points[0], Some(path.doors[0]), Some(path.rooms[1]));
+            self.crossing = Some(vx);
+            Ok(self.emit(Branch::Cross))
+        } else {
+            Ok(self.after_door(&path, at_first))
+        }
+    }
+
+    /// Lines 15–25 once the plan from the position is known: past its first door (`at_first`)
+    /// the next short-term goal is the second door or g_f; otherwise the first door.
+    fn after_door(&mut self, path: &crate::graph::TopoPath, at_first: bool) -> ShortTermGoal {
         if at_first {
             if path.doors.len() < 2 {
                 self.current = (self.goal, None, None);
-                Ok(self.emit(Branch::LastDoor))
+                self.emit(Branch::LastDoor)
             } else {
                 self.current = (path.points[1], Some(path.doors[1]), Some(path.rooms[2]));
-                Ok(self.emit(Branch::SkipToSecond))
+                self.emit(Branch::SkipToSecond)
             }
         } else {
             self.current = (path.points[0], Some(path.doors[0]), Some(path.rooms[1]));
-            Ok(self.emit(Branch::Replan))
+            self.emit(Branch::Replan)
         }
     }
 
     fn emit(&self, branch: Branch) -> ShortTermGoal {
         let (c, door, into) = self.current;
         let point = match (door, into) {
+            (Some(d), Some(room)) if self.crossing.is_some() => {
+                self.graph.past_door(d, room, self.params.cross_m)
+            }
             (Some(d), Some(room)) if self.params.door_push_m > 0.0 => {
                 self.graph.past_door(d, room, self.params.door_push_m)
             }

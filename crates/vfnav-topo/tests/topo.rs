@@ -172,6 +172,36 @@ fn algorithm_1_errors_leave_the_state_and_push_moves_the_point() {
 }
 
 #[test]
+fn crossing_holds_the_point_past_the_door_until_the_next_room() {
+    let g = TopoGraph::from_plan(row()).unwrap();
+    let goal = [8.0, 1.5];
+    let params = PlannerParams { cross_m: 0.5, ..PlannerParams::default() };
+    let (mut p, first) = ShortTermGoalPlanner::new(&g, params, [1.0, 1.5], goal).unwrap();
+    assert_eq!((first.branch, first.door, first.point), (Branch::FirstDoor, Some(0), [3.0, 1.5]));
+    // At the door, still in A: the goal moves 0.5 m past it into B (not on to door 1).
+    let c = p.update([2.8, 1.5]).unwrap();
+    assert_eq!((c.branch, c.door, c.point), (Branch::Cross, Some(0), [3.5, 1.5]));
+    // Still in A: kept, also when the controller calls STOP (advance).
+    let k = p.update([2.9, 1.6]).unwrap();
+    assert_eq!((k.branch, k.door, k.point), (Branch::Keep, Some(0), [3.5, 1.5]));
+    let k = p.advance([2.9, 1.6]).unwrap();
+    assert_eq!((k.branch, k.door, k.point), (Branch::Keep, Some(0), [3.5, 1.5]));
+    // In B: the plan moves on to door 1, whose crossing point is in C, the goal's room.
+    let r = p.update([3.1, 1.5]).unwrap();
+    assert_eq!((r.branch, r.door, r.point), (Branch::Replan, Some(1), [6.0, 1.5]));
+    let c = p.update([5.8, 1.4]).unwrap();
+    assert_eq!((c.branch, c.door, c.point), (Branch::Cross, Some(1), [6.5, 1.5]));
+    let s = p.update([6.1, 1.5]).unwrap();
+    assert_eq!((s.branch, s.door, s.point), (Branch::SameRoom, None, goal));
+    // Without crossing, the same walk skips to door 1 at door 0 (the paper's line 17).
+    let (mut q, _) = ShortTermGoalPlanner::new(&g, PlannerParams::default(), [1.0, 1.5], goal).unwrap();
+    let s = q.update([2.8, 1.5]).unwrap();
+    assert_eq!((s.branch, s.door), (Branch::SkipToSecond, Some(1)));
+    let bad = PlannerParams { cross_m: -0.1, ..PlannerParams::default() };
+    assert!(ShortTermGoalPlanner::new(&g, bad, [1.0, 1.5], goal).is_err());
+}
+
+#[test]
 fn json_export_has_rooms_and_doors() {
     let g = TopoGraph::from_plan(row()).unwrap();
     let v: serde_json::Value = serde_json::from_str(&g.to_json()).unwrap();
