@@ -174,6 +174,11 @@ fn eval_writes_results_shards_merge_and_resume() {
     let e = eval(&job(&plans, &m, out.clone(), Method::Vfnav, None)).unwrap_err();
     assert!(format!("{e:#}").contains("other settings"), "{e:#}");
     settings["hd_window_deg"] = 90.0.into();
+    // Nor one from before door crossing (the paper's Algorithm 1) into a run with it.
+    std::fs::write(&partial, format!("{settings}\n{line}\n")).unwrap();
+    let e = eval(&job(&plans, &m, out.clone(), Method::Vfnav, None)).unwrap_err();
+    assert!(format!("{e:#}").contains("other settings"), "{e:#}");
+    settings["cross_m"] = vfnav_app::navigator::CROSS_M.into();
     std::fs::write(&partial, format!("{settings}\n{line}\n{{\"rec")).unwrap();
     let res = eval(&job(&plans, &m, out, Method::Vfnav, None)).unwrap();
     assert_eq!(res.episodes, 2);
