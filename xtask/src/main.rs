@@ -315,6 +315,8 @@ const MODELS: &[&str] = &[
     "fixtures/models/policy.pt",
     "fixtures/models/policy.json",
     "fixtures/models/policy_report.json",
+    "fixtures/models/policy.pt.ckpt/policy.ot",
+    "fixtures/models/policy.pt.ckpt/progress.json",
 ];
 
 fn fixtures(root: &Path, check: bool) -> anyhow::Result<()> {
