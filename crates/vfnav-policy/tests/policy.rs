@@ -4,7 +4,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use tch::nn::OptimizerConfig;
 use tch::{Device, Kind, Tensor, nn};
-use vfnav_policy::aux::AuxParams;
+use vfnav_policy::aux::{AUX_PATH, AuxParams};
 use vfnav_policy::net::{PolicyConfig, PolicyNet, START_TOKEN};
 use vfnav_policy::ppo::PpoParams;
 use vfnav_policy::train::{Rollout, TrainConfig, Trainer, ppo_update, sample};
@@ -317,4 +317,39 @@ fn acting_among_moving_actions_never_stops() {
     }
     assert_eq!(counts[0], 0, "{counts:?}");
     assert!(counts[2] > 450, "LEFT is e^10 times as likely as the others: {counts:?}");
+}
+
+/// The committed checkpoint is the committed model's: training resumed from it continues the run
+/// that made `policy.pt` (issue 7: "commits `fixtures/models/policy.pt`", resumable).
+#[test]
+fn the_committed_checkpoint_holds_the_committed_models_weights() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/models");
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("policy_report.json")).unwrap()).unwrap();
+    let cfg: TrainConfig = serde_json::from_value(report["config"].clone()).unwrap();
+    let ckpt = dir.join("policy.pt.ckpt");
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(ckpt.join("progress.json")).unwrap()).unwrap();
+    assert_eq!(doc["progress"]["ppo_steps"], report["ppo_env_steps"], "checkpoint and report disagree");
+    let mut vs = nn::VarStore::new(Device::Cpu);
+    let net = PolicyNet::new(&vs.root(), &cfg.policy);
+    // Everything but the training-only auxiliary head (the committed checkpoint was rebuilt from
+    // policy.pt, which does not hold it) must be there.
+    let missing = vs.load_partial(ckpt.join("policy.ot")).unwrap();
+    assert!(missing.iter().all(|n| n.starts_with(AUX_PATH)), "checkpoint lacks {missing:?}");
+    let module = tch::CModule::load(dir.join("policy.pt")).unwrap();
+    let (s, hid) = (cfg.policy.image_size, cfg.policy.hidden);
+    tch::manual_seed(3);
+    for k in 0..3i64 {
+        let image = Tensor::rand([1, 3, s, s], (Kind::Float, Device::Cpu)) * 255.0;
+        let goal = Tensor::from_slice(&[1.0f32 + k as f32, 0.6, 0.8]).view([1, 3]);
+        let prev = Tensor::from_slice(&[k % 4]);
+        let mask = Tensor::from_slice(&[(k % 2) as f32]);
+        let h = Tensor::randn([1, 2 * hid], (Kind::Float, Device::Cpu)) * 0.3;
+        let c = Tensor::randn([1, 2 * hid], (Kind::Float, Device::Cpu)) * 0.3;
+        let ours = tch::no_grad(|| net.packed_step(&image, &goal, &prev, &mask, &h, &c));
+        let theirs = module.forward_ts(&[image, goal, prev, mask, h, c]).unwrap();
+        let d = (ours - theirs).abs().max().double_value(&[]);
+        assert!(d < 1e-4, "checkpoint and policy.pt differ by {d}");
+    }
 }
