@@ -104,16 +104,20 @@ pub fn train_policy(
         sampled.success, sampled.spl, sampled.episodes
     );
     let dart_steps = (cfg.dart_rollouts * cfg.rollout * cfg.envs) as u64;
+    let driver = if cfg.dagger_beta0 > 0.0 {
+        format!("the expert driving with probability {} falling to 0 over the first half", cfg.dagger_beta0)
+    } else {
+        "the policy driving".to_string()
+    };
     let method = format!(
         "DART warm start ({} rollouts of the shortest-path expert with a random move in {:.0} % of the \
-         steps: {dart_steps} labelled steps, {} cloning passes), DAgger ({} steps, the expert driving \
-         with probability {} falling to 0 over the first half, every state labelled by the expert), \
-         then PPO ({} steps, {} updates); the exported weights are those after the last PPO update",
+         steps: {dart_steps} labelled steps, {} cloning passes), DAgger ({} steps, {driver}, every \
+         state labelled by the expert), then PPO ({} steps, {} updates); the exported weights are \
+         those after the last PPO update",
         cfg.dart_rollouts,
         cfg.dart_noise * 100.0,
         cfg.dart_epochs,
         trainer.progress.bc_steps,
-        cfg.dagger_beta0,
         trainer.progress.ppo_steps,
         trainer.progress.ppo_updates
     );
