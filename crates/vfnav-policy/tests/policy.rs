@@ -4,7 +4,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use tch::nn::OptimizerConfig;
 use tch::{Device, Kind, Tensor, nn};
-use vfnav_policy::aux::{AUX_PATH, AuxParams};
+use vfnav_policy::aux::AuxParams;
 use vfnav_policy::net::{PolicyConfig, PolicyNet, START_TOKEN};
 use vfnav_policy::ppo::PpoParams;
 use vfnav_policy::train::{Rollout, TrainConfig, Trainer, ppo_update, sample};
@@ -333,10 +333,10 @@ fn the_committed_checkpoint_holds_the_committed_models_weights() {
     assert_eq!(doc["progress"]["ppo_steps"], report["ppo_env_steps"], "checkpoint and report disagree");
     let mut vs = nn::VarStore::new(Device::Cpu);
     let net = PolicyNet::new(&vs.root(), &cfg.policy);
-    // Everything but the training-only auxiliary head (the committed checkpoint was rebuilt from
-    // policy.pt, which does not hold it) must be there.
+    // Every variable of the network must be there (the training-only auxiliary head is not part
+    // of it; the committed checkpoint, rebuilt from policy.pt, lacks it and resumes with a fresh one).
     let missing = vs.load_partial(ckpt.join("policy.ot")).unwrap();
-    assert!(missing.iter().all(|n| n.starts_with(AUX_PATH)), "checkpoint lacks {missing:?}");
+    assert!(missing.is_empty(), "checkpoint lacks {missing:?}");
     let module = tch::CModule::load(dir.join("policy.pt")).unwrap();
     let (s, hid) = (cfg.policy.image_size, cfg.policy.hidden);
     tch::manual_seed(3);
