@@ -129,7 +129,7 @@ impl<'g> ShortTermGoalPlanner<'g> {
             p.emit(Branch::SameRoom)
         } else {
             let path = graph.door_path(start, goal)?;
-            p.current = (path.points[0], Some(path.doors[0]), Some(path.rooms[1]));
+            p.current = door_goal(&path, 0);
             p.emit(Branch::FirstDoor)
         };
         Ok((p, out))
@@ -184,7 +184,7 @@ impl<'g> ShortTermGoalPlanner<'g> {
         let path = self.graph.door_path(x, self.goal)?;
         let at_first = dist(path.points[0], x) < reach || (force && Some(path.doors[0]) == self.current.1);
         if at_first && self.params.cross_m > 0.0 {
-            self.current = (path.points[0], Some(path.doors[0]), Some(path.rooms[1]));
+            self.current = door_goal(&path, 0);
             self.crossing = Some(vx);
             Ok(self.emit(Branch::Cross))
         } else {
@@ -200,11 +200,11 @@ impl<'g> ShortTermGoalPlanner<'g> {
                 self.current = (self.goal, None, None);
                 self.emit(Branch::LastDoor)
             } else {
-                self.current = (path.points[1], Some(path.doors[1]), Some(path.rooms[2]));
+                self.current = door_goal(path, 1);
                 self.emit(Branch::SkipToSecond)
             }
         } else {
-            self.current = (path.points[0], Some(path.doors[0]), Some(path.rooms[1]));
+            self.current = door_goal(path, 0);
             self.emit(Branch::Replan)
         }
     }
@@ -222,4 +222,10 @@ impl<'g> ShortTermGoalPlanner<'g> {
         };
         ShortTermGoal { point, door, branch }
     }
+}
+
+/// The `k`-th door of `path` as the planner's current goal: its centre, the door, and the room
+/// it leads into.
+fn door_goal(path: &crate::graph::TopoPath, k: usize) -> (Point, Option<usize>, Option<usize>) {
+    (path.points[k], Some(path.doors[k]), Some(path.rooms[k + 1]))
 }
