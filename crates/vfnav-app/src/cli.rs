@@ -107,6 +107,10 @@ pub enum Command {
         /// Checkpoint folder (default: OUT.ckpt/ beside the model).
         #[arg(long)]
         ckpt: Option<PathBuf>,
+        /// Share of training goals at door centres (the navigator's short-term goals), 0–1; a
+        /// run can be continued with another share (default: the preset's, 0).
+        #[arg(long)]
+        door_goals: Option<f64>,
     },
     /// Train the image and map encoders (triplet loss), export TorchScript, evaluate matching.
     TrainDescriptors {
@@ -451,8 +455,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             let scene = crate::sim_cmds::load_scene(plan.as_deref(), scene.as_deref(), seed)?;
             crate::sim_cmds::render(scene, pose, (width, height), &out, forward)
         }
-        Command::TrainPolicy { out, preset, bc_steps, ppo_steps, seed, ckpt } => {
-            crate::train_cmds::train_policy(&out, preset, bc_steps, ppo_steps, seed, ckpt)
+        Command::TrainPolicy { out, preset, bc_steps, ppo_steps, seed, ckpt, door_goals } => {
+            crate::train_cmds::train_policy(&out, preset, bc_steps, ppo_steps, seed, ckpt, door_goals)
         }
         Command::TrainDescriptors { out_dir, steps, seed, ckpt, smoke, preset } => {
             crate::train_cmds::train_descriptors(&out_dir, steps, seed, ckpt, smoke, preset)

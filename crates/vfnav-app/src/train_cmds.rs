@@ -42,6 +42,7 @@ pub fn train_policy(
     ppo_steps: Option<u64>,
     seed: u64,
     ckpt: Option<PathBuf>,
+    door_goals: Option<f64>,
 ) -> anyhow::Result<()> {
     let mut cfg = match preset {
         TrainPreset::Default => TrainConfig::default(),
@@ -53,6 +54,10 @@ pub fn train_policy(
     }
     if let Some(s) = ppo_steps {
         cfg.ppo_steps = s;
+    }
+    if let Some(d) = door_goals {
+        anyhow::ensure!((0.0..=1.0).contains(&d), "--door-goals must be a share between 0 and 1, got {d}");
+        cfg.door_goals = d;
     }
     let ckpt = ckpt.unwrap_or_else(|| checkpoint_dir(out));
     let mut trainer = Trainer::resume_or_new(cfg.clone(), &ckpt)
@@ -103,6 +108,11 @@ pub fn train_policy(
         "sampled: success {:.3}, SPL {:.3} over {} episodes",
         sampled.success, sampled.spl, sampled.episodes
     );
+    let doors = trainer.evaluate_door_goals(final_episodes, 0)?;
+    println!(
+        "door goals, sampled: success {:.3}, SPL {:.3} over {} episodes",
+        doors.success, doors.spl, doors.episodes
+    );
     let dart_steps = (cfg.dart_rollouts * cfg.rollout * cfg.envs) as u64;
     let driver = if cfg.dagger_beta0 > 0.0 {
         format!("the expert driving with probability {} falling to 0 over the first half", cfg.dagger_beta0)
@@ -137,10 +147,19 @@ pub fn train_policy(
         }
         _ => method,
     };
+    let method = match trainer.progress.door_goals_since {
+        Some((at, share)) => format!(
+            "{method}; from step {at} of the learning curve on, {:.0} % of the training goals were the \
+             centre of an open door between two rooms (the navigator's short-term goals), the rest free points",
+            share * 100.0
+        ),
+        None => method,
+    };
     let report = serde_json::json!({
         "config": cfg,
         "final_eval": eval,
         "final_eval_sampled": sampled,
+        "final_eval_door_goals_sampled": doors,
         "bc_env_steps": trainer.progress.bc_steps,
         "ppo_env_steps": trainer.progress.ppo_steps,
         "ppo_updates": trainer.progress.ppo_updates,

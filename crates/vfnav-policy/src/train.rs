@@ -378,6 +378,11 @@ pub struct TrainConfig {
     /// The auxiliary free-space task (off in runs written before it existed).
     #[serde(default = "AuxParams::off")]
     pub aux: AuxParams,
+    /// Share of training episodes whose goal is a door centre (the navigator's short-term goals,
+    /// `EpisodeParams::door_goals`); 0 in runs written before it existed. A run may be continued
+    /// with another share.
+    #[serde(default)]
+    pub door_goals: f64,
     /// Seed of everything.
     pub seed: u64,
 }
@@ -404,6 +409,7 @@ impl Default for TrainConfig {
             eval_every: 150,
             eval_episodes: 64,
             aux: AuxParams::default(),
+            door_goals: 0.0,
             seed: 0,
         }
     }
@@ -497,6 +503,10 @@ pub struct Progress {
     /// the start; none: never).
     #[serde(default)]
     pub aux_since: Option<u64>,
+    /// The last change of the training goals' door share: from this learning-curve step (DAgger +
+    /// PPO steps) on, this share (none: door goals never on).
+    #[serde(default)]
+    pub door_goals_since: Option<(u64, f64)>,
 }
 
 /// Images, goals, previous actions, masks.
@@ -622,7 +632,8 @@ impl Trainer {
         let w = self.worlds[self.rng.random_range(0..self.worlds.len())].clone();
         let idx = self.progress.episodes;
         self.progress.episodes += 1;
-        let ep = sample_episode(&w, self.cfg.seed, idx, &EpisodeParams::short_goals())?;
+        let params = EpisodeParams::short_goals().with_door_goals(self.cfg.door_goals);
+        let ep = sample_episode(&w, self.cfg.seed, idx, &params)?;
         let field = Arc::new(crate::expert::expert_field(w.nav(), ep.goal)?);
         let env = &mut self.batch.envs[e];
         env.set_world(w);
@@ -795,6 +806,12 @@ impl Trainer {
         let mut since = 0;
         if self.cfg.aux.is_on() && self.progress.aux_since.is_none() {
             self.progress.aux_since = Some(self.progress.bc_steps + self.progress.ppo_steps);
+        }
+        let at = self.progress.bc_steps + self.progress.ppo_steps;
+        // Runs without the field trained on free-point goals only.
+        let share = self.progress.door_goals_since.map_or(0.0, |d| d.1);
+        if share != self.cfg.door_goals {
+            self.progress.door_goals_since = Some((at, self.cfg.door_goals));
         }
         if self.cfg.dart_rollouts > 0 && !self.progress.dart_done {
             self.dart(
@@ -972,6 +989,13 @@ impl Trainer {
         evaluate_net(&self.net, &self.cfg, episodes, Some(seed), self.device)
     }
 
+    /// Sampled evaluation (generator seeded by `seed`) on door-centre goals only: the
+    /// navigator's short-term goals.
+    pub fn evaluate_door_goals(&self, episodes: usize, seed: u64) -> Result<EvalResult> {
+        let params = EpisodeParams::short_goals().with_door_goals(1.0);
+        evaluate_net_on(&self.net, &self.cfg, &params, episodes, Some(seed), self.device)
+    }
+
     /// Saves the variables and the progress into `dir`.
     pub fn save_checkpoint(&self, dir: &Path) -> Result<()> {
         std::fs::create_dir_all(dir).map_err(|source| PolicyError::Io { path: dir.to_path_buf(), source })?;
@@ -1000,6 +1024,8 @@ impl Trainer {
             let saved = serde_json::from_value::<TrainConfig>(doc["config"].clone()).ok();
             // The auxiliary task may be switched on or off for a continuation.
             let neutral = |c: &TrainConfig| TrainConfig { aux: AuxParams::off(), ..neutral(c) };
+            // So may the share of door goals.
+            let neutral = |c: &TrainConfig| TrainConfig { door_goals: 0.0, ..neutral(c) };
             let same = saved.as_ref().map(neutral) == Some(neutral(&t.cfg));
             if same {
                 let progress: Progress = serde_json::from_value(doc["progress"].clone()).map_err(|e| {
@@ -1031,6 +1057,18 @@ pub fn evaluate_net(
     sample_seed: Option<u64>,
     device: Device,
 ) -> Result<EvalResult> {
+    evaluate_net_on(net, cfg, &EpisodeParams::short_goals(), episodes, sample_seed, device)
+}
+
+/// [`evaluate_net`] on episodes drawn with `params` (e.g. door goals only).
+pub fn evaluate_net_on(
+    net: &PolicyNet,
+    cfg: &TrainConfig,
+    params: &EpisodeParams,
+    episodes: usize,
+    sample_seed: Option<u64>,
+    device: Device,
+) -> Result<EvalResult> {
     let mut sampler = sample_seed.map(ChaCha8Rng::seed_from_u64);
     let worlds = make_worlds(EVAL_SEEDS.start + 900_000, 8)?;
     let ecfg = EnvConfig { jitter: false, max_steps: 500, ..env_config(cfg) };
@@ -1045,7 +1083,7 @@ pub fn evaluate_net(
     for (e, env) in envs.iter_mut().enumerate() {
         if started < episodes {
             let w = worlds[started % worlds.len()].clone();
-            let ep = sample_episode(&w, 99, started as u64, &EpisodeParams::short_goals())?;
+            let ep = sample_episode(&w, 99, started as u64, params)?;
             env.set_world(w);
             env.reset(ep)?;
             active[e] = true;
@@ -1090,7 +1128,7 @@ pub fn evaluate_net(
                     .push((r.success, if r.success { geo / env.path_m().max(geo).max(1e-9) } else { 0.0 }));
                 if started < episodes {
                     let w = worlds[started % worlds.len()].clone();
-                    let ep = sample_episode(&w, 99, started as u64, &EpisodeParams::short_goals())?;
+                    let ep = sample_episode(&w, 99, started as u64, params)?;
                     envs[e].set_world(w);
                     envs[e].reset(ep)?;
                     started += 1;

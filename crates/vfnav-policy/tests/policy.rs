@@ -353,3 +353,30 @@ fn the_committed_checkpoint_holds_the_committed_models_weights() {
         assert!(d < 1e-4, "checkpoint and policy.pt differ by {d}");
     }
 }
+
+#[test]
+fn a_run_continues_with_door_goals_and_says_from_when() {
+    let dir = tempfile::tempdir().unwrap();
+    let free = TrainConfig { dart_rollouts: 0, ..TrainConfig::smoke() };
+    let mut t = Trainer::resume_or_new(free.clone(), dir.path()).unwrap();
+    t.run(dir.path(), 1, &mut |_, _| {}).unwrap();
+    assert_eq!(t.progress.door_goals_since, None);
+    let done = t.progress.clone();
+
+    // The same run, longer, half of its goals at doors: resumed, and the change recorded.
+    let doors = TrainConfig { door_goals: 0.5, ppo_steps: free.ppo_steps + 32, ..free.clone() };
+    let mut more = Trainer::resume_or_new(doors.clone(), dir.path()).unwrap();
+    assert_eq!(more.progress, done);
+    more.run(dir.path(), 1, &mut |_, _| {}).unwrap();
+    let at = done.bc_steps + done.ppo_steps;
+    assert_eq!(more.progress.door_goals_since, Some((at, 0.5)));
+    assert!(more.progress.ppo_steps > done.ppo_steps);
+    // Resumed again with the same share: the record stands.
+    let mut again = Trainer::resume_or_new(doors, dir.path()).unwrap();
+    again.run(dir.path(), 1, &mut |_, _| {}).unwrap();
+    assert_eq!(again.progress.door_goals_since, Some((at, 0.5)));
+    // Door-goal evaluation runs and counts its episodes.
+    let e = again.evaluate_door_goals(4, 0).unwrap();
+    assert_eq!(e.episodes, 4);
+    assert!((0.0..=1.0).contains(&e.success) && e.spl <= e.success + 1e-12);
+}

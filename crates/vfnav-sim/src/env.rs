@@ -147,17 +147,32 @@ pub struct EpisodeParams {
     pub different_rooms: bool,
     /// Give up after this many tries.
     pub max_tries: usize,
+    /// Share of episodes whose goal is the centre of an open door between two rooms, the start
+    /// in one of them (the navigator's short-term goals, Algorithm 1); the rest are free points.
+    /// A plan without such a door gives free-point goals only.
+    pub door_goals: f64,
 }
 
 impl EpisodeParams {
     /// The evaluation protocol (§5.1): different rooms, geodesic ≥ 3 m.
     pub fn evaluation() -> Self {
-        Self { min_geodesic_m: 3.0, max_geodesic_m: f64::INFINITY, different_rooms: true, max_tries: 400 }
+        Self {
+            min_geodesic_m: 3.0,
+            max_geodesic_m: f64::INFINITY,
+            different_rooms: true,
+            max_tries: 400,
+            door_goals: 0.0,
+        }
     }
 
     /// The policy's training task: goals 1–8 m away, in the same room or through a door.
     pub fn short_goals() -> Self {
-        Self { min_geodesic_m: 1.0, max_geodesic_m: 8.0, different_rooms: false, max_tries: 400 }
+        Self { min_geodesic_m: 1.0, max_geodesic_m: 8.0, different_rooms: false, max_tries: 400, door_goals: 0.0 }
+    }
+
+    /// The policy's task with `share` of the goals at door centres (see [`Self::door_goals`]).
+    pub fn with_door_goals(self, share: f64) -> Self {
+        Self { door_goals: share, ..self }
     }
 }
 
@@ -174,6 +189,13 @@ pub fn sample_episode(world: &World, seed: u64, index: u64, params: &EpisodePara
     let mut rng = ChaCha8Rng::seed_from_u64(
         seed ^ stable_hash(name.as_bytes()) ^ index.wrapping_mul(0x9e37_79b9_7f4a_7c15),
     );
+    // Only a run that asks for door goals draws for them: free-point episodes stay as they were.
+    if params.door_goals > 0.0
+        && rng.random::<f64>() < params.door_goals
+        && let Some(ep) = sample_door_episode(world, &mut rng, index, params)?
+    {
+        return Ok(ep);
+    }
     for _ in 0..params.max_tries {
         let goal_room = rooms[rng.random_range(0..rooms.len())];
         let goal = world.random_free_point(goal_room, &mut rng);
@@ -208,6 +230,49 @@ pub fn sample_episode(world: &World, seed: u64, index: u64, params: &EpisodePara
             params.max_tries
         ),
     })
+}
+
+/// An episode whose goal is the centre of an open door between two rooms with space, the start in
+/// one of them; `None` if the plan has no such door or no start fits the distance bounds.
+fn sample_door_episode(
+    world: &World,
+    rng: &mut ChaCha8Rng,
+    index: u64,
+    params: &EpisodeParams,
+) -> Result<Option<Episode>> {
+    let doors: Vec<(Point, usize, usize)> = world
+        .building
+        .doors()
+        .iter()
+        .filter(|d| d.open && world.nav.is_free(d.center))
+        .filter_map(|d| d.rooms().map(|(a, b)| (d.center, a, b)))
+        .filter(|&(_, a, b)| !world.room_free[a].is_empty() && !world.room_free[b].is_empty())
+        .collect();
+    if doors.is_empty() {
+        return Ok(None);
+    }
+    for _ in 0..params.max_tries.div_ceil(16) {
+        let (goal, a, b) = doors[rng.random_range(0..doors.len())];
+        let field = world.distance_field(goal)?;
+        for _ in 0..16 {
+            let (start_room, goal_room) = if rng.random::<bool>() { (a, b) } else { (b, a) };
+            let p = world.random_free_point(start_room, rng);
+            let d = field.at(p);
+            if d.is_finite() && d >= params.min_geodesic_m && d <= params.max_geodesic_m {
+                let yaw = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+                return Ok(Some(Episode {
+                    plan: world.scene.plan.name.clone(),
+                    index,
+                    start: Pose { x: p[0], y: p[1], yaw },
+                    goal,
+                    geodesic_m: d,
+                    start_room,
+                    goal_room,
+                }));
+            }
+        }
+    }
+    Ok(None)
 }
 
 /// What the environment renders and how it rewards.
@@ -467,6 +532,38 @@ mod tests {
     fn world(seed: u64) -> Arc<World> {
         let plan = generate_house(&HouseParams::default(), seed).unwrap();
         Arc::new(World::furnished(&plan, seed).unwrap())
+    }
+
+    #[test]
+    fn door_goals_are_open_door_centres_reached_from_one_of_their_rooms() {
+        let w = world(2);
+        let params = EpisodeParams::short_goals().with_door_goals(1.0);
+        let centres: Vec<(Point, (usize, usize))> =
+            w.building().doors().iter().filter_map(|d| d.rooms().map(|r| (d.center, r))).collect();
+        for i in 0..20 {
+            let e = sample_episode(&w, 3, i, &params).unwrap();
+            let (_, (a, b)) = centres
+                .iter()
+                .find(|(c, _)| vfnav_floorplan::dist(*c, e.goal) < 1e-9)
+                .unwrap_or_else(|| panic!("episode {i}: goal {:?} is no door centre", e.goal));
+            assert!([*a, *b].contains(&e.start_room) && [*a, *b].contains(&e.goal_room));
+            assert_ne!(e.start_room, e.goal_room);
+            assert!((1.0..=8.0).contains(&e.geodesic_m), "geodesic {}", e.geodesic_m);
+            assert_eq!(e, sample_episode(&w, 3, i, &params).unwrap());
+        }
+        // Half door goals: some of each; none asked for: the free-point episodes unchanged.
+        let half = EpisodeParams::short_goals().with_door_goals(0.5);
+        let at_doors = (0..40)
+            .filter(|&i| {
+                let g = sample_episode(&w, 3, i, &half).unwrap().goal;
+                centres.iter().any(|(c, _)| vfnav_floorplan::dist(*c, g) < 1e-9)
+            })
+            .count();
+        assert!((8..=32).contains(&at_doors), "{at_doors} of 40 at doors");
+        assert_eq!(
+            sample_episode(&w, 3, 5, &EpisodeParams::short_goals().with_door_goals(0.0)).unwrap(),
+            sample_episode(&w, 3, 5, &EpisodeParams::short_goals()).unwrap()
+        );
     }
 
     #[test]
