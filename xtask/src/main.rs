@@ -33,9 +33,9 @@ cargo xtask <command>
           the standard benchmark: all seven methods on 4 unseen generated houses (62 episodes
           each) and every 30th R2V plan (4 each), localization over 800 shortest-path
           trajectories, tables and figures into out/eval/ (resumes; --quick: a small run
-          into out/eval-quick/). --ablations: then `vfnav` twice more, without the
-          navigator's watchdog (out/eval/unstick-off/) and without door crossing
-          (out/eval/cross-off/)
+          into out/eval-quick/). --ablations: then `vfnav` three times more, without the
+          navigator's watchdog (out/eval/unstick-off/), without door crossing
+          (out/eval/cross-off/) and without replanning off the path (out/eval/replan-off/)
   help    this text
 ";
 
@@ -215,8 +215,8 @@ fn r2v_files(dir: &Path, out: &mut Vec<PathBuf>) -> anyhow::Result<()> {
 
 /// The standard benchmark: every method on the unseen houses and the R2V slice, localization
 /// along shortest-path trajectories, the tables and figures. Each step resumes (results already
-/// written are kept). `ablations`: afterwards, `vfnav` without the watchdog and without door
-/// crossing, each into its own folder.
+/// written are kept). `ablations`: afterwards, `vfnav` without the watchdog, without door
+/// crossing and without replanning off the path, each into its own folder.
 fn eval(root: &Path, quick: bool, ablations: bool) -> anyhow::Result<()> {
     setup(root)?;
     run(cargo().args(["build", "--release", "-p", "vfnav-app"]))?;
@@ -292,15 +292,17 @@ fn eval(root: &Path, quick: bool, ablations: bool) -> anyhow::Result<()> {
         out.display()
     ));
     if ablations {
-        // The full method again without each of the navigator's two additions to the paper.
+        // The full method again without each of the navigator's three additions to the paper.
         let t0 = std::time::Instant::now();
         nav(&out.join("unstick-off"), "vfnav", &["--unstick", "off"])?;
         nav(&out.join("cross-off"), "vfnav", &["--cross-m", "0"])?;
+        nav(&out.join("replan-off"), "vfnav", &["--replan-off-path", "0"])?;
         say(&format!(
-            "ablations done in {:.0} s: {} and {}",
+            "ablations done in {:.0} s: {}, {} and {}",
             t0.elapsed().as_secs_f64(),
             out.join("unstick-off").display(),
-            out.join("cross-off").display()
+            out.join("cross-off").display(),
+            out.join("replan-off").display()
         ));
     }
     Ok(())

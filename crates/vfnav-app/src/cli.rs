@@ -357,6 +357,11 @@ pub struct EvalArgs {
     /// until the estimate is in the next room (docs/PLANNING.md); 0 = the paper's Algorithm 1.
     #[arg(long, default_value_t = crate::navigator::NavOptions::default().planner.cross_m)]
     pub cross_m: f64,
+    /// Replan once the estimate has been this many steps in a row outside the room the current
+    /// door is approached from (docs/PLANNING.md); 0 = the paper's Algorithm 1, which keeps the
+    /// door until it is reached.
+    #[arg(long, default_value_t = crate::navigator::NavOptions::default().planner.replan_off_path)]
+    pub replan_off_path: u32,
 }
 
 /// `vfnav loc-eval`.
@@ -488,6 +493,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 hd_window_deg: a.hd_window_deg,
                 door_push_m: a.door_push_m,
                 cross_m: a.cross_m,
+                replan_off_path: a.replan_off_path,
             };
             let r = crate::eval_cmds::eval(&job)?;
             println!("{}", crate::eval_cmds::summary_line(&r));

@@ -53,6 +53,9 @@ pub struct EvalSettings {
     /// `PlannerParams::cross_m` (runs from before it existed: 0, no crossing stage).
     #[serde(default)]
     pub cross_m: f64,
+    /// `PlannerParams::replan_off_path` (runs from before it existed: 0, the paper's rule).
+    #[serde(default)]
+    pub replan_off_path: u32,
 }
 
 fn whole_ring() -> f32 {
@@ -172,6 +175,9 @@ pub struct EvalJob {
     pub door_push_m: f64,
     /// Door crossing distance (`PlannerParams::cross_m`; 0 = the paper's Algorithm 1).
     pub cross_m: f64,
+    /// Steps off the current door's room before replanning (`PlannerParams::replan_off_path`;
+    /// 0 = the paper's Algorithm 1).
+    pub replan_off_path: u32,
 }
 
 /// The legend above an episode's picture: outcome, steps and collisions; for a localizing
@@ -218,6 +224,7 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
         hd_window_deg: job.hd_window_deg,
         door_push_m: job.door_push_m,
         cross_m: job.cross_m,
+        replan_off_path: job.replan_off_path,
     };
     let models = ModelPaths::new(&job.models)?;
     let partial = partial_path(&job.out);
@@ -287,6 +294,7 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
     opts.localizer.hd.input_window_deg = job.hd_window_deg;
     opts.planner.door_push_m = job.door_push_m;
     opts.planner.cross_m = job.cross_m;
+    opts.planner.replan_off_path = job.replan_off_path;
     let cache = default_cache_dir();
     let started = std::time::Instant::now();
     for (pi, plan) in plans.iter().enumerate() {

@@ -167,6 +167,11 @@ pub const ARRIVE_M: f64 = 0.2;
 /// (docs/PLANNING.md; 0 = the paper's Algorithm 1).
 pub const CROSS_M: f64 = 0.8;
 
+/// The navigator replans once the estimate has been this many steps in a row outside the room
+/// the current door is approached from (`PlannerParams::replan_off_path`; 0 = the paper's
+/// Algorithm 1, which keeps the door until it is reached).
+pub const REPLAN_OFF_PATH: u32 = 40;
+
 impl Default for NavOptions {
     fn default() -> Self {
         Self {
@@ -177,7 +182,12 @@ impl Default for NavOptions {
             // 0.3 m around the *true* position, and the estimate is off by about 0.1 m.
             // It crosses each door before heading for the next (the paper hands the next door
             // over in the doorway).
-            planner: PlannerParams { arrive_m: ARRIVE_M, cross_m: CROSS_M, ..PlannerParams::default() },
+            planner: PlannerParams {
+                arrive_m: ARRIVE_M,
+                cross_m: CROSS_M,
+                replan_off_path: REPLAN_OFF_PATH,
+                ..PlannerParams::default()
+            },
             record_trajectory: false,
             max_steps: 500,
             actions: Actions::Sample,

@@ -63,6 +63,7 @@ fn job(plans: &Path, models: &Path, out: PathBuf, method: Method, shard: Option<
         hd_window_deg: 90.0,
         door_push_m: 0.0,
         cross_m: vfnav_app::navigator::CROSS_M,
+        replan_off_path: vfnav_app::navigator::REPLAN_OFF_PATH,
     }
 }
 
@@ -179,6 +180,11 @@ fn eval_writes_results_shards_merge_and_resume() {
     let e = eval(&job(&plans, &m, out.clone(), Method::Vfnav, None)).unwrap_err();
     assert!(format!("{e:#}").contains("other settings"), "{e:#}");
     settings["cross_m"] = vfnav_app::navigator::CROSS_M.into();
+    // Nor one from before replanning off the path.
+    std::fs::write(&partial, format!("{settings}\n{line}\n")).unwrap();
+    let e = eval(&job(&plans, &m, out.clone(), Method::Vfnav, None)).unwrap_err();
+    assert!(format!("{e:#}").contains("other settings"), "{e:#}");
+    settings["replan_off_path"] = vfnav_app::navigator::REPLAN_OFF_PATH.into();
     std::fs::write(&partial, format!("{settings}\n{line}\n{{\"rec")).unwrap();
     let res = eval(&job(&plans, &m, out, Method::Vfnav, None)).unwrap();
     assert_eq!(res.episodes, 2);

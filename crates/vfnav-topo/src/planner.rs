@@ -29,11 +29,26 @@ pub struct PlannerParams {
     /// door's jamb — the usual failure at a door in a room's corner.
     #[serde(default)]
     pub cross_m: f64,
+    /// Replan once the position has been this many updates in a row outside the room the
+    /// current door is approached from (the controller went through it without coming within
+    /// `reach_m` of its centre, turned back into a room it had left, or took another door): the
+    /// short-term goal becomes the first door of a plan from there. The run of updates keeps an
+    /// estimate jittering across a doorway from flipping the goal. 0 (the paper): the door
+    /// stays the goal until it is reached, often not in a straight line from the room the robot
+    /// is in.
+    #[serde(default)]
+    pub replan_off_path: u32,
 }
 
 impl Default for PlannerParams {
     fn default() -> Self {
-        Self { reach_m: 0.3, arrive_m: 0.3, door_push_m: 0.0, cross_m: 0.0 }
+        Self {
+            reach_m: 0.3,
+            arrive_m: 0.3,
+            door_push_m: 0.0,
+            cross_m: 0.0,
+            replan_off_path: 0,
+        }
     }
 }
 
@@ -92,6 +107,8 @@ pub struct ShortTermGoalPlanner<'g> {
     /// While the current door is being crossed (`cross_m`; g_s is the point past it): the room
     /// being left.
     crossing: Option<usize>,
+    /// Updates in a row with the position off the plan (see `PlannerParams::replan_off_path`).
+    off_path: u32,
 }
 
 impl<'g> ShortTermGoalPlanner<'g> {
@@ -115,14 +132,17 @@ impl<'g> ShortTermGoalPlanner<'g> {
                 reason: format!("{} (must be > 0)", params.arrive_m),
             });
         }
-        for (name, v) in [("door_push_m", params.door_push_m), ("cross_m", params.cross_m)] {
+        for (name, v) in [
+            ("door_push_m", params.door_push_m),
+            ("cross_m", params.cross_m),
+        ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(TopoError::Param { name, reason: format!("{v} (must be ≥ 0)") });
             }
         }
         finite("goal", goal)?;
         let goal_room = graph.l2t(goal)?;
-        let mut p = Self { graph, params, goal, goal_room, current: (goal, None, None), crossing: None };
+        let mut p = Self { graph, params, goal, goal_room, current: (goal, None, None), crossing: None, off_path: 0 };
         let vx = graph.l2t(start)?;
         let out = if vx == goal_room {
             p.current = (goal, None, None);
@@ -176,7 +196,15 @@ impl<'g> ShortTermGoalPlanner<'g> {
             }
             let path = self.graph.door_path(x, self.goal)?;
             self.crossing = None;
-            return Ok(self.after_door(&path, Some(path.doors[0]) == self.current.1));
+            return Ok(self.after_door(&path, path.doors.first().copied() == self.current.1));
+        }
+        let off = self.room_before_door().is_some_and(|from| vx != from);
+        self.off_path = if off { self.off_path + 1 } else { 0 };
+        if self.params.replan_off_path > 0 && self.off_path >= self.params.replan_off_path {
+            // Off the plan: through the door without reaching its centre, or into another room.
+            let path = self.graph.door_path(x, self.goal)?;
+            self.off_path = 0;
+            return Ok(self.after_door(&path, false));
         }
         if !force && dist(x, self.current.0) >= reach {
             return Ok(self.emit(Branch::Keep));
@@ -207,6 +235,13 @@ impl<'g> ShortTermGoalPlanner<'g> {
             self.current = door_goal(path, 0);
             self.emit(Branch::Replan)
         }
+    }
+
+    /// The room the current door is approached from (the side it does not lead into).
+    fn room_before_door(&self) -> Option<usize> {
+        let (d, into) = (self.current.1?, self.current.2?);
+        let r = self.graph.edge(d)?.rooms;
+        Some(if r[0] == into { r[1] } else { r[0] })
     }
 
     fn emit(&self, branch: Branch) -> ShortTermGoal {

@@ -202,6 +202,40 @@ fn crossing_holds_the_point_past_the_door_until_the_next_room() {
 }
 
 #[test]
+fn a_position_off_the_plan_replans_from_its_room() {
+    let g = TopoGraph::from_plan(row()).unwrap();
+    let goal = [8.0, 1.5];
+    let params = PlannerParams { replan_off_path: 3, ..PlannerParams::default() };
+    // From B the first door is door 1 (B–C); the robot goes back into A.
+    let (mut p, first) = ShortTermGoalPlanner::new(&g, params, [4.5, 1.5], goal).unwrap();
+    assert_eq!((first.branch, first.door), (Branch::FirstDoor, Some(1)));
+    // Two updates in A, one back in B, two in A: never three in a row, kept.
+    for x in [1.0, 1.2, 4.5, 1.0, 1.2] {
+        let k = p.update([x, 1.5]).unwrap();
+        assert_eq!((k.branch, k.door), (Branch::Keep, Some(1)), "at x {x}");
+    }
+    // The third in a row: replanned from A.
+    let r = p.update([1.0, 1.5]).unwrap();
+    assert_eq!((r.branch, r.door, r.point), (Branch::Replan, Some(0), [3.0, 1.5]));
+    // Back through door 0 into B 0.6 m off its centre (never within reach of it): after three
+    // updates there the plan moves on from B.
+    for _ in 0..2 {
+        assert_eq!(p.update([3.3, 2.0]).unwrap().door, Some(0));
+    }
+    let r = p.update([3.3, 2.0]).unwrap();
+    assert_eq!((r.branch, r.door), (Branch::Replan, Some(1)));
+    // Still in B, short of door 1: kept.
+    let k = p.update([4.5, 1.5]).unwrap();
+    assert_eq!((k.branch, k.door), (Branch::Keep, Some(1)));
+    // The paper's rule keeps door 1 from A however long.
+    let (mut q, _) = ShortTermGoalPlanner::new(&g, PlannerParams::default(), [4.5, 1.5], goal).unwrap();
+    for _ in 0..50 {
+        let k = q.update([1.0, 1.5]).unwrap();
+        assert_eq!((k.branch, k.door), (Branch::Keep, Some(1)));
+    }
+}
+
+#[test]
 fn json_export_has_rooms_and_doors() {
     let g = TopoGraph::from_plan(row()).unwrap();
     let v: serde_json::Value = serde_json::from_str(&g.to_json()).unwrap();
