@@ -27,8 +27,16 @@ fn models() -> PathBuf {
                 std::fs::copy(repo().join("fixtures/models").join(f), m.join(f)).unwrap();
             }
             let _ = std::fs::remove_dir_all(root.join("ckpt"));
-            train_policy(&m.join("policy.pt"), TrainPreset::Smoke, None, None, 0, Some(root.join("ckpt")), None)
-                .unwrap();
+            train_policy(
+                &m.join("policy.pt"),
+                TrainPreset::Smoke,
+                None,
+                None,
+                0,
+                Some(root.join("ckpt")),
+                None,
+            )
+            .unwrap();
             m
         })
         .clone()

@@ -167,7 +167,13 @@ impl EpisodeParams {
 
     /// The policy's training task: goals 1–8 m away, in the same room or through a door.
     pub fn short_goals() -> Self {
-        Self { min_geodesic_m: 1.0, max_geodesic_m: 8.0, different_rooms: false, max_tries: 400, door_goals: 0.0 }
+        Self {
+            min_geodesic_m: 1.0,
+            max_geodesic_m: 8.0,
+            different_rooms: false,
+            max_tries: 400,
+            door_goals: 0.0,
+        }
     }
 
     /// The policy's task with `share` of the goals at door centres (see [`Self::door_goals`]).

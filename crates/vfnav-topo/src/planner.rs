@@ -42,13 +42,7 @@ pub struct PlannerParams {
 
 impl Default for PlannerParams {
     fn default() -> Self {
-        Self {
-            reach_m: 0.3,
-            arrive_m: 0.3,
-            door_push_m: 0.0,
-            cross_m: 0.0,
-            replan_off_path: 0,
-        }
+        Self { reach_m: 0.3, arrive_m: 0.3, door_push_m: 0.0, cross_m: 0.0, replan_off_path: 0 }
     }
 }
 
@@ -132,17 +126,15 @@ impl<'g> ShortTermGoalPlanner<'g> {
                 reason: format!("{} (must be > 0)", params.arrive_m),
             });
         }
-        for (name, v) in [
-            ("door_push_m", params.door_push_m),
-            ("cross_m", params.cross_m),
-        ] {
+        for (name, v) in [("door_push_m", params.door_push_m), ("cross_m", params.cross_m)] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(TopoError::Param { name, reason: format!("{v} (must be ≥ 0)") });
             }
         }
         finite("goal", goal)?;
         let goal_room = graph.l2t(goal)?;
-        let mut p = Self { graph, params, goal, goal_room, current: (goal, None, None), crossing: None, off_path: 0 };
+        let mut p =
+            Self { graph, params, goal, goal_room, current: (goal, None, None), crossing: None, off_path: 0 };
         let vx = graph.l2t(start)?;
         let out = if vx == goal_room {
             p.current = (goal, None, None);
