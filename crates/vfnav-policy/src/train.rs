@@ -399,11 +399,11 @@ impl Default for TrainConfig {
             dart_noise: 0.25,
             dart_epochs: 6,
             dagger_beta0: 0.0,
-            // The committed model's schedule (docs/RESULTS.md): 40 DAgger rollouts, 8,580 PPO
+            // The committed model's schedule (docs/RESULTS.md): 40 DAgger rollouts, 13,959 PPO
             // updates (the committed run had the auxiliary task on only from 768,000 PPO steps).
             bc_steps: 20_480,
             bc_lr: 2e-3,
-            ppo_steps: 4_392_960,
+            ppo_steps: 7_147_008,
             value_warmup_updates: 10,
             max_episode_steps: 200,
             eval_every: 150,
