@@ -211,19 +211,9 @@ pub fn sample_episode(world: &World, seed: u64, index: u64, params: &EpisodePara
             if params.different_rooms && start_room == goal_room {
                 continue;
             }
-            let p = world.random_free_point(start_room, &mut rng);
-            let d = field.at(p);
-            if d.is_finite() && d >= params.min_geodesic_m && d <= params.max_geodesic_m {
-                let yaw = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
-                return Ok(Episode {
-                    plan: name.clone(),
-                    index,
-                    start: Pose { x: p[0], y: p[1], yaw },
-                    goal,
-                    geodesic_m: d,
-                    start_room,
-                    goal_room,
-                });
+            if let Some(ep) = try_start(world, &mut rng, &field, (start_room, goal_room), goal, index, params)
+            {
+                return Ok(ep);
             }
         }
     }
@@ -235,6 +225,34 @@ pub fn sample_episode(world: &World, seed: u64, index: u64, params: &EpisodePara
             if params.different_rooms { "different" } else { "any" },
             params.max_tries
         ),
+    })
+}
+
+/// A start drawn in `rooms.0` for `goal` (in `rooms.1`): the episode if its geodesic distance
+/// (from `field`) is within the bounds of `params`.
+fn try_start(
+    world: &World,
+    rng: &mut ChaCha8Rng,
+    field: &DistanceField,
+    (start_room, goal_room): (usize, usize),
+    goal: Point,
+    index: u64,
+    params: &EpisodeParams,
+) -> Option<Episode> {
+    let p = world.random_free_point(start_room, rng);
+    let d = field.at(p);
+    if !(d.is_finite() && d >= params.min_geodesic_m && d <= params.max_geodesic_m) {
+        return None;
+    }
+    let yaw = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+    Some(Episode {
+        plan: world.scene.plan.name.clone(),
+        index,
+        start: Pose { x: p[0], y: p[1], yaw },
+        goal,
+        geodesic_m: d,
+        start_room,
+        goal_room,
     })
 }
 
@@ -262,19 +280,8 @@ fn sample_door_episode(
         let field = world.distance_field(goal)?;
         for _ in 0..16 {
             let (start_room, goal_room) = if rng.random::<bool>() { (a, b) } else { (b, a) };
-            let p = world.random_free_point(start_room, rng);
-            let d = field.at(p);
-            if d.is_finite() && d >= params.min_geodesic_m && d <= params.max_geodesic_m {
-                let yaw = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
-                return Ok(Some(Episode {
-                    plan: world.scene.plan.name.clone(),
-                    index,
-                    start: Pose { x: p[0], y: p[1], yaw },
-                    goal,
-                    geodesic_m: d,
-                    start_room,
-                    goal_room,
-                }));
+            if let Some(ep) = try_start(world, rng, &field, (start_room, goal_room), goal, index, params) {
+                return Ok(Some(ep));
             }
         }
     }
