@@ -1019,13 +1019,16 @@ impl Trainer {
                 path: path.clone(),
                 reason: format!("corrupt checkpoint: {e}"),
             })?;
-            // The same run: equal configuration except for how long each phase lasts.
-            let neutral = |c: &TrainConfig| TrainConfig { bc_steps: 0, ppo_steps: 0, ..c.clone() };
+            // The same run: equal configuration except for how long each phase lasts; the
+            // auxiliary task and the share of door goals may also change for a continuation.
+            let neutral = |c: &TrainConfig| TrainConfig {
+                bc_steps: 0,
+                ppo_steps: 0,
+                aux: AuxParams::off(),
+                door_goals: 0.0,
+                ..c.clone()
+            };
             let saved = serde_json::from_value::<TrainConfig>(doc["config"].clone()).ok();
-            // The auxiliary task may be switched on or off for a continuation.
-            let neutral = |c: &TrainConfig| TrainConfig { aux: AuxParams::off(), ..neutral(c) };
-            // So may the share of door goals.
-            let neutral = |c: &TrainConfig| TrainConfig { door_goals: 0.0, ..neutral(c) };
             let same = saved.as_ref().map(neutral) == Some(neutral(&t.cfg));
             if same {
                 let progress: Progress = serde_json::from_value(doc["progress"].clone()).map_err(|e| {

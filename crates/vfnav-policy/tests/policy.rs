@@ -334,7 +334,8 @@ fn the_committed_checkpoint_holds_the_committed_models_weights() {
     let mut vs = nn::VarStore::new(Device::Cpu);
     let net = PolicyNet::new(&vs.root(), &cfg.policy);
     // Every variable of the network must be there (the training-only auxiliary head is not part
-    // of it; the committed checkpoint, rebuilt from policy.pt, lacks it and resumes with a fresh one).
+    // of it: a checkpoint without one, like the one once rebuilt from policy.pt, resumes with a
+    // fresh head).
     let missing = vs.load_partial(ckpt.join("policy.ot")).unwrap();
     assert!(missing.is_empty(), "checkpoint lacks {missing:?}");
     let module = tch::CModule::load(dir.join("policy.pt")).unwrap();
