@@ -312,7 +312,12 @@ impl ImageEncoder {
                 // After the ReLU every value is ≥ 0, so zero padding along the height cannot win
                 // the max.
                 x = stem.forward(&x).relu();
-                x = pad_circular_w(&x, 1, 1).max_pool2d([3, 3], [2, 2], [0, 0], [1, 1], false);
+                // In channels-last memory (the same values): libtorch's CPU max-pool is about 8×
+                // faster there at batch 1 (0.06 against 0.52 ms on 16 × 34 × 130), the copies
+                // cost less than the difference (docs/BENCHMARKS.md).
+                let padded =
+                    pad_circular_w(&x, 1, 1).permute([0, 2, 3, 1]).contiguous().permute([0, 3, 1, 2]);
+                x = padded.max_pool2d([3, 3], [2, 2], [0, 0], [1, 1], false).contiguous();
                 for b in blocks {
                     x = b.forward(&x);
                 }
@@ -752,9 +757,9 @@ impl Encoders {
         let (ip, mp) = (dir.join("image_encoder.pt"), dir.join("map_encoder.pt"));
         let image = load_module(&ip)?;
         let map = load_module(&mp)?;
-        let mut bytes =
-            std::fs::read(&ip).map_err(|source| DescriptorError::Io { path: ip.clone(), source })?;
-        bytes.extend(std::fs::read(&mp).map_err(|source| DescriptorError::Io { path: mp.clone(), source })?);
+        // Map descriptors depend on the map encoder alone: a re-exported image encoder keeps the
+        // cache.
+        let bytes = std::fs::read(&mp).map_err(|source| DescriptorError::Io { path: mp.clone(), source })?;
         let enc = Self { image, map, cfg, model_hash: cache::hash_bytes(&bytes) };
         let probe = Image::new(enc.cfg.width as usize, enc.cfg.height as usize);
         enc.describe(&probe)
@@ -783,7 +788,7 @@ impl Encoders {
     }
 
     /// Map descriptors of every sample point of `building` (cached in `cache_dir` when given,
-    /// keyed by the plan's JSON and the model files).
+    /// keyed by the plan's JSON and the map encoder's file).
     pub fn map_descriptors(&self, building: &Building, cache_dir: Option<&Path>) -> Result<MapDescriptors> {
         let plan_hash = cache::hash_bytes(building.plan().to_json().as_bytes());
         if let Some(dir) = cache_dir

@@ -113,6 +113,9 @@ pub struct PolicyNet {
     goal: nn::Linear,
     action: nn::Embedding,
     lstm: nn::LSTM,
+    /// The LSTM's variables per layer (w_ih, w_hh, b_ih, b_hh), shared with `lstm`, for the
+    /// single-step cell ([`PolicyNet::step`]).
+    cells: Vec<[Tensor; 4]>,
     actor: nn::Linear,
     critic: nn::Linear,
 }
@@ -156,6 +159,14 @@ impl PolicyNet {
                 ..Default::default()
             },
         );
+        let lp = p / "lstm";
+        let cells = (0..2)
+            .map(|l| {
+                ["weight_ih", "weight_hh", "bias_ih", "bias_hh"].map(|w| {
+                    lp.get(&format!("{w}_l{l}")).unwrap_or_else(|| unreachable!("nn::lstm creates {w}_l{l}"))
+                })
+            })
+            .collect();
         let actor = nn::linear(
             p / "actor",
             config.hidden,
@@ -186,6 +197,7 @@ impl PolicyNet {
             goal,
             action,
             lstm,
+            cells,
             actor,
             critic,
         }
@@ -227,9 +239,31 @@ impl PolicyNet {
         state: &State,
     ) -> (Tensor, Tensor, State) {
         let f = self.features(images, goals, prev_actions);
-        let (out, state) = self.core(&f.unsqueeze(1), masks, state);
-        let out = out.squeeze_dim(1);
+        let (out, state) = self.cell_step(&f, masks, state);
         (out.apply(&self.actor), out.apply(&self.critic).squeeze_dim(1), state)
+    }
+
+    /// One time step of the 2-layer LSTM written out as its cell equations (gates i, f, g, o, as
+    /// torch's LSTM), on features `[B, F]`; the state is zeroed first where `masks` is 0. The
+    /// same function as [`PolicyNet::core`] over one step (to rounding), but libtorch's fused
+    /// LSTM costs about 0.4 ms per layer for a single step on the CPU and this a small fraction
+    /// of it (docs/BENCHMARKS.md).
+    fn cell_step(&self, x: &Tensor, masks: &Tensor, state: &State) -> (Tensor, State) {
+        let m = masks.view([-1, 1]);
+        let mut input = x.shallow_clone();
+        let (mut hs, mut cs) = (Vec::with_capacity(2), Vec::with_capacity(2));
+        for (l, [w_ih, w_hh, b_ih, b_hh]) in self.cells.iter().enumerate() {
+            let h = state.0.get(l as i64) * &m;
+            let c = state.1.get(l as i64) * &m;
+            let gates = input.linear(w_ih, Some(b_ih)) + h.linear(w_hh, Some(b_hh));
+            let g = gates.chunk(4, 1);
+            let c = g[1].sigmoid() * c + g[0].sigmoid() * g[2].tanh();
+            let h = g[3].sigmoid() * c.tanh();
+            input = h.shallow_clone();
+            hs.push(h);
+            cs.push(c);
+        }
+        (input, (Tensor::stack(&hs, 0), Tensor::stack(&cs, 0)))
     }
 
     /// The LSTM over a chunk of features `[B, L, F]` in one call, outputs `[B, L, hidden]`; the
