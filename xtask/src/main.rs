@@ -255,6 +255,7 @@ fn eval(root: &Path, quick: bool, ablations: bool) -> anyhow::Result<()> {
                 say(&format!("{} exists: kept", res.display()));
                 continue;
             }
+            let t0 = std::time::Instant::now();
             run(Command::new(&vfnav)
                 .args(["eval", "--plans"])
                 .arg(plans)
@@ -262,6 +263,7 @@ fn eval(root: &Path, quick: bool, ablations: bool) -> anyhow::Result<()> {
                 .args(extra)
                 .args(["--seed", "0", "--out"])
                 .arg(&res))?;
+            log_time(&out, &res, t0)?;
         }
         Ok(())
     };
@@ -273,11 +275,13 @@ fn eval(root: &Path, quick: bool, ablations: bool) -> anyhow::Result<()> {
         if res.is_file() {
             continue;
         }
+        let t0 = std::time::Instant::now();
         run(Command::new(&vfnav)
             .args(["loc-eval", "--plans"])
             .arg(&houses)
             .args(["--method", m, "--trajectories-per-plan", &loc_per.to_string(), "--seed", "0", "--out"])
             .arg(&res))?;
+        log_time(&out, &res, t0)?;
     }
     run(Command::new(&vfnav).arg("tables").arg(&out).arg("--out").arg(out.join("tables.md")))?;
     run(Command::new(&vfnav)
@@ -306,6 +310,21 @@ fn eval(root: &Path, quick: bool, ablations: bool) -> anyhow::Result<()> {
         ));
     }
     Ok(())
+}
+
+/// Appends a finished run's wall-clock seconds to `out/timings.tsv` (results file, seconds): a
+/// resumed benchmark keeps the lines of the runs it kept.
+fn log_time(out: &Path, res: &Path, t0: std::time::Instant) -> anyhow::Result<()> {
+    use std::io::Write as _;
+    let path = out.join("timings.tsv");
+    let rel = res.strip_prefix(out).unwrap_or(res);
+    let mut f = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&path)
+        .with_context(|| format!("opening {}", path.display()))?;
+    writeln!(f, "{}\t{:.1}", rel.display(), t0.elapsed().as_secs_f64())
+        .with_context(|| format!("writing {}", path.display()))
 }
 
 /// The committed model files, by producer.
