@@ -270,18 +270,21 @@ fn eval(root: &Path, quick: bool, ablations: bool) -> anyhow::Result<()> {
     for m in METHODS {
         nav(&out, m, &[])?;
     }
-    for m in ["cann", "matching", "odometry"] {
-        let res = out.join(format!("loc-{m}.json"));
-        if res.is_file() {
-            continue;
-        }
+    // The three localization methods watch the same trajectories: one pass for those missing
+    // (one image descriptor per step for both visual ones).
+    let missing: Vec<&str> = ["cann", "matching", "odometry"]
+        .into_iter()
+        .filter(|m| !out.join(format!("loc-{m}.json")).is_file())
+        .collect();
+    if !missing.is_empty() {
         let t0 = std::time::Instant::now();
         run(Command::new(&vfnav)
             .args(["loc-eval", "--plans"])
             .arg(&houses)
-            .args(["--method", m, "--trajectories-per-plan", &loc_per.to_string(), "--seed", "0", "--out"])
-            .arg(&res))?;
-        log_time(&out, &res, t0)?;
+            .args(["--method", &missing.join(","), "--trajectories-per-plan", &loc_per.to_string()])
+            .args(["--seed", "0", "--out"])
+            .arg(out.join("loc-{method}.json")))?;
+        log_time(&out, &out.join(format!("loc-{}.json", missing.join("+"))), t0)?;
     }
     run(Command::new(&vfnav).arg("tables").arg(&out).arg("--out").arg(out.join("tables.md")))?;
     run(Command::new(&vfnav)

@@ -370,16 +370,17 @@ pub struct LocEvalArgs {
     /// Plans: files or folders.
     #[arg(long, num_args = 1.., required = true)]
     pub plans: Vec<PathBuf>,
-    /// Method.
-    #[arg(long, value_enum)]
-    pub method: crate::eval_cmds::LocMethod,
+    /// Method; several, comma-separated (`cann,matching,odometry`), watch the same trajectories
+    /// in one pass with one image descriptor per step, each with the figures of its own run
+    #[arg(long, value_enum, value_delimiter = ',', required = true)]
+    pub method: Vec<crate::eval_cmds::LocMethod>,
     /// Trajectories per plan.
     #[arg(long, default_value_t = 10)]
     pub trajectories_per_plan: u64,
     /// Seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Output JSON.
+    /// Output JSON; with several methods it must contain `{method}` (e.g. `loc-{method}.json`).
     #[arg(long)]
     pub out: PathBuf,
     /// Models folder (the encoders).
@@ -516,7 +517,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             }
             let job = crate::eval_cmds::LocJob {
                 plans: a.plans,
-                method: a.method,
+                methods: a.method,
                 per_plan: a.trajectories_per_plan,
                 seed: a.seed,
                 out: a.out,
@@ -524,22 +525,23 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 params,
                 init: a.init,
             };
-            let r = crate::eval_cmds::loc_eval(&job)?;
-            if let Some(l) = &r.localization {
-                println!(
-                    "{}: {} trajectories, {:.2} km, {} steps: t_error {:.3} m, r_error {:.2}°, recall@1/0.5/0.25 m {:.3} / {:.3} / {:.3}",
-                    r.method,
-                    r.trajectories,
-                    r.distance_m / 1000.0,
-                    r.steps,
-                    l.t_error_m,
-                    l.r_error_deg,
-                    l.recall_1m,
-                    l.recall_0_5m,
-                    l.recall_0_25m
-                );
+            for (r, &m) in crate::eval_cmds::loc_eval(&job)?.iter().zip(&job.methods) {
+                if let Some(l) = &r.localization {
+                    println!(
+                        "{}: {} trajectories, {:.2} km, {} steps: t_error {:.3} m, r_error {:.2}°, recall@1/0.5/0.25 m {:.3} / {:.3} / {:.3}",
+                        r.method,
+                        r.trajectories,
+                        r.distance_m / 1000.0,
+                        r.steps,
+                        l.t_error_m,
+                        l.r_error_deg,
+                        l.recall_1m,
+                        l.recall_0_5m,
+                        l.recall_0_25m
+                    );
+                }
+                println!("wrote {}", crate::eval_cmds::loc_out(&job, m).display());
             }
-            println!("wrote {}", job.out.display());
             Ok(())
         }
         Command::Merge { inputs, out } => {

@@ -475,47 +475,76 @@ pub struct LocResults {
 pub struct LocJob {
     /// Plans.
     pub plans: Vec<PathBuf>,
-    /// Method.
-    pub method: LocMethod,
+    /// Methods, each watching the same trajectories (one pass; the image descriptor computed
+    /// once per step).
+    pub methods: Vec<LocMethod>,
     /// Trajectories per plan.
     pub per_plan: u64,
     /// Seed.
     pub seed: u64,
-    /// Output JSON.
+    /// Output JSON; with several methods it holds `{method}`, replaced by each one's name.
     pub out: PathBuf,
     /// Models folder.
     pub models: PathBuf,
-    /// Localizer parameters (mode set from `method`).
+    /// Localizer parameters (mode set from each method).
     pub params: LocalizerParams,
     /// Start.
     pub init: Init,
 }
 
-/// Drives the shortest-path expert along evaluation episodes (true pose; the localizer only
-/// watches), feeding the localizer noisy odometry and score maps, and scores every step.
-pub fn loc_eval(job: &LocJob) -> anyhow::Result<LocResults> {
+impl LocMethod {
+    /// The localizer's mode.
+    pub fn mode(self) -> vfnav_cann::Mode {
+        match self {
+            Self::Cann => vfnav_cann::Mode::Cann,
+            Self::Matching => vfnav_cann::Mode::Matching,
+            Self::Odometry => vfnav_cann::Mode::Odometry,
+        }
+    }
+}
+
+/// `job.out` for `method`: `{method}` replaced by its name (checked by [`loc_eval`]).
+pub fn loc_out(job: &LocJob, method: LocMethod) -> PathBuf {
+    PathBuf::from(job.out.to_string_lossy().replace("{method}", method.mode().name()))
+}
+
+/// Drives the shortest-path expert along evaluation episodes (true pose; the localizers only
+/// watch), feeding each localizer noisy odometry and score maps, and scores every step; writes
+/// one results file per method. Several methods share one pass over the trajectories and the
+/// image descriptor of each step, with the figures of separate runs (tested).
+pub fn loc_eval(job: &LocJob) -> anyhow::Result<Vec<LocResults>> {
+    if job.methods.is_empty() {
+        bail!("--method: give at least one of cann, matching, odometry");
+    }
+    for (k, m) in job.methods.iter().enumerate() {
+        if job.methods[..k].contains(m) {
+            bail!("--method: {} given twice", m.mode().name());
+        }
+    }
+    if job.methods.len() > 1 && !job.out.to_string_lossy().contains("{method}") {
+        bail!(
+            "--out {}: with several methods the output path must contain {{method}} (e.g. loc-{{method}}.json)",
+            job.out.display()
+        );
+    }
     let plans = collect_plans(&job.plans)?;
     let enc_dir = &job.models;
     let load_enc = || {
         Encoders::load(enc_dir).with_context(|| format!("loading the encoders from {}", enc_dir.display()))
     };
-    let visual = job.method != LocMethod::Odometry;
+    let visual = job.methods.iter().any(|&m| m != LocMethod::Odometry);
     tch::set_num_threads(1);
-    let main = load_enc()?;
+    let main = if visual { Some(load_enc()?) } else { None };
     let cache = default_cache_dir();
-    let mode = match job.method {
-        LocMethod::Cann => vfnav_cann::Mode::Cann,
-        LocMethod::Matching => vfnav_cann::Mode::Matching,
-        LocMethod::Odometry => vfnav_cann::Mode::Odometry,
-    };
-    let params = LocalizerParams { mode, ..job.params.clone() };
+    let params: Vec<LocalizerParams> =
+        job.methods.iter().map(|m| LocalizerParams { mode: m.mode(), ..job.params.clone() }).collect();
     let pb = bar(plans.len() as u64 * job.per_plan, "trajectories");
-    let mut acc = LocAccumulator::default();
+    let mut accs = vec![LocAccumulator::default(); params.len()];
     let mut n = 0;
     for plan in &plans {
         pb.set_message(plan.name.clone());
-        let ctx = PlanContext::new(plan, job.seed, visual.then_some(&main), Some(&cache))?;
-        let parts: Vec<anyhow::Result<LocAccumulator>> = (0..job.per_plan)
+        let ctx = PlanContext::new(plan, job.seed, main.as_ref(), Some(&cache))?;
+        let parts: Vec<anyhow::Result<Vec<LocAccumulator>>> = (0..job.per_plan)
             .into_par_iter()
             .map_init(
                 || if visual { load_enc().map(Some) } else { Ok(None) },
@@ -532,22 +561,28 @@ pub fn loc_eval(job: &LocJob) -> anyhow::Result<LocResults> {
             )
             .collect();
         for p in parts {
-            acc.merge(&p?);
+            for (acc, a) in accs.iter_mut().zip(p?) {
+                acc.merge(&a);
+            }
             n += 1;
         }
     }
     pb.finish_and_clear();
-    let res = LocResults {
-        method: mode.name().into(),
-        trajectories: n,
-        steps: acc.steps,
-        distance_m: acc.distance_m,
-        localization: acc.summary(),
-        localization_sums: acc,
-        params,
-    };
-    write_atomic(&job.out, &(serde_json::to_string_pretty(&res)? + "\n"))?;
-    Ok(res)
+    let mut out = Vec::with_capacity(params.len());
+    for ((&m, p), acc) in job.methods.iter().zip(params).zip(accs) {
+        let res = LocResults {
+            method: m.mode().name().into(),
+            trajectories: n,
+            steps: acc.steps,
+            distance_m: acc.distance_m,
+            localization: acc.summary(),
+            localization_sums: acc,
+            params: p,
+        };
+        write_atomic(&loc_out(job, m), &(serde_json::to_string_pretty(&res)? + "\n"))?;
+        out.push(res);
+    }
+    Ok(out)
 }
 
 /// The committed real plan of the demo (an R2V apartment).

@@ -12,7 +12,7 @@ use vfnav_cann::{
     CellRect, Grid, Localizer, LocalizerParams, Mode, Odometry as CannOdometry, Pose as CannPose, Scores,
 };
 use vfnav_descriptor::torch::Encoders;
-use vfnav_descriptor::{MapDescriptors, PeakIndex, ScoreMap};
+use vfnav_descriptor::{Descriptor, MapDescriptors, PeakIndex, ScoreMap};
 use vfnav_floorplan::{Canvas, FloorPlan, Point, draw_building, palette};
 use vfnav_metrics::{EpisodeOutcome, EpisodeRecord, LocAccumulator};
 use vfnav_policy::{ControlInput, Controller, PolarGoal, TorchController};
@@ -665,18 +665,38 @@ fn localize(
     odo: CannOdometry,
     times: &mut StepTimes,
 ) -> anyhow::Result<Option<[f64; 3]>> {
+    let needs = local.loc.as_ref().is_some_and(|l| l.params().mode != Mode::Odometry);
+    let desc = if needs { Some(describe(encoders, env, times)?) } else { None };
+    localize_with(ctx, local, desc.as_ref(), odo, times)
+}
+
+/// The image descriptor of the current panorama.
+fn describe(encoders: Option<&Encoders>, env: &Env, times: &mut StepTimes) -> anyhow::Result<Descriptor> {
+    let enc = encoders.context("visual localization needs the encoders")?;
+    let t0 = Instant::now();
+    let pano = env.observation().panorama.as_ref().context("no panorama")?;
+    let desc = enc.describe(pano)?;
+    times.describe_ms += t0.elapsed().as_secs_f64() * 1e3;
+    Ok(desc)
+}
+
+/// One localization step with the step's image descriptor (`None`: odometry only; a visual mode
+/// needs it).
+fn localize_with(
+    ctx: &PlanContext,
+    local: &mut Local,
+    desc: Option<&Descriptor>,
+    odo: CannOdometry,
+    times: &mut StepTimes,
+) -> anyhow::Result<Option<[f64; 3]>> {
     let Some(loc) = local.loc.as_mut() else { return Ok(None) };
     let needs_scores = loc.params().mode != Mode::Odometry;
     let mut scores = None;
     if needs_scores {
-        let (enc, map) = match (encoders, ctx.map.as_ref()) {
-            (Some(e), Some(m)) => (e, m),
+        let (desc, map) = match (desc, ctx.map.as_ref()) {
+            (Some(d), Some(m)) => (d, m),
             _ => bail!("visual localization needs the encoders and the plan's map descriptors"),
         };
-        let t0 = Instant::now();
-        let pano = env.observation().panorama.as_ref().context("no panorama")?;
-        let desc = enc.describe(pano)?;
-        times.describe_ms += t0.elapsed().as_secs_f64() * 1e3;
         let t0 = Instant::now();
         let spec = map.spec();
         match (loc.params().mode, ctx.peak()) {
@@ -684,12 +704,12 @@ fn localize(
             // scoring every point, the same estimate as from the full map.
             (Mode::Matching, Some(peak)) => {
                 let r = loc.params().heading_window_cells.ceil() as usize + 1;
-                map.best_window(peak, &desc, r, &mut local.scores)?;
+                map.best_window(peak, desc, r, &mut local.scores)?;
             }
             _ => {
                 let w =
                     loc.needed_window(odo.d_m).unwrap_or(CellRect { i0: 0, i1: spec.nx, j0: 0, j1: spec.ny });
-                map.score_window(&desc, w.i0, w.i1, w.j0, w.j1, &mut local.scores)?;
+                map.score_window(desc, w.i0, w.i1, w.j0, w.j1, &mut local.scores)?;
             }
         }
         times.score_ms += t0.elapsed().as_secs_f64() * 1e3;
@@ -725,19 +745,21 @@ pub fn draw_episode(ctx: &PlanContext, log: &EpisodeLog, goal: Point) -> Canvas 
     c
 }
 
-/// Drives the shortest-path expert (true pose) along `episode` while a localizer with `params`
-/// watches: noisy odometry and, for the visual modes, a score map per step. Returns the
-/// per-step errors and the distance driven (Table 3's protocol: the same trajectories for every
-/// localization method).
+/// Drives the shortest-path expert (true pose) along `episode` while one localizer per entry of
+/// `params` watches: the same noisy odometry for all and, for the visual modes, a score map per
+/// step from one image descriptor of the step's panorama. Returns, per localizer, the per-step
+/// errors and the distance driven (Table 3's protocol: the same trajectories for every
+/// localization method; the expert never looks at an estimate, so each localizer's figures are
+/// those of a run with it alone).
 pub fn expert_trajectory(
     ctx: &PlanContext,
     encoders: Option<&Encoders>,
     episode: Episode,
-    params: &LocalizerParams,
+    params: &[LocalizerParams],
     init: Init,
     env_seed: u64,
-) -> anyhow::Result<LocAccumulator> {
-    let visual = params.mode != Mode::Odometry;
+) -> anyhow::Result<Vec<LocAccumulator>> {
+    let visual = params.iter().any(|p| p.mode != Mode::Odometry);
     let pano = match (visual, encoders) {
         (true, Some(e)) => Some((e.config().width as usize, e.config().height as usize)),
         (true, None) => bail!("visual localization needs the encoders"),
@@ -749,11 +771,17 @@ pub fn expert_trajectory(
     let mut env = Env::new(Arc::clone(&ctx.world), cfg, env_seed);
     env.reset(episode)?;
     let start = env.observation().pose;
-    let mut local = Local::new(ctx, params, init, start)?;
+    let mut locals =
+        params.iter().map(|p| Local::new(ctx, p, init, start)).collect::<anyhow::Result<Vec<_>>>()?;
     let mut times = StepTimes::default();
-    let mut acc = LocAccumulator::default();
-    if visual && (init == Init::Global || params.mode == Mode::Matching) {
-        localize(ctx, encoders, &mut local, &env, CannOdometry::default(), &mut times)?;
+    let mut accs = vec![LocAccumulator::default(); params.len()];
+    if params.iter().any(|p| p.mode == Mode::Matching || (p.mode != Mode::Odometry && init == Init::Global)) {
+        let desc = describe(encoders, &env, &mut times)?;
+        for (local, p) in locals.iter_mut().zip(params) {
+            if p.mode == Mode::Matching || (p.mode != Mode::Odometry && init == Init::Global) {
+                localize_with(ctx, local, Some(&desc), CannOdometry::default(), &mut times)?;
+            }
+        }
     }
     while !env.is_done() {
         let a = vfnav_policy::expert::expert_action(&field, ctx.world.nav(), env.observation().pose, 0.2);
@@ -763,10 +791,16 @@ pub fn expert_trajectory(
         env.step(a)?;
         let o = env.observation().odometry;
         let odo = CannOdometry { d_m: o.d, theta_rad: o.theta, alpha_rad: o.alpha };
-        if let Some(e) = localize(ctx, encoders, &mut local, &env, odo, &mut times)? {
-            acc.add(e, arr(env.observation().pose));
+        let desc = if visual { Some(describe(encoders, &env, &mut times)?) } else { None };
+        let truth = arr(env.observation().pose);
+        for (local, acc) in locals.iter_mut().zip(&mut accs) {
+            if let Some(e) = localize_with(ctx, local, desc.as_ref(), odo, &mut times)? {
+                acc.add(e, truth);
+            }
         }
     }
-    acc.distance_m = env.path_m();
-    Ok(acc)
+    for acc in &mut accs {
+        acc.distance_m = env.path_m();
+    }
+    Ok(accs)
 }

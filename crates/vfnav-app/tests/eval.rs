@@ -241,3 +241,41 @@ fn bad_input_gives_clear_errors() {
         .unwrap_err();
     assert!(format!("{e:#}").contains("no such plan"), "{e:#}");
 }
+
+#[test]
+fn localization_methods_in_one_pass_equal_their_own_runs() {
+    use vfnav_app::eval_cmds::{LocJob, LocMethod, loc_eval};
+    let dir = tempfile::tempdir().unwrap();
+    let plans = plan(dir.path());
+    let loc_job = |methods: Vec<LocMethod>, out: PathBuf| LocJob {
+        plans: vec![plans.clone()],
+        methods,
+        per_plan: 2,
+        seed: 4,
+        out,
+        models: repo().join("fixtures/models"),
+        params: vfnav_cann::LocalizerParams::default(),
+        init: Init::Known,
+    };
+    let all = [LocMethod::Cann, LocMethod::Matching, LocMethod::Odometry];
+    let together = loc_eval(&loc_job(all.to_vec(), dir.path().join("loc-{method}.json"))).unwrap();
+    assert_eq!(together.len(), 3);
+    for (m, t) in all.iter().zip(&together) {
+        let name = m.mode().name();
+        let alone = loc_eval(&loc_job(vec![*m], dir.path().join(format!("alone-{name}.json")))).unwrap();
+        assert_eq!(alone, vec![t.clone()], "{name}");
+        assert!(t.steps > 0 && t.localization.is_some(), "{name}");
+        let written = std::fs::read(dir.path().join(format!("loc-{name}.json"))).unwrap();
+        assert_eq!(written, std::fs::read(dir.path().join(format!("alone-{name}.json"))).unwrap(), "{name}");
+    }
+    // The methods see different things on the same trajectories.
+    assert_eq!(together[0].distance_m, together[2].distance_m);
+    assert_ne!(together[0].localization, together[2].localization);
+    // Several methods need {method} in the output path; a method twice is refused.
+    let e = loc_eval(&loc_job(all.to_vec(), dir.path().join("one.json"))).unwrap_err();
+    assert!(format!("{e:#}").contains("{method}"), "{e:#}");
+    let e = loc_eval(&loc_job(vec![LocMethod::Cann, LocMethod::Cann], dir.path().join("l-{method}.json")))
+        .unwrap_err();
+    assert!(format!("{e:#}").contains("given twice"), "{e:#}");
+    assert!(!dir.path().join("one.json").exists() && !dir.path().join("l-cann.json").exists());
+}
