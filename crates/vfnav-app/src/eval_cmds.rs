@@ -297,63 +297,57 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
     opts.planner.replan_off_path = job.replan_off_path;
     let cache = default_cache_dir();
     let started = std::time::Instant::now();
+    // Every plan's context first (each built once, in plan order: map descriptors may be
+    // computed and cached), then one queue of all episodes for all workers, so that no core waits
+    // at the end of a plan for its last episode.
+    let mut contexts: Vec<Option<PlanContext>> = Vec::with_capacity(plans.len());
     for (pi, plan) in plans.iter().enumerate() {
-        let eps: Vec<u64> = todo.iter().filter(|(p, _)| *p == pi).map(|(_, e)| *e).collect();
-        if eps.is_empty() {
-            continue;
+        contexts.push(if todo.iter().any(|(p, _)| *p == pi) {
+            pb.set_message(format!("preparing {}", plan.name));
+            Some(PlanContext::new(plan, job.seed, visual.then_some(&main_enc), Some(&cache))?)
+        } else {
+            None
+        });
+    }
+    pb.set_message(format!("{} plans", plans.len()));
+    let run_one = |worker: &mut (Option<Encoders>, vfnav_policy::TorchController),
+                   (pi, e): (usize, u64)|
+     -> anyhow::Result<PartialLine> {
+        let (plan, ctx) = (&plans[pi], contexts[pi].as_ref().context("plan context")?);
+        let (enc, ctl) = worker;
+        let ep = sample_episode(&ctx.world, job.seed, e, &EpisodeParams::evaluation())
+            .with_context(|| format!("plan {}: cannot sample navigation episode {e}", plan.name))?;
+        let goal = ep.goal;
+        let env_seed = episode_env_seed(&plan.name, job.seed, e);
+        let log = run_episode(ctx, enc.as_ref(), ctl, ep, job.method, &opts, env_seed)
+            .with_context(|| format!("plan {} episode {e}", plan.name))?;
+        if let Some(dir) = &job.plots {
+            let f = dir.join(format!("{}-{}-{e:03}.png", job.method.name(), plan.name.replace('/', "_")));
+            let caption: Vec<_> = episode_caption(&log).into_iter().map(|l| (l, [0, 0, 0])).collect();
+            crate::plot::with_legend(draw_episode(ctx, &log, goal).image(), &caption).save(&f)?;
+            write_atomic(&f.with_extension("csv"), &trajectory_csv(&log.trajectory))?;
         }
-        pb.set_message(plan.name.clone());
-        let ctx = PlanContext::new(plan, job.seed, visual.then_some(&main_enc), Some(&cache))?;
-        let results: Vec<anyhow::Result<PartialLine>> = eps
-            .par_iter()
-            .map_init(
-                || -> anyhow::Result<(Option<Encoders>, vfnav_policy::TorchController)> {
-                    let enc = if visual { Some(models.encoders()?) } else { None };
-                    Ok((enc, models.controller()?))
-                },
-                |worker, &e| {
-                    let (enc, ctl) = worker.as_mut().map_err(|err| anyhow::anyhow!("{err:#}"))?;
-                    let ep = sample_episode(&ctx.world, job.seed, e, &EpisodeParams::evaluation())
-                        .with_context(|| {
-                            format!("plan {}: cannot sample navigation episode {e}", plan.name)
-                        })?;
-                    let goal = ep.goal;
-                    let env_seed = episode_env_seed(&plan.name, job.seed, e);
-                    let log = run_episode(&ctx, enc.as_ref(), ctl, ep, job.method, &opts, env_seed)
-                        .with_context(|| format!("plan {} episode {e}", plan.name))?;
-                    if let Some(dir) = &job.plots {
-                        let f = dir.join(format!(
-                            "{}-{}-{e:03}.png",
-                            job.method.name(),
-                            plan.name.replace('/', "_")
-                        ));
-                        let caption: Vec<_> =
-                            episode_caption(&log).into_iter().map(|l| (l, [0, 0, 0])).collect();
-                        crate::plot::with_legend(draw_episode(&ctx, &log, goal).image(), &caption)
-                            .save(&f)?;
-                        write_atomic(&f.with_extension("csv"), &trajectory_csv(&log.trajectory))?;
-                    }
-                    let line = PartialLine { record: log.record, loc: log.loc };
-                    if let Ok(mut w) = writer.lock() {
-                        writeln!(w, "{}", serde_json::to_string(&line)?)?;
-                        w.flush()?;
-                    }
-                    pb.inc(1);
-                    Ok(line)
-                },
-            )
-            .collect();
-        for r in results {
-            done.push(r?);
+        let line = PartialLine { record: log.record, loc: log.loc };
+        if let Ok(mut w) = writer.lock() {
+            writeln!(w, "{}", serde_json::to_string(&line)?)?;
+            w.flush()?;
         }
-        if pb.is_hidden() {
-            println!(
-                "{}: {} episodes done ({:.0} s)",
-                plan.name,
-                done.len(),
-                started.elapsed().as_secs_f64()
-            );
+        pb.inc(1);
+        if pb.is_hidden() && pb.position().is_multiple_of((total / 10).max(1)) {
+            println!("{} of {total} episodes done ({:.0} s)", pb.position(), started.elapsed().as_secs_f64());
         }
+        Ok(line)
+    };
+    let results = work_queue(
+        &todo,
+        || -> anyhow::Result<(Option<Encoders>, vfnav_policy::TorchController)> {
+            let enc = if visual { Some(models.encoders()?) } else { None };
+            Ok((enc, models.controller()?))
+        },
+        run_one,
+    )?;
+    for r in results {
+        done.push(r?);
     }
     pb.finish_and_clear();
     if let Some(dir) = &job.plots {
@@ -395,6 +389,48 @@ pub fn trajectory_csv(t: &[crate::navigator::TrajPoint]) -> String {
         s += &format!("{k},{}\n", row.join(","));
     }
     s
+}
+
+/// Runs `job` on every item of `items` with `rayon::current_num_threads()` workers (at most one
+/// per item), each made once by `init` (models are loaded per worker: TorchScript modules are
+/// not shared between threads), taking the next item as it gets free. The results come back in
+/// the items' order; a worker that cannot be made fails the whole run.
+fn work_queue<I: Copy + Sync, W, R: Send>(
+    items: &[I],
+    init: impl Fn() -> anyhow::Result<W> + Sync,
+    job: impl Fn(&mut W, I) -> R + Sync,
+) -> anyhow::Result<Vec<R>> {
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let slots: Vec<Mutex<Option<R>>> = items.iter().map(|_| Mutex::new(None)).collect();
+    let workers = rayon::current_num_threads().clamp(1, items.len().max(1));
+    std::thread::scope(|scope| -> anyhow::Result<()> {
+        let handles: Vec<_> = (0..workers)
+            .map(|_| {
+                scope.spawn(|| -> anyhow::Result<()> {
+                    let mut w = init().inspect_err(|_| {
+                        // The others stop after their current item.
+                        next.store(items.len(), std::sync::atomic::Ordering::Relaxed);
+                    })?;
+                    loop {
+                        let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        let Some(&item) = items.get(k) else { return Ok(()) };
+                        let r = job(&mut w, item);
+                        if let Ok(mut slot) = slots[k].lock() {
+                            *slot = Some(r);
+                        }
+                    }
+                })
+            })
+            .collect();
+        for h in handles {
+            h.join().map_err(|_| anyhow::anyhow!("an evaluation worker panicked"))??;
+        }
+        Ok(())
+    })?;
+    slots
+        .into_iter()
+        .map(|m| m.into_inner().ok().flatten().context("an evaluation job did not run"))
+        .collect()
 }
 
 fn partial_path(out: &Path) -> PathBuf {
@@ -741,4 +777,34 @@ pub fn bench_score(plan: &Path, models: &Path, views: u64, json: bool) -> anyhow
         println!("{}", serde_json::to_string_pretty(&report)?);
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_work_queue_keeps_order_makes_each_worker_once_and_fails_on_a_bad_worker() {
+        let items: Vec<u64> = (0..50).collect();
+        let made = std::sync::atomic::AtomicUsize::new(0);
+        let out = work_queue(
+            &items,
+            || {
+                made.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                Ok(Vec::<u64>::new())
+            },
+            |seen: &mut Vec<u64>, k| {
+                seen.push(k);
+                k * k
+            },
+        )
+        .unwrap_or_default();
+        assert_eq!(out, items.iter().map(|k| k * k).collect::<Vec<_>>());
+        let workers = made.load(std::sync::atomic::Ordering::Relaxed);
+        assert!(workers >= 1 && workers <= rayon::current_num_threads(), "{workers} workers");
+        let e = work_queue(&items, || -> anyhow::Result<()> { bail!("no models here") }, |_, k| k);
+        assert!(e.is_err_and(|e| e.to_string().contains("no models here")));
+        let none: Vec<u64> = work_queue(&[], || Ok(()), |_, k: u64| k).unwrap_or_default();
+        assert!(none.is_empty());
+    }
 }
