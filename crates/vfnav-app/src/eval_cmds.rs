@@ -7,7 +7,6 @@ use std::sync::Mutex;
 
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use vfnav_cann::LocalizerParams;
 use vfnav_descriptor::torch::{Encoders, default_cache_dir};
@@ -576,32 +575,33 @@ pub fn loc_eval(job: &LocJob) -> anyhow::Result<Vec<LocResults>> {
         job.methods.iter().map(|m| LocalizerParams { mode: m.mode(), ..job.params.clone() }).collect();
     let pb = bar(plans.len() as u64 * job.per_plan, "trajectories");
     let mut accs = vec![LocAccumulator::default(); params.len()];
-    let mut n = 0;
+    let mut contexts = Vec::with_capacity(plans.len());
     for plan in &plans {
-        pb.set_message(plan.name.clone());
-        let ctx = PlanContext::new(plan, job.seed, main.as_ref(), Some(&cache))?;
-        let parts: Vec<anyhow::Result<Vec<LocAccumulator>>> = (0..job.per_plan)
-            .into_par_iter()
-            .map_init(
-                || if visual { load_enc().map(Some) } else { Ok(None) },
-                |enc, k| {
-                    let enc = enc.as_ref().map_err(|e| anyhow::anyhow!("{e:#}"))?;
-                    let ep = sample_episode(&ctx.world, job.seed, k, &EpisodeParams::evaluation())
-                        .with_context(|| format!("plan {}: cannot sample trajectory {k}", plan.name))?;
-                    let seed = stable_hash(format!("{}/loc/{}/{k}", plan.name, job.seed).as_bytes());
-                    let a =
-                        crate::navigator::expert_trajectory(&ctx, enc.as_ref(), ep, &params, job.init, seed)?;
-                    pb.inc(1);
-                    Ok(a)
-                },
-            )
-            .collect();
-        for p in parts {
-            for (acc, a) in accs.iter_mut().zip(p?) {
-                acc.merge(&a);
-            }
-            n += 1;
+        pb.set_message(format!("preparing {}", plan.name));
+        contexts.push(PlanContext::new(plan, job.seed, main.as_ref(), Some(&cache))?);
+    }
+    pb.set_message(format!("{} plans", plans.len()));
+    let items: Vec<(usize, u64)> =
+        (0..plans.len()).flat_map(|pi| (0..job.per_plan).map(move |k| (pi, k))).collect();
+    let parts = work_queue(
+        &items,
+        || if visual { load_enc().map(Some) } else { Ok(None) },
+        |enc: &mut Option<Encoders>, (pi, k)| -> anyhow::Result<Vec<LocAccumulator>> {
+            let (plan, ctx) = (&plans[pi], &contexts[pi]);
+            let ep = sample_episode(&ctx.world, job.seed, k, &EpisodeParams::evaluation())
+                .with_context(|| format!("plan {}: cannot sample trajectory {k}", plan.name))?;
+            let seed = stable_hash(format!("{}/loc/{}/{k}", plan.name, job.seed).as_bytes());
+            let a = crate::navigator::expert_trajectory(ctx, enc.as_ref(), ep, &params, job.init, seed)?;
+            pb.inc(1);
+            Ok(a)
+        },
+    )?;
+    let mut n = 0;
+    for p in parts {
+        for (acc, a) in accs.iter_mut().zip(p?) {
+            acc.merge(&a);
         }
+        n += 1;
     }
     pb.finish_and_clear();
     let mut out = Vec::with_capacity(params.len());
