@@ -775,10 +775,13 @@ pub fn expert_trajectory(
         params.iter().map(|p| Local::new(ctx, p, init, start)).collect::<anyhow::Result<Vec<_>>>()?;
     let mut times = StepTimes::default();
     let mut accs = vec![LocAccumulator::default(); params.len()];
-    if params.iter().any(|p| p.mode == Mode::Matching || (p.mode != Mode::Odometry && init == Init::Global)) {
+    // A global start or pure matching needs a first visual fix before the first move.
+    let first_fix =
+        |p: &LocalizerParams| p.mode == Mode::Matching || (p.mode != Mode::Odometry && init == Init::Global);
+    if params.iter().any(first_fix) {
         let desc = describe(encoders, &env, &mut times)?;
         for (local, p) in locals.iter_mut().zip(params) {
-            if p.mode == Mode::Matching || (p.mode != Mode::Odometry && init == Init::Global) {
+            if first_fix(p) {
                 localize_with(ctx, local, Some(&desc), CannOdometry::default(), &mut times)?;
             }
         }
