@@ -11,6 +11,8 @@ use tch::{Kind, Tensor};
 pub const NUM_ACTIONS: i64 = 4;
 /// The "previous action" at the start of an episode.
 pub const START_TOKEN: i64 = 4;
+/// Layers of the LSTM (the fused LSTM, the single-step cell and the state's layout).
+pub const LSTM_LAYERS: i64 = 2;
 
 /// Sizes of the network. The default trains on a 2-core CPU; [`PolicyConfig::paper`] is the
 /// paper's size (ResNet-50-like width, hidden 512).
@@ -152,7 +154,7 @@ impl PolicyNet {
             input,
             config.hidden,
             nn::RNNConfig {
-                num_layers: 2,
+                num_layers: LSTM_LAYERS,
                 batch_first: true,
                 w_ih_init: nn::Init::Orthogonal { gain: 1.0 },
                 w_hh_init: nn::Init::Orthogonal { gain: 1.0 },
@@ -160,7 +162,7 @@ impl PolicyNet {
             },
         );
         let lp = p / "lstm";
-        let cells = (0..2)
+        let cells = (0..LSTM_LAYERS)
             .map(|l| {
                 ["weight_ih", "weight_hh", "bias_ih", "bias_hh"].map(|w| {
                     lp.get(&format!("{w}_l{l}")).unwrap_or_else(|| unreachable!("nn::lstm creates {w}_l{l}"))
@@ -210,7 +212,8 @@ impl PolicyNet {
 
     /// A zero recurrent state for `batch` environments.
     pub fn zero_state(&self, batch: i64) -> State {
-        let z = Tensor::zeros([2, batch, self.config.hidden], (Kind::Float, self.critic.ws.device()));
+        let z =
+            Tensor::zeros([LSTM_LAYERS, batch, self.config.hidden], (Kind::Float, self.critic.ws.device()));
         (z.shallow_clone(), z)
     }
 
@@ -251,10 +254,10 @@ impl PolicyNet {
     fn cell_step(&self, x: &Tensor, masks: &Tensor, state: &State) -> (Tensor, State) {
         let m = masks.view([-1, 1]);
         let mut input = x.shallow_clone();
-        let (mut hs, mut cs) = (Vec::with_capacity(2), Vec::with_capacity(2));
-        for (l, [w_ih, w_hh, b_ih, b_hh]) in self.cells.iter().enumerate() {
-            let h = state.0.get(l as i64) * &m;
-            let c = state.1.get(l as i64) * &m;
+        let (mut hs, mut cs) = (Vec::with_capacity(self.cells.len()), Vec::with_capacity(self.cells.len()));
+        for (l, [w_ih, w_hh, b_ih, b_hh]) in (0..).zip(&self.cells) {
+            let h = state.0.get(l) * &m;
+            let c = state.1.get(l) * &m;
             let gates = input.linear(w_ih, Some(b_ih)) + h.linear(w_hh, Some(b_hh));
             let g = gates.chunk(4, 1);
             let c = g[1].sigmoid() * c + g[0].sigmoid() * g[2].tanh();
@@ -343,10 +346,10 @@ impl PolicyNet {
     ) -> Tensor {
         let b = images.size()[0];
         let hid = self.config.hidden;
-        let unpack = |x: &Tensor| x.view([b, 2, hid]).transpose(0, 1).contiguous();
+        let unpack = |x: &Tensor| x.view([b, LSTM_LAYERS, hid]).transpose(0, 1).contiguous();
         let (logits, value, (nh, nc)) =
             self.step(images, goals, prev_actions, masks, &(unpack(h), unpack(c)));
-        let pack = |x: &Tensor| x.transpose(0, 1).contiguous().view([b, 2 * hid]);
+        let pack = |x: &Tensor| x.transpose(0, 1).contiguous().view([b, LSTM_LAYERS * hid]);
         Tensor::cat(&[logits, value.unsqueeze(1), pack(&nh), pack(&nc)], 1)
     }
 }
