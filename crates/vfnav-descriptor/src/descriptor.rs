@@ -14,6 +14,7 @@ use serde::{Deserialize, Serialize};
 use vfnav_floorplan::{Building, GridSpec};
 
 use crate::error::{DescriptorError, Result};
+use crate::simd::{dot2, widen};
 
 /// Segments per descriptor (paper §5.2).
 pub const V: usize = 16;
@@ -227,26 +228,6 @@ struct Query {
     nw: usize,
 }
 
-/// A bfloat16 as f32 (exact: its 16 bits are the high half of the f32).
-#[inline(always)]
-fn widen(b: bf16) -> f32 {
-    f32::from_bits(u32::from(b.to_bits()) << 16)
-}
-
-/// `⟨a, x⟩` with eight running sums, so that the compiler vectorizes it.
-#[inline(always)]
-fn dot(a: &[bf16], x: &[f32]) -> f32 {
-    let mut acc = [0.0f32; 8];
-    let (ac, xc) = (a.chunks_exact(8), x.chunks_exact(8));
-    let tail: f32 = ac.remainder().iter().zip(xc.remainder()).map(|(&a, x)| widen(a) * x).sum();
-    for (a8, x8) in ac.zip(xc) {
-        for l in 0..8 {
-            acc[l] += widen(a8[l]) * x8[l];
-        }
-    }
-    acc.iter().sum::<f32>() + tail
-}
-
 /// Per point and frequency, the norms [`MapDescriptors::best_window`] bounds scores with (from
 /// [`MapDescriptors::peak_index`]).
 #[derive(Clone, Debug, PartialEq)]
@@ -272,6 +253,10 @@ pub struct BestCell {
 /// [`MapDescriptors::best_window`]'s cascade: the frequencies ω ≤ each level's entry computed
 /// exactly, the rest bounded (measured with `vfnav bench score`: docs/BENCHMARKS.md).
 const BOUND_LEVELS: &[usize] = &[1, 3];
+
+/// Points of the highest bounds scored exactly at each level of [`MapDescriptors::best_window`]'s
+/// cascade, for the floor the other bounds must reach.
+const FLOOR_POINTS: usize = 16;
 
 /// Points scored per block (keeps the scratch in cache).
 const BLOCK: usize = 1024;
@@ -428,7 +413,7 @@ impl MapDescriptors {
                 let block = &self.spectrum[(r * n + p) * d..(r * n + e) * d];
                 let dst = &mut scratch[r * m * 2..(r + 1) * m * 2];
                 for (row, g) in block.chunks_exact(d).zip(dst.chunks_exact_mut(2)) {
-                    (g[0], g[1]) = (dot(row, x), dot(row, y));
+                    (g[0], g[1]) = dot2(row, x, y);
                 }
             }
             let mut re_c = vec![0.0f32; nw];
@@ -575,7 +560,8 @@ impl MapDescriptors {
             for (r, &(w, im)) in qy.rows.iter().enumerate().filter(|(_, (w, _))| *w <= low) {
                 let (x, y) = qy.q[r * 2 * d..(r + 1) * 2 * d].split_at(d);
                 let row = &self.spectrum[(r * n + p) * d..(r * n + p + 1) * d];
-                let (gx, gy) = (f64::from(dot(row, x)), f64::from(dot(row, y)));
+                let (gx, gy) = dot2(row, x, y);
+                let (gx, gy) = (f64::from(gx), f64::from(gy));
                 if im {
                     re_c[w] += gy;
                     im_c[w] += gx;
@@ -599,6 +585,45 @@ impl MapDescriptors {
             // The margin covers f32 rounding in the exact scores and the bound's own.
             ((top + rest) * inv + 0.5 + 1e-4 * (1.0 + (top.abs() + rest) * inv)) as f32
         };
+        // The first level's bound, cheaper than `bound` and a little looser: the ω = 0 term is
+        // the same for every rotation s, and a term 1 ≤ ω ≤ low is at most (twice_ω / V) |Ĉ[ω]|
+        // for any s (the maximum over a continuous angle, ≥ the V rotations'): no loop over s.
+        let low0 = BOUND_LEVELS[0].min(nw - 1);
+        let low_rows: Vec<(usize, usize, bool)> = qy
+            .rows
+            .iter()
+            .enumerate()
+            .filter(|(_, (w, _))| *w <= low0)
+            .map(|(r, &(w, im))| (r, w, im))
+            .collect();
+        let weight: Vec<f64> = (0..nw).map(|w| f64::from(qy.cos_t[w * v])).collect();
+        let rest_w: Vec<f64> = (0..nw).map(|w| if w > low0 { weight[w] * nf[w] } else { 0.0 }).collect();
+        let mut re_l = vec![0.0f64; low0 + 1];
+        let mut im_l = vec![0.0f64; low0 + 1];
+        let mut coarse = |p: usize| -> f32 {
+            re_l.iter_mut().for_each(|x| *x = 0.0);
+            im_l.iter_mut().for_each(|x| *x = 0.0);
+            for &(r, w, im) in &low_rows {
+                let (x, y) = qy.q[r * 2 * d..(r + 1) * 2 * d].split_at(d);
+                let (gx, gy) = dot2(&self.spectrum[(r * n + p) * d..(r * n + p + 1) * d], x, y);
+                let (gx, gy) = (f64::from(gx), f64::from(gy));
+                if im {
+                    re_l[w] += gy;
+                    im_l[w] += gx;
+                } else {
+                    re_l[w] += gx;
+                    im_l[w] -= gy;
+                }
+            }
+            let mut top = weight[0] * re_l[0];
+            for w in 1..=low0 {
+                top += weight[w] * (re_l[w] * re_l[w] + im_l[w] * im_l[w]).sqrt();
+            }
+            let norms = &index.norms[p * nw..(p + 1) * nw];
+            let rest: f64 = norms.iter().zip(&rest_w).map(|(&m, &k)| f64::from(m) * k).sum();
+            // The margin as in `bound`.
+            ((top + rest) * inv + 0.5 + 1e-4 * (1.0 + (top.abs() + rest) * inv)) as f32
+        };
         let mut best: Option<(f32, usize)> = None;
         let mut scratch = Vec::new();
         let mut exact = 0usize;
@@ -619,16 +644,23 @@ impl MapDescriptors {
         for (level, &low) in BOUND_LEVELS.iter().enumerate() {
             let low = low.min(nw - 1);
             if level == 0 {
-                cand.extend((0..n).map(|p| (bound(p, low), p as u32)));
+                debug_assert_eq!(low, low0);
+                cand.extend((0..n).map(|p| (coarse(p), p as u32)));
             } else if cand.is_empty() {
                 break;
             } else {
                 cand.iter_mut().for_each(|c| c.0 = bound(c.1 as usize, low));
             }
-            let top = cand.iter().copied().fold((f32::NEG_INFINITY, 0), |b, c| if c.0 > b.0 { c } else { b });
-            score_exactly(top.1 as usize, &mut best);
+            // The few highest bounds scored exactly: a higher floor prunes more.
+            let k = FLOOR_POINTS.min(cand.len());
+            if k > 0 {
+                cand.select_nth_unstable_by(k - 1, |a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+                for c in cand.drain(..k) {
+                    score_exactly(c.1 as usize, &mut best);
+                }
+            }
             let floor = best.map_or(f32::NEG_INFINITY, |(b, _)| b);
-            cand.retain(|c| c.0 >= floor && c.1 != top.1);
+            cand.retain(|c| c.0 >= floor);
         }
         cand.sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
         for (b, p) in cand {
@@ -870,6 +902,12 @@ mod tests {
             // The naive cosine renormalizes the stored (bfloat16-rounded) segments, which with
             // few and short segments shows as a few 1e-4; a wrong frequency would cost 0.1.
             assert!(worst < 1e-3, "V = {v}: max difference {worst}");
+            // The best cell by bounds is the full map's for any V too (the first level's bound
+            // takes the rows of ω ≤ 1 wherever `spectrum_rows` puts them).
+            let (c, score) = scan_best(&fast);
+            let mut out = ScoreMap::zeros(spec, v);
+            let b = map.best_window(&map.peak_index(), &img, 1, &mut out).unwrap().unwrap();
+            assert_eq!((b.i + b.j * spec.nx, b.score), (c, score), "V = {v}");
         }
     }
 

@@ -24,6 +24,7 @@ pub mod cache;
 mod descriptor;
 mod error;
 mod rays;
+mod simd;
 #[cfg(feature = "torch")]
 pub mod torch;
 
