@@ -284,7 +284,9 @@ fn eval(root: &Path, quick: bool, ablations: bool) -> anyhow::Result<()> {
             .args(["--method", &missing.join(","), "--trajectories-per-plan", &loc_per.to_string()])
             .args(["--seed", "0", "--out"])
             .arg(out.join("loc-{method}.json")))?;
-        log_time(&out, &out.join(format!("loc-{}.json", missing.join("+"))), t0)?;
+        // One line for the pass, named by the files it wrote.
+        let files: Vec<String> = missing.iter().map(|m| format!("loc-{m}.json")).collect();
+        log_time(&out, Path::new(&files.join(" + ")), t0)?;
     }
     run(Command::new(&vfnav).arg("tables").arg(&out).arg("--out").arg(out.join("tables.md")))?;
     run(Command::new(&vfnav)

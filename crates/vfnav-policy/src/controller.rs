@@ -10,7 +10,7 @@ use vfnav_floorplan::Point;
 use vfnav_sim::{Action, Image, Pose};
 
 use crate::error::{PolicyError, Result};
-use crate::net::{NUM_ACTIONS, PolicyConfig, START_TOKEN};
+use crate::net::{LSTM_LAYERS, NUM_ACTIONS, PolicyConfig, START_TOKEN};
 
 /// The goal relative to the robot, in polar form.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -129,8 +129,8 @@ impl TorchController {
         })?;
         let mut ctl = Self {
             module,
-            h: Tensor::zeros([1, 2 * config.hidden], (Kind::Float, Device::Cpu)),
-            c: Tensor::zeros([1, 2 * config.hidden], (Kind::Float, Device::Cpu)),
+            h: Tensor::zeros([1, LSTM_LAYERS * config.hidden], (Kind::Float, Device::Cpu)),
+            c: Tensor::zeros([1, LSTM_LAYERS * config.hidden], (Kind::Float, Device::Cpu)),
             config,
             prev: START_TOKEN,
             mask: 0.0,
@@ -215,14 +215,14 @@ impl Controller for TorchController {
 impl TorchController {
     fn act_with(&mut self, input: &ControlInput<'_>, allow_stop: bool) -> Result<Action> {
         let out = self.forward(input.image, input.goal)?;
-        let hid = self.config.hidden;
+        let state = LSTM_LAYERS * self.config.hidden;
         let mut logits: Vec<f32> = Vec::<f32>::try_from(out.narrow(1, 0, NUM_ACTIONS).flatten(0, -1))?;
         if !allow_stop {
             logits[0] = f32::NEG_INFINITY;
         }
         let a = crate::train::choose(&logits, self.sampler.as_mut()).0 as i64;
-        self.h = out.narrow(1, NUM_ACTIONS + 1, 2 * hid);
-        self.c = out.narrow(1, NUM_ACTIONS + 1 + 2 * hid, 2 * hid);
+        self.h = out.narrow(1, NUM_ACTIONS + 1, state);
+        self.c = out.narrow(1, NUM_ACTIONS + 1 + state, state);
         self.prev = a;
         self.mask = 1.0;
         Action::from_index(a as usize).ok_or_else(|| PolicyError::Input {
