@@ -95,8 +95,20 @@ fn output(cmd: &mut Command) -> anyhow::Result<String> {
     Ok(String::from_utf8_lossy(&out.stdout).trim().to_string())
 }
 
+/// Cargo, with the project's venv first on `PATH`: a user who set `LIBTORCH_USE_PYTORCH=1` (tch's
+/// other way to find libtorch) without activating the venv gets the venv's torch, not an error
+/// from torch-sys's build script that finds no torch in the system Python.
 fn cargo() -> Command {
-    Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
+    let mut cmd = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
+    let venv_bin = root().join(".venv/bin");
+    if venv_bin.is_dir() {
+        let rest = std::env::var_os("PATH").unwrap_or_default();
+        let paths = std::iter::once(venv_bin).chain(std::env::split_paths(&rest));
+        if let Ok(path) = std::env::join_paths(paths) {
+            cmd.env("PATH", path);
+        }
+    }
+    cmd
 }
 
 /// Whether `.libtorch` already points at a torch of the right version.
