@@ -506,6 +506,27 @@ impl MapDescriptors {
         PeakIndex { n, nw, norms: sq.into_iter().map(|x| x.sqrt() as f32).collect() }
     }
 
+    /// Ĉ_p[ω] = ⟨M̂_p[ω], conj F̂[ω]⟩ for ω ≤ `low` into `re[ω]`, `im[ω]` (zeroed first): the
+    /// exact low-frequency terms [`MapDescriptors::best_window`]'s bounds start from.
+    fn low_terms(&self, qy: &Query, p: usize, low: usize, re: &mut [f64], im: &mut [f64]) {
+        let (d, n) = (self.d, self.len());
+        re.iter_mut().for_each(|x| *x = 0.0);
+        im.iter_mut().for_each(|x| *x = 0.0);
+        for (r, &(w, is_im)) in qy.rows.iter().enumerate().filter(|(_, (w, _))| *w <= low) {
+            let (x, y) = qy.q[r * 2 * d..(r + 1) * 2 * d].split_at(d);
+            let (gx, gy) = dot2(&self.spectrum[(r * n + p) * d..(r * n + p + 1) * d], x, y);
+            let (gx, gy) = (f64::from(gx), f64::from(gy));
+            // Ĉ = (A + iB)(X − iY) = (AX + BY) + i(BX − AY).
+            if is_im {
+                re[w] += gy;
+                im[w] += gx;
+            } else {
+                re[w] += gx;
+                im[w] -= gy;
+            }
+        }
+    }
+
     /// The cell of the full score map's best score (the first such cell in row-major order, as a
     /// scan of [`MapDescriptors::score_map`] finds it), and `out` set to the score map within
     /// `radius` cells of it (the others 0), equal there to the full map. What matching needs
@@ -555,21 +576,7 @@ impl MapDescriptors {
         let mut re_c = vec![0.0f64; nw];
         let mut im_c = vec![0.0f64; nw];
         let mut bound = |p: usize, low: usize| -> f32 {
-            re_c.iter_mut().for_each(|x| *x = 0.0);
-            im_c.iter_mut().for_each(|x| *x = 0.0);
-            for (r, &(w, im)) in qy.rows.iter().enumerate().filter(|(_, (w, _))| *w <= low) {
-                let (x, y) = qy.q[r * 2 * d..(r + 1) * 2 * d].split_at(d);
-                let row = &self.spectrum[(r * n + p) * d..(r * n + p + 1) * d];
-                let (gx, gy) = dot2(row, x, y);
-                let (gx, gy) = (f64::from(gx), f64::from(gy));
-                if im {
-                    re_c[w] += gy;
-                    im_c[w] += gx;
-                } else {
-                    re_c[w] += gx;
-                    im_c[w] -= gy;
-                }
-            }
+            self.low_terms(&qy, p, low, &mut re_c, &mut im_c);
             let mut top = f64::NEG_INFINITY;
             for s in 0..v {
                 let c: f64 = (0..=low)
@@ -589,32 +596,12 @@ impl MapDescriptors {
         // the same for every rotation s, and a term 1 ≤ ω ≤ low is at most (twice_ω / V) |Ĉ[ω]|
         // for any s (the maximum over a continuous angle, ≥ the V rotations'): no loop over s.
         let low0 = BOUND_LEVELS[0].min(nw - 1);
-        let low_rows: Vec<(usize, usize, bool)> = qy
-            .rows
-            .iter()
-            .enumerate()
-            .filter(|(_, (w, _))| *w <= low0)
-            .map(|(r, &(w, im))| (r, w, im))
-            .collect();
         let weight: Vec<f64> = (0..nw).map(|w| f64::from(qy.cos_t[w * v])).collect();
         let rest_w: Vec<f64> = (0..nw).map(|w| if w > low0 { weight[w] * nf[w] } else { 0.0 }).collect();
         let mut re_l = vec![0.0f64; low0 + 1];
         let mut im_l = vec![0.0f64; low0 + 1];
         let mut coarse = |p: usize| -> f32 {
-            re_l.iter_mut().for_each(|x| *x = 0.0);
-            im_l.iter_mut().for_each(|x| *x = 0.0);
-            for &(r, w, im) in &low_rows {
-                let (x, y) = qy.q[r * 2 * d..(r + 1) * 2 * d].split_at(d);
-                let (gx, gy) = dot2(&self.spectrum[(r * n + p) * d..(r * n + p + 1) * d], x, y);
-                let (gx, gy) = (f64::from(gx), f64::from(gy));
-                if im {
-                    re_l[w] += gy;
-                    im_l[w] += gx;
-                } else {
-                    re_l[w] += gx;
-                    im_l[w] -= gy;
-                }
-            }
+            self.low_terms(&qy, p, low0, &mut re_l, &mut im_l);
             let mut top = weight[0] * re_l[0];
             for w in 1..=low0 {
                 top += weight[w] * (re_l[w] * re_l[w] + im_l[w] * im_l[w]).sqrt();
