@@ -111,6 +111,10 @@ pub enum Command {
         /// run can be continued with another share (default: the preset's, 0).
         #[arg(long)]
         door_goals: Option<f64>,
+        /// Let PPO's learning rate fall linearly from the preset's (2.5e-4) to this rate at the
+        /// last PPO step, from where it is first given (a continuation may give it).
+        #[arg(long)]
+        lr_final: Option<f64>,
     },
     /// Train the image and map encoders (triplet loss), export TorchScript, evaluate matching.
     TrainDescriptors {
@@ -461,8 +465,14 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             let scene = crate::sim_cmds::load_scene(plan.as_deref(), scene.as_deref(), seed)?;
             crate::sim_cmds::render(scene, pose, (width, height), &out, forward)
         }
-        Command::TrainPolicy { out, preset, bc_steps, ppo_steps, seed, ckpt, door_goals } => {
-            crate::train_cmds::train_policy(&out, preset, bc_steps, ppo_steps, seed, ckpt, door_goals)
+        Command::TrainPolicy { out, preset, bc_steps, ppo_steps, seed, ckpt, door_goals, lr_final } => {
+            crate::train_cmds::train_policy(
+                &out,
+                preset,
+                crate::train_cmds::Overrides { bc_steps, ppo_steps, door_goals, lr_final },
+                seed,
+                ckpt,
+            )
         }
         Command::TrainDescriptors { out_dir, steps, seed, ckpt, smoke, preset } => {
             crate::train_cmds::train_descriptors(&out_dir, steps, seed, ckpt, smoke, preset)

@@ -34,30 +34,49 @@ pub enum EncoderPreset {
 /// Episodes of the final evaluation of the default preset.
 pub const FINAL_EVAL_EPISODES: usize = 256;
 
+/// The preset's settings a `train-policy` call may change.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Overrides {
+    /// DAgger warm-start steps.
+    pub bc_steps: Option<u64>,
+    /// PPO steps.
+    pub ppo_steps: Option<u64>,
+    /// Share of door-centre goals.
+    pub door_goals: Option<f64>,
+    /// PPO's learning rate at the last step (linear decay).
+    pub lr_final: Option<f64>,
+}
+
 /// Trains, checkpointing next to `out` (`OUT.ckpt/`), and exports to `out`.
 pub fn train_policy(
     out: &Path,
     preset: TrainPreset,
-    bc_steps: Option<u64>,
-    ppo_steps: Option<u64>,
+    over: Overrides,
     seed: u64,
     ckpt: Option<PathBuf>,
-    door_goals: Option<f64>,
 ) -> anyhow::Result<()> {
     let mut cfg = match preset {
         TrainPreset::Default => TrainConfig::default(),
         TrainPreset::Smoke => TrainConfig::smoke(),
     };
     cfg.seed = seed;
-    if let Some(s) = bc_steps {
+    if let Some(s) = over.bc_steps {
         cfg.bc_steps = s;
     }
-    if let Some(s) = ppo_steps {
+    if let Some(s) = over.ppo_steps {
         cfg.ppo_steps = s;
     }
-    if let Some(d) = door_goals {
+    if let Some(d) = over.door_goals {
         anyhow::ensure!((0.0..=1.0).contains(&d), "--door-goals must be a share between 0 and 1, got {d}");
         cfg.door_goals = d;
+    }
+    if let Some(lr) = over.lr_final {
+        anyhow::ensure!(
+            lr.is_finite() && lr >= 0.0 && lr <= cfg.ppo.lr,
+            "--lr-final must lie between 0 and the PPO learning rate {}, got {lr}",
+            cfg.ppo.lr
+        );
+        cfg.lr_final = Some(lr);
     }
     let ckpt = ckpt.unwrap_or_else(|| checkpoint_dir(out));
     let mut trainer = Trainer::resume_or_new(cfg.clone(), &ckpt)
@@ -152,6 +171,14 @@ pub fn train_policy(
             "{method}; from step {at} of the learning curve on, {:.0} % of the training goals were the \
              centre of an open door between two rooms (the navigator's short-term goals), the rest free points",
             share * 100.0
+        ),
+        None => method,
+    };
+    let method = match trainer.progress.lr_decay_since {
+        Some((at, end)) => format!(
+            "{method}; from PPO step {at} on, the learning rate fell linearly from {} to {end} at the last \
+             PPO step (each update's rate is on the learning curve)",
+            cfg.ppo.lr
         ),
         None => method,
     };

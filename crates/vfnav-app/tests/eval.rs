@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use vfnav_app::eval_cmds::{EvalJob, eval, merge};
 use vfnav_app::navigator::{Actions, Init, Method, ModelPaths, NavOptions, PlanContext, run_episode};
-use vfnav_app::train_cmds::{TrainPreset, train_policy};
+use vfnav_app::train_cmds::{Overrides, TrainPreset, train_policy};
 use vfnav_app::unstick::UnstickParams;
 use vfnav_floorplan::{FloorPlan, R2vParams, Wall, import_r2v};
 
@@ -27,16 +27,8 @@ fn models() -> PathBuf {
                 std::fs::copy(repo().join("fixtures/models").join(f), m.join(f)).unwrap();
             }
             let _ = std::fs::remove_dir_all(root.join("ckpt"));
-            train_policy(
-                &m.join("policy.pt"),
-                TrainPreset::Smoke,
-                None,
-                None,
-                0,
-                Some(root.join("ckpt")),
-                None,
-            )
-            .unwrap();
+            let over = Overrides { lr_final: Some(1e-4), ..Overrides::default() };
+            train_policy(&m.join("policy.pt"), TrainPreset::Smoke, over, 0, Some(root.join("ckpt"))).unwrap();
             m
         })
         .clone()

@@ -383,6 +383,10 @@ pub struct TrainConfig {
     /// with another share.
     #[serde(default)]
     pub door_goals: f64,
+    /// Learning rate at the last PPO step: from where this is first set (a continuation may set
+    /// it) the rate falls linearly from `ppo.lr` to it; none: constant `ppo.lr`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lr_final: Option<f64>,
     /// Seed of everything.
     pub seed: u64,
 }
@@ -410,6 +414,7 @@ impl Default for TrainConfig {
             eval_episodes: 64,
             aux: AuxParams::default(),
             door_goals: 0.0,
+            lr_final: None,
             seed: 0,
         }
     }
@@ -464,6 +469,10 @@ pub struct LogPoint {
     pub eval: Option<EvalResult>,
     /// Seconds spent collecting the rollout and updating.
     pub seconds: [f64; 2],
+    /// The PPO update's learning rate (absent in points written before it was recorded and in
+    /// the warm start's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lr: Option<f64>,
 }
 
 /// Evaluation figures.
@@ -507,6 +516,23 @@ pub struct Progress {
     /// PPO steps) on, this share (none: door goals never on).
     #[serde(default)]
     pub door_goals_since: Option<(u64, f64)>,
+    /// The last change of the learning-rate decay: from this PPO step on the rate fell linearly
+    /// from `ppo.lr` to this final rate at the run's last PPO step (none: constant rate).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lr_decay_since: Option<(u64, f64)>,
+}
+
+/// The PPO learning rate at `step` of a run of `total` steps: `lr0`, or falling linearly from
+/// `lr0` at `decay.0` to `decay.1` at `total`.
+pub fn ppo_lr(lr0: f64, decay: Option<(u64, f64)>, step: u64, total: u64) -> f64 {
+    match decay {
+        Some((from, end)) if total > from => {
+            let t = (step.saturating_sub(from) as f64 / (total - from) as f64).min(1.0);
+            lr0 + (end - lr0) * t
+        }
+        Some((_, end)) => end,
+        None => lr0,
+    }
 }
 
 /// Images, goals, previous actions, masks.
@@ -534,6 +560,7 @@ pub struct Trainer {
     pub progress: Progress,
     window: Vec<(bool, f64)>,
     timing: [f64; 2],
+    lr: Option<f64>,
 }
 
 impl std::fmt::Debug for Trainer {
@@ -599,6 +626,7 @@ impl Trainer {
             progress: Progress::default(),
             window: Vec::new(),
             timing: [0.0; 2],
+            lr: None,
             cfg,
         };
         for e in 0..t.cfg.envs {
@@ -786,6 +814,7 @@ impl Trainer {
             update,
             eval,
             seconds: self.timing,
+            lr: if phase == "ppo" { self.lr } else { None },
         };
         self.window.clear();
         self.progress.log.push(point.clone());
@@ -812,6 +841,13 @@ impl Trainer {
         let share = self.progress.door_goals_since.map_or(0.0, |d| d.1);
         if share != self.cfg.door_goals {
             self.progress.door_goals_since = Some((at, self.cfg.door_goals));
+        }
+        match self.cfg.lr_final {
+            Some(end) if self.progress.lr_decay_since.map(|d| d.1) != Some(end) => {
+                self.progress.lr_decay_since = Some((self.progress.ppo_steps, end));
+            }
+            None => self.progress.lr_decay_since = None,
+            _ => {}
         }
         if self.cfg.dart_rollouts > 0 && !self.progress.dart_done {
             self.dart(
@@ -884,6 +920,14 @@ impl Trainer {
         }
         let mut opt = nn::Adam::default().build(&self.vs, self.cfg.ppo.lr)?;
         while self.progress.ppo_steps < self.cfg.ppo_steps {
+            let lr = ppo_lr(
+                self.cfg.ppo.lr,
+                self.progress.lr_decay_since,
+                self.progress.ppo_steps,
+                self.cfg.ppo_steps,
+            );
+            opt.set_lr(lr);
+            self.lr = Some(lr);
             let t0 = std::time::Instant::now();
             let ro = self.collect(None)?;
             let t1 = std::time::Instant::now();
@@ -1026,6 +1070,7 @@ impl Trainer {
                 ppo_steps: 0,
                 aux: AuxParams::off(),
                 door_goals: 0.0,
+                lr_final: None,
                 ..c.clone()
             };
             let saved = serde_json::from_value::<TrainConfig>(doc["config"].clone()).ok();

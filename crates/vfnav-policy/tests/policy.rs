@@ -7,7 +7,7 @@ use tch::{Device, Kind, Tensor, nn};
 use vfnav_policy::aux::AuxParams;
 use vfnav_policy::net::{PolicyConfig, PolicyNet, START_TOKEN};
 use vfnav_policy::ppo::PpoParams;
-use vfnav_policy::train::{Rollout, TrainConfig, Trainer, ppo_update, sample};
+use vfnav_policy::train::{Rollout, TrainConfig, Trainer, ppo_lr, ppo_update, sample};
 use vfnav_policy::{ControlInput, Controller, PolarGoal, TorchController, export::export_policy};
 
 fn tiny() -> PolicyConfig {
@@ -380,4 +380,38 @@ fn a_run_continues_with_door_goals_and_says_from_when() {
     let e = again.evaluate_door_goals(4, 0).unwrap();
     assert_eq!(e.episodes, 4);
     assert!((0.0..=1.0).contains(&e.success) && e.spl <= e.success + 1e-12);
+}
+
+#[test]
+fn the_learning_rate_decays_linearly_from_where_a_continuation_asks() {
+    // The schedule itself: constant without a decay, linear from its start to the end.
+    assert_eq!(ppo_lr(2e-4, None, 500, 1000), 2e-4);
+    assert_eq!(ppo_lr(2e-4, Some((200, 0.0)), 100, 1000), 2e-4);
+    assert!((ppo_lr(2e-4, Some((200, 0.0)), 600, 1000) - 1e-4).abs() < 1e-15);
+    assert!((ppo_lr(2e-4, Some((200, 5e-5)), 1000, 1000) - 5e-5).abs() < 1e-15);
+    assert!((ppo_lr(2e-4, Some((200, 5e-5)), 4000, 1000) - 5e-5).abs() < 1e-15);
+
+    let dir = tempfile::tempdir().unwrap();
+    let flat = TrainConfig { dart_rollouts: 0, ppo_steps: 64, ..TrainConfig::smoke() };
+    let mut t = Trainer::resume_or_new(flat.clone(), dir.path()).unwrap();
+    t.run(dir.path(), 1, &mut |_, _| {}).unwrap();
+    let lr0 = flat.ppo.lr;
+    let ppo_points = |p: &vfnav_policy::train::Progress| {
+        p.log.iter().filter(|l| l.phase == "ppo").map(|l| l.lr.unwrap()).collect::<Vec<_>>()
+    };
+    assert!(ppo_points(&t.progress).iter().all(|&lr| lr == lr0));
+    let done = t.progress.clone();
+
+    // Continued four updates longer with a decay to zero: resumed, not restarted, and the rate
+    // falls from lr0 by a quarter per update.
+    let decay = TrainConfig { lr_final: Some(0.0), ppo_steps: flat.ppo_steps + 64, ..flat };
+    let mut more = Trainer::resume_or_new(decay.clone(), dir.path()).unwrap();
+    assert_eq!(more.progress, done);
+    more.run(dir.path(), 1, &mut |_, _| {}).unwrap();
+    assert_eq!(more.progress.lr_decay_since, Some((done.ppo_steps, 0.0)));
+    let lrs = ppo_points(&more.progress);
+    let new = &lrs[lrs.len() - 4..];
+    for (k, lr) in new.iter().enumerate() {
+        assert!((lr - lr0 * (1.0 - k as f64 / 4.0)).abs() < 1e-12, "update {k}: {lr}");
+    }
 }

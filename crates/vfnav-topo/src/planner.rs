@@ -33,7 +33,8 @@ pub struct PlannerParams {
     /// current door is approached from (the controller went through it without coming within
     /// `reach_m` of its centre, turned back into a room it had left, or took another door): the
     /// short-term goal becomes the first door of a plan from there. The run of updates keeps an
-    /// estimate jittering across a doorway from flipping the goal. 0 (the paper): the door
+    /// estimate jittering across a doorway from flipping the goal; it counts from the current
+    /// short-term goal on (a new door starts it afresh). 0 (the paper): the door
     /// stays the goal until it is reached, often not in a straight line from the room the robot
     /// is in.
     #[serde(default)]
@@ -165,7 +166,18 @@ impl<'g> ShortTermGoalPlanner<'g> {
         self.step(x, true)
     }
 
+    /// One pass; the run of updates off the plan counts from the current door on: whenever
+    /// the short-term goal changes, it starts afresh.
     fn step(&mut self, x: Point, force: bool) -> Result<ShortTermGoal> {
+        let before = (self.current.1, self.current.2);
+        let out = self.step_inner(x, force);
+        if (self.current.1, self.current.2) != before {
+            self.off_path = 0;
+        }
+        out
+    }
+
+    fn step_inner(&mut self, x: Point, force: bool) -> Result<ShortTermGoal> {
         finite("position", x)?;
         let reach = self.params.reach_m;
         if dist(x, self.goal) <= self.params.arrive_m {

@@ -236,6 +236,29 @@ fn a_position_off_the_plan_replans_from_its_room() {
 }
 
 #[test]
+fn the_run_off_the_plan_starts_afresh_with_each_new_door() {
+    let g = TopoGraph::from_plan(row()).unwrap();
+    let params = PlannerParams { replan_off_path: 4, ..PlannerParams::default() };
+    // From A to C: door 0 first. Two updates in B (through door 0 without reaching its centre)...
+    let (mut p, first) = ShortTermGoalPlanner::new(&g, params, [1.0, 1.5], [7.5, 1.5]).unwrap();
+    assert_eq!(first.door, Some(0));
+    for _ in 0..2 {
+        assert_eq!(p.update([4.5, 1.5]).unwrap().branch, Branch::Keep);
+    }
+    // ...then a third, in B but within reach of door 0's centre: reached, and the plan from B
+    // goes on through door 1.
+    let r = p.update([3.2, 1.5]).unwrap();
+    assert_eq!((r.branch, r.door), (Branch::Replan, Some(1)));
+    // Back in A, off door 1's plan: the earlier run does not count, so four updates replan.
+    for k in 0..3 {
+        let u = p.update([1.0, 1.5]).unwrap();
+        assert_eq!((u.branch, u.door), (Branch::Keep, Some(1)), "update {k} in A");
+    }
+    let r = p.update([1.0, 1.5]).unwrap();
+    assert_eq!((r.branch, r.door), (Branch::Replan, Some(0)));
+}
+
+#[test]
 fn json_export_has_rooms_and_doors() {
     let g = TopoGraph::from_plan(row()).unwrap();
     let v: serde_json::Value = serde_json::from_str(&g.to_json()).unwrap();
