@@ -366,6 +366,11 @@ pub struct EvalArgs {
     /// door until it is reached.
     #[arg(long, default_value_t = crate::navigator::NavOptions::default().planner.replan_off_path)]
     pub replan_off_path: u32,
+    /// Episodes run side by side per core, their image-encoder and policy calls in batches of
+    /// this size (faster; the results depend on it, not on timing or sharding); 1 = one episode
+    /// per core, every call on its own.
+    #[arg(long, default_value_t = crate::eval_cmds::DEFAULT_BATCH)]
+    pub batch: usize,
 }
 
 /// `vfnav loc-eval`.
@@ -505,6 +510,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 door_push_m: a.door_push_m,
                 cross_m: a.cross_m,
                 replan_off_path: a.replan_off_path,
+                batch: a.batch,
             };
             let r = crate::eval_cmds::eval(&job)?;
             println!("{}", crate::eval_cmds::summary_line(&r));

@@ -14,10 +14,13 @@ use vfnav_floorplan::FloorPlan;
 use vfnav_metrics::{EpisodeRecord, LocAccumulator, LocSummary, NavResults};
 use vfnav_sim::{EpisodeParams, sample_episode, stable_hash};
 
+use crate::batch::Batcher;
 use crate::navigator::{
-    Actions, Init, Method, ModelPaths, NavOptions, PlanContext, PoseSource, draw_episode, run_episode,
+    Actions, Init, Method, ModelPaths, NavOptions, Nets, PlanContext, PoseSource, draw_episode, run_episode,
+    run_episode_with,
 };
 use crate::unstick::UnstickParams;
+use vfnav_policy::TorchController;
 
 /// Settings of an evaluation: what a partial run must match to be resumed.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -55,6 +58,14 @@ pub struct EvalSettings {
     /// `PlannerParams::replan_off_path` (runs from before it existed: 0, the paper's rule).
     #[serde(default)]
     pub replan_off_path: u32,
+    /// Episodes side by side per core with batched network calls (runs from before it
+    /// existed: 1).
+    #[serde(default = "one_batch")]
+    pub batch: usize,
+}
+
+fn one_batch() -> usize {
+    1
 }
 
 fn whole_ring() -> f32 {
@@ -177,7 +188,13 @@ pub struct EvalJob {
     /// Steps off the current door's room before replanning (`PlannerParams::replan_off_path`;
     /// 0 = the paper's Algorithm 1).
     pub replan_off_path: u32,
+    /// Episodes run side by side per core, their image-encoder and policy calls batched (1: one
+    /// episode per core, every call on its own; see `crate::batch`). Results depend on it.
+    pub batch: usize,
 }
+
+/// The default of `vfnav eval --batch`.
+pub const DEFAULT_BATCH: usize = 1;
 
 /// The legend above an episode's picture: outcome, steps and collisions; for a localizing
 /// method, the mean position error and the share of steps within 1 m.
@@ -224,7 +241,9 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
         door_push_m: job.door_push_m,
         cross_m: job.cross_m,
         replan_off_path: job.replan_off_path,
+        batch: job.batch,
     };
+    anyhow::ensure!(job.batch >= 1, "--batch must be at least 1");
     let models = ModelPaths::new(&job.models)?;
     let partial = partial_path(&job.out);
     let mut done: Vec<PartialLine> = Vec::new();
@@ -309,16 +328,16 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
         });
     }
     pb.set_message(format!("{} plans", plans.len()));
-    let run_one = |worker: &mut (Option<Encoders>, vfnav_policy::TorchController),
+    let run_one = |nets: Nets<'_>,
+                   ctl: &mut TorchController,
                    (pi, e): (usize, u64)|
      -> anyhow::Result<PartialLine> {
         let (plan, ctx) = (&plans[pi], contexts[pi].as_ref().context("plan context")?);
-        let (enc, ctl) = worker;
         let ep = sample_episode(&ctx.world, job.seed, e, &EpisodeParams::evaluation())
             .with_context(|| format!("plan {}: cannot sample navigation episode {e}", plan.name))?;
         let goal = ep.goal;
         let env_seed = episode_env_seed(&plan.name, job.seed, e);
-        let log = run_episode(ctx, enc.as_ref(), ctl, ep, job.method, &opts, env_seed)
+        let log = run_episode_with(ctx, nets, ctl, ep, job.method, &opts, env_seed)
             .with_context(|| format!("plan {} episode {e}", plan.name))?;
         if let Some(dir) = &job.plots {
             let f = dir.join(format!("{}-{}-{e:03}.png", job.method.name(), plan.name.replace('/', "_")));
@@ -337,14 +356,46 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
         }
         Ok(line)
     };
-    let results = work_queue(
-        &todo,
-        || -> anyhow::Result<(Option<Encoders>, vfnav_policy::TorchController)> {
-            let enc = if visual { Some(models.encoders()?) } else { None };
-            Ok((enc, models.controller()?))
-        },
-        run_one,
-    )?;
+    let cores = rayon::current_num_threads().max(1);
+    let results = if job.batch == 1 {
+        work_queue(
+            &todo,
+            cores,
+            |_| -> anyhow::Result<(Option<Encoders>, TorchController)> {
+                let enc = if visual { Some(models.encoders()?) } else { None };
+                Ok((enc, models.controller()?))
+            },
+            |(enc, ctl), item| run_one(Nets { encoders: enc.as_ref(), batch: None }, ctl, item),
+        )?
+    } else {
+        // Twice the batch of episode threads per core, every call through one batcher.
+        let master = models.controller()?;
+        let shared_enc = visual.then_some(&main_enc);
+        let batcher = Batcher::new(job.batch, cores, shared_enc, &master)?;
+        let workers = cores * 2 * job.batch;
+        let pool = Mutex::new((0..workers).map(|_| master.fresh()).collect::<Vec<_>>());
+        let out = work_queue(
+            &todo,
+            workers,
+            |_| -> anyhow::Result<(crate::batch::Member<'_, '_>, TorchController)> {
+                let ctl = pool.lock().ok().and_then(|mut p| p.pop()).context("controller pool")?;
+                Ok((batcher.join(), ctl))
+            },
+            |(member, ctl), item| {
+                run_one(Nets { encoders: shared_enc, batch: Some(member.batcher()) }, ctl, item)
+            },
+        )?;
+        let (passes, rows) = batcher.counts();
+        let fill = |k: usize| rows[k] as f64 / (passes[k].max(1) * job.batch as u64) as f64 * 100.0;
+        println!(
+            "batched calls: image encoder {} passes ({:.0} % of their rows real), policy {} passes ({:.0} %)",
+            passes[0],
+            fill(0),
+            passes[1],
+            fill(1)
+        );
+        out
+    };
     for r in results {
         done.push(r?);
     }
@@ -390,23 +441,24 @@ pub fn trajectory_csv(t: &[crate::navigator::TrajPoint]) -> String {
     s
 }
 
-/// Runs `job` on every item of `items` with `rayon::current_num_threads()` workers (at most one
-/// per item), each made once by `init` (models are loaded per worker: TorchScript modules are
-/// not shared between threads), taking the next item as it gets free. The results come back in
-/// the items' order; a worker that cannot be made fails the whole run.
+/// Runs `job` on every item of `items` with `workers` threads (at most one per item), each with
+/// its worker made once by `init(index)` on its thread, taking the next item as it gets free.
+/// The results come back in the items' order; a worker that cannot be made fails the whole run.
 fn work_queue<I: Copy + Sync, W, R: Send>(
     items: &[I],
-    init: impl Fn() -> anyhow::Result<W> + Sync,
+    workers: usize,
+    init: impl Fn(usize) -> anyhow::Result<W> + Sync,
     job: impl Fn(&mut W, I) -> R + Sync,
 ) -> anyhow::Result<Vec<R>> {
     let next = std::sync::atomic::AtomicUsize::new(0);
     let slots: Vec<Mutex<Option<R>>> = items.iter().map(|_| Mutex::new(None)).collect();
-    let workers = rayon::current_num_threads().clamp(1, items.len().max(1));
+    let workers = workers.clamp(1, items.len().max(1));
     std::thread::scope(|scope| -> anyhow::Result<()> {
         let handles: Vec<_> = (0..workers)
-            .map(|_| {
-                scope.spawn(|| -> anyhow::Result<()> {
-                    let mut w = init().inspect_err(|_| {
+            .map(|index| {
+                let (init, job, next, slots) = (&init, &job, &next, &slots);
+                scope.spawn(move || -> anyhow::Result<()> {
+                    let mut w = init(index).inspect_err(|_| {
                         // The others stop after their current item.
                         next.store(items.len(), std::sync::atomic::Ordering::Relaxed);
                     })?;
@@ -585,7 +637,8 @@ pub fn loc_eval(job: &LocJob) -> anyhow::Result<Vec<LocResults>> {
         (0..plans.len()).flat_map(|pi| (0..job.per_plan).map(move |k| (pi, k))).collect();
     let parts = work_queue(
         &items,
-        || if visual { load_enc().map(Some) } else { Ok(None) },
+        rayon::current_num_threads(),
+        |_| if visual { load_enc().map(Some) } else { Ok(None) },
         |enc: &mut Option<Encoders>, (pi, k)| -> anyhow::Result<Vec<LocAccumulator>> {
             let (plan, ctx) = (&plans[pi], &contexts[pi]);
             let ep = sample_episode(&ctx.world, job.seed, k, &EpisodeParams::evaluation())
@@ -789,7 +842,8 @@ mod tests {
         let made = std::sync::atomic::AtomicUsize::new(0);
         let out = work_queue(
             &items,
-            || {
+            3,
+            |_| {
                 made.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                 Ok(Vec::<u64>::new())
             },
@@ -801,10 +855,10 @@ mod tests {
         .unwrap_or_default();
         assert_eq!(out, items.iter().map(|k| k * k).collect::<Vec<_>>());
         let workers = made.load(std::sync::atomic::Ordering::Relaxed);
-        assert!(workers >= 1 && workers <= rayon::current_num_threads(), "{workers} workers");
-        let e = work_queue(&items, || -> anyhow::Result<()> { bail!("no models here") }, |_, k| k);
+        assert_eq!(workers, 3);
+        let e = work_queue(&items, 2, |_| -> anyhow::Result<()> { bail!("no models here") }, |_, k| k);
         assert!(e.is_err_and(|e| e.to_string().contains("no models here")));
-        let none: Vec<u64> = work_queue(&[], || Ok(()), |_, k: u64| k).unwrap_or_default();
+        let none: Vec<u64> = work_queue(&[], 2, |_| Ok(()), |_, k: u64| k).unwrap_or_default();
         assert!(none.is_empty());
     }
 }

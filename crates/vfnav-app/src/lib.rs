@@ -9,6 +9,7 @@
 //! ```
 #![allow(clippy::print_stdout)]
 
+pub mod batch;
 pub mod cli;
 pub mod doctor;
 pub mod eval_cmds;

@@ -19,6 +19,7 @@ use vfnav_policy::{ControlInput, Controller, PolarGoal, TorchController};
 use vfnav_sim::{Action, Env, EnvConfig, Episode, Pose, World};
 use vfnav_topo::{Branch, DStarLite, OccupancyGrid, PlannerParams, ShortTermGoalPlanner, TopoGraph, astar};
 
+use crate::batch::{Batcher, Net};
 use crate::unstick::{Override, Unstick, UnstickParams};
 
 /// Occupancy grid of the grid baselines: cell size and robot radius, m.
@@ -389,6 +390,48 @@ pub fn run_episode(
     opts: &NavOptions,
     env_seed: u64,
 ) -> anyhow::Result<EpisodeLog> {
+    run_episode_with(ctx, Nets { encoders, batch: None }, controller, episode, method, opts, env_seed)
+}
+
+/// The networks an episode calls: the encoders (for the methods that localize visually) and,
+/// when episodes run side by side, the [`Batcher`] their image-encoder and policy calls go
+/// through (its networks are the same files'; the controller keeps the episode's state).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Nets<'a> {
+    /// Image and map encoders.
+    pub encoders: Option<&'a Encoders>,
+    /// Batched calls (none: each call on its own).
+    pub batch: Option<&'a Batcher<'a>>,
+}
+
+/// One policy step: `controller`'s network on its input, alone or through the batcher.
+fn policy_act(
+    controller: &mut TorchController,
+    batch: Option<&Batcher<'_>>,
+    input: &ControlInput<'_>,
+    allow_stop: bool,
+) -> anyhow::Result<Action> {
+    Ok(match batch {
+        None if allow_stop => controller.act(input)?,
+        None => controller.act_moving(input)?,
+        Some(b) => {
+            let out = b.call(Net::Policy, controller.step_inputs(input)?)?;
+            controller.act_on_output(&out, allow_stop)?
+        }
+    })
+}
+
+/// [`run_episode`] with its networks in `nets`.
+pub fn run_episode_with(
+    ctx: &PlanContext,
+    nets: Nets<'_>,
+    controller: &mut TorchController,
+    episode: Episode,
+    method: Method,
+    opts: &NavOptions,
+    env_seed: u64,
+) -> anyhow::Result<EpisodeLog> {
+    let encoders = nets.encoders;
     let pose_src = if opts.pose_gt { PoseSource::GroundTruth } else { method.pose() };
     let visual = matches!(pose_src, PoseSource::Cann | PoseSource::Matching);
     let pano = if visual {
@@ -440,7 +483,7 @@ pub fn run_episode(
     let mut est = arr(start);
     // A global start or pure matching needs a first visual fix before the first move.
     if visual && (opts.init == Init::Global || pose_src == PoseSource::Matching) {
-        est = localize(ctx, encoders, &mut local, &env, CannOdometry::default(), &mut times)?.unwrap_or(est);
+        est = localize(ctx, nets, &mut local, &env, CannOdometry::default(), &mut times)?.unwrap_or(est);
     }
 
     // Planning.
@@ -579,11 +622,8 @@ pub fn run_episode(
             // estimate, above): on the last leg the policy chooses among the moving actions. Its
             // own STOP, learnt for "within 0.3 m of the goal", lands outside the success radius
             // whenever the estimate is off the other way.
-            let mut a = if is_final && goal_src == GoalSource::Topo {
-                controller.act_moving(&input)?
-            } else {
-                controller.act(&input)?
-            };
+            let moving_only = is_final && goal_src == GoalSource::Topo;
+            let mut a = policy_act(controller, nets.batch, &input, !moving_only)?;
             if a == Action::Stop && !is_final {
                 // STOP at an intermediate goal: the door (or look-ahead point) counts as reached.
                 if let Some((p, cur)) = topo.as_mut()
@@ -594,8 +634,8 @@ pub fn run_episode(
                     controller.reset();
                     last_door = g.door;
                 }
-                a = controller
-                    .act(&ControlInput { image, goal: PolarGoal::from_pose(pose_of(est), target) })?;
+                let again = ControlInput { image, goal: PolarGoal::from_pose(pose_of(est), target) };
+                a = policy_act(controller, nets.batch, &again, true)?;
                 if a == Action::Stop && vfnav_floorplan::dist(target, goal) > 1e-9 {
                     a = Action::Forward;
                 }
@@ -627,7 +667,7 @@ pub fn run_episode(
             let odo = CannOdometry { d_m: o.d, theta_rad: o.theta, alpha_rad: o.alpha };
             est = match pose_src {
                 PoseSource::GroundTruth => arr(obs.pose),
-                _ => localize(ctx, encoders, &mut local, &env, odo, &mut times)?.unwrap_or(est),
+                _ => localize(ctx, nets, &mut local, &env, odo, &mut times)?.unwrap_or(est),
             };
         }
         if pose_src != PoseSource::GroundTruth {
@@ -659,23 +699,26 @@ pub fn run_episode(
 /// One localization step from the current observation; `None` when the method has no localizer.
 fn localize(
     ctx: &PlanContext,
-    encoders: Option<&Encoders>,
+    nets: Nets<'_>,
     local: &mut Local,
     env: &Env,
     odo: CannOdometry,
     times: &mut StepTimes,
 ) -> anyhow::Result<Option<[f64; 3]>> {
     let needs = local.loc.as_ref().is_some_and(|l| l.params().mode != Mode::Odometry);
-    let desc = if needs { Some(describe(encoders, env, times)?) } else { None };
+    let desc = if needs { Some(describe(nets, env, times)?) } else { None };
     localize_with(ctx, local, desc.as_ref(), odo, times)
 }
 
 /// The image descriptor of the current panorama.
-fn describe(encoders: Option<&Encoders>, env: &Env, times: &mut StepTimes) -> anyhow::Result<Descriptor> {
-    let enc = encoders.context("visual localization needs the encoders")?;
+fn describe(nets: Nets<'_>, env: &Env, times: &mut StepTimes) -> anyhow::Result<Descriptor> {
+    let enc = nets.encoders.context("visual localization needs the encoders")?;
     let t0 = Instant::now();
     let pano = env.observation().panorama.as_ref().context("no panorama")?;
-    let desc = enc.describe(pano)?;
+    let desc = match nets.batch {
+        None => enc.describe(pano)?,
+        Some(b) => enc.descriptor_of_row(&b.call(Net::Image, vec![enc.panorama_input(pano)?])?)?,
+    };
     times.describe_ms += t0.elapsed().as_secs_f64() * 1e3;
     Ok(desc)
 }
@@ -779,7 +822,7 @@ pub fn expert_trajectory(
     let first_fix =
         |p: &LocalizerParams| p.mode == Mode::Matching || (p.mode != Mode::Odometry && init == Init::Global);
     if params.iter().any(first_fix) {
-        let desc = describe(encoders, &env, &mut times)?;
+        let desc = describe(Nets { encoders, batch: None }, &env, &mut times)?;
         for (local, p) in locals.iter_mut().zip(params) {
             if first_fix(p) {
                 localize_with(ctx, local, Some(&desc), CannOdometry::default(), &mut times)?;
@@ -794,7 +837,8 @@ pub fn expert_trajectory(
         env.step(a)?;
         let o = env.observation().odometry;
         let odo = CannOdometry { d_m: o.d, theta_rad: o.theta, alpha_rad: o.alpha };
-        let desc = if visual { Some(describe(encoders, &env, &mut times)?) } else { None };
+        let desc =
+            if visual { Some(describe(Nets { encoders, batch: None }, &env, &mut times)?) } else { None };
         let truth = arr(env.observation().pose);
         for (local, acc) in locals.iter_mut().zip(&mut accs) {
             if let Some(e) = localize_with(ctx, local, desc.as_ref(), odo, &mut times)? {

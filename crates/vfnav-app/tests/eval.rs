@@ -5,8 +5,11 @@
 
 use std::path::{Path, PathBuf};
 
+use vfnav_app::batch::{Batcher, Net};
 use vfnav_app::eval_cmds::{EvalJob, eval, merge};
-use vfnav_app::navigator::{Actions, Init, Method, ModelPaths, NavOptions, PlanContext, run_episode};
+use vfnav_app::navigator::{
+    Actions, Init, Method, ModelPaths, NavOptions, Nets, PlanContext, run_episode, run_episode_with,
+};
 use vfnav_app::train_cmds::{Overrides, TrainPreset, train_policy};
 use vfnav_app::unstick::UnstickParams;
 use vfnav_floorplan::{FloorPlan, R2vParams, Wall, import_r2v};
@@ -64,6 +67,7 @@ fn job(plans: &Path, models: &Path, out: PathBuf, method: Method, shard: Option<
         door_push_m: 0.0,
         cross_m: vfnav_app::navigator::CROSS_M,
         replan_off_path: vfnav_app::navigator::REPLAN_OFF_PATH,
+        batch: 1,
     }
 }
 
@@ -189,6 +193,59 @@ fn eval_writes_results_shards_merge_and_resume() {
     let res = eval(&job(&plans, &m, out, Method::Vfnav, None)).unwrap();
     assert_eq!(res.episodes, 2);
     assert_eq!(res.per_episode, all.per_episode, "the resumed run keeps episode 0 and runs episode 1");
+}
+
+#[test]
+fn batched_episodes_do_not_depend_on_their_companions() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = models();
+    let plans = plan(dir.path());
+    let batched = |out: &str, shard| EvalJob {
+        episodes_per_plan: 5,
+        batch: 3,
+        ..job(&plans, &m, dir.path().join(out), Method::Vfnav, shard)
+    };
+    // All five episodes side by side (twelve threads on two cores), then split in two shards
+    // whose episodes share their passes with others.
+    let all = eval(&batched("all.json", None)).unwrap();
+    assert_eq!(all.episodes, 5);
+    let a = eval(&batched("s0.json", Some((0, 2)))).unwrap();
+    let b = eval(&batched("s1.json", Some((1, 2)))).unwrap();
+    assert_eq!((a.episodes, b.episodes), (3, 2));
+    let merged =
+        merge(&[dir.path().join("s0.json"), dir.path().join("s1.json")], &dir.path().join("m.json")).unwrap();
+    assert_eq!(merged.per_episode, all.per_episode);
+
+    // One episode alone through a batcher of the same size (its passes padded with zero rows)
+    // is the same episode, step for step.
+    let p = vfnav_floorplan::FloorPlan::read(plans.join("r2v-test.json")).unwrap();
+    let paths = ModelPaths::new(&m).unwrap();
+    let enc = paths.encoders().unwrap();
+    let master = paths.controller().unwrap();
+    let batcher = Batcher::new(3, 1, Some(&enc), &master).unwrap();
+    // A thread that has not joined is refused, not left waiting.
+    let rows = master
+        .step_inputs(&vfnav_policy::ControlInput {
+            image: &vfnav_sim::Image::new(
+                master.config().image_size as usize,
+                master.config().image_size as usize,
+            ),
+            goal: vfnav_policy::PolarGoal { rho_m: 1.0, phi_rad: 0.0 },
+        })
+        .unwrap();
+    assert!(batcher.call(Net::Policy, rows).unwrap_err().to_string().contains("not joined"));
+    let ctx = PlanContext::new(&p, 3, Some(&enc), None).unwrap();
+    let ep = vfnav_sim::sample_episode(&ctx.world, 3, 4, &vfnav_sim::EpisodeParams::evaluation()).unwrap();
+    let opts = NavOptions::default();
+    let env_seed = vfnav_app::eval_cmds::episode_env_seed(&p.name, 3, 4);
+    let mut ctl = master.fresh();
+    let member = batcher.join();
+    let nets = Nets { encoders: Some(&enc), batch: Some(member.batcher()) };
+    let log = run_episode_with(&ctx, nets, &mut ctl, ep, Method::Vfnav, &opts, env_seed).unwrap();
+    assert_eq!(log.record, all.per_episode[4]);
+    let (passes, rows) = batcher.counts();
+    assert_eq!(rows[1], passes[1], "alone, one policy row per pass");
+    assert!(rows[0] > 0 && rows[1] >= log.record.steps / 2, "{rows:?}");
 }
 
 #[test]

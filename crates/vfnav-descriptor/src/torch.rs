@@ -774,6 +774,14 @@ impl Encoders {
 
     /// The image descriptor of a panorama (its size must match the model).
     pub fn describe(&self, pano: &Image) -> Result<Descriptor> {
+        let x = self.panorama_input(pano)?;
+        let out = self.describe_batch(&x)?;
+        self.descriptor_of_row(&out)
+    }
+
+    /// The image encoder's input for one panorama (`[1, 3, H, W]`), its size checked: one row of
+    /// a batch for [`Encoders::describe_batch`].
+    pub fn panorama_input(&self, pano: &Image) -> Result<Tensor> {
         if pano.width as i64 != self.cfg.width || pano.height as i64 != self.cfg.height {
             return Err(DescriptorError::Shape {
                 what: "panorama",
@@ -781,9 +789,19 @@ impl Encoders {
                 got: pano.width * pano.height,
             });
         }
-        let x = panoramas_to_tensor(&[pano]);
-        let out = tch::no_grad(|| self.image.forward_ts(&[x]))?;
-        let data = Vec::<f32>::try_from(out.flatten(0, -1))?;
+        Ok(panoramas_to_tensor(&[pano]))
+    }
+
+    /// The image encoder on a batch of inputs (`[B, 3, H, W]`) → `[B, V, D]`. A row's output
+    /// depends on the batch's size, not on the other rows (measured: the same bits in any
+    /// position among any others, 1e-6 apart between sizes).
+    pub fn describe_batch(&self, x: &Tensor) -> Result<Tensor> {
+        Ok(tch::no_grad(|| self.image.forward_ts(&[x]))?)
+    }
+
+    /// The descriptor of one output row (`[1, V, D]` or `[V, D]`) of [`Encoders::describe_batch`].
+    pub fn descriptor_of_row(&self, row: &Tensor) -> Result<Descriptor> {
+        let data = Vec::<f32>::try_from(row.flatten(0, -1))?;
         Descriptor::new(self.cfg.v as usize, self.cfg.d as usize, data)
     }
 

@@ -2,6 +2,7 @@
 //! TorchScript-backed implementation.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -91,9 +92,24 @@ pub fn sidecar(model: &Path) -> PathBuf {
 
 /// A policy exported by [`crate::export::export_policy`], run with `tch::CModule`; greedy
 /// (highest-probability action) unless [`TorchController::sample_actions`] is called.
+/// The exported network of a [`TorchController`], shared (not reloaded) and usable from any
+/// thread: [`SharedPolicy::forward_batch`] runs it on a batch of
+/// [`TorchController::step_inputs`] rows.
+#[derive(Clone, Debug)]
+pub struct SharedPolicy {
+    module: Arc<CModule>,
+}
+
+impl SharedPolicy {
+    /// See [`TorchController::forward_batch`].
+    pub fn forward_batch(&self, inputs: &[Tensor]) -> Result<Tensor> {
+        Ok(tch::no_grad(|| self.module.forward_ts(inputs))?)
+    }
+}
+
 #[derive(Debug)]
 pub struct TorchController {
-    module: CModule,
+    module: Arc<CModule>,
     config: PolicyConfig,
     h: Tensor,
     c: Tensor,
@@ -128,7 +144,7 @@ impl TorchController {
             reason: format!("not a TorchScript module: {e}"),
         })?;
         let mut ctl = Self {
-            module,
+            module: Arc::new(module),
             h: Tensor::zeros([1, LSTM_LAYERS * config.hidden], (Kind::Float, Device::Cpu)),
             c: Tensor::zeros([1, LSTM_LAYERS * config.hidden], (Kind::Float, Device::Cpu)),
             config,
@@ -169,6 +185,31 @@ impl TorchController {
     }
 
     fn forward(&self, image: &Image, goal: PolarGoal) -> Result<Tensor> {
+        let inputs = self.step_inputs(&ControlInput { image, goal })?;
+        self.forward_batch(&inputs)
+    }
+
+    /// A controller of the same network (shared, not reloaded) with its own state, reset and
+    /// greedy: one per episode run side by side.
+    pub fn fresh(&self) -> Self {
+        let mut ctl = Self {
+            module: Arc::clone(&self.module),
+            config: self.config.clone(),
+            h: self.h.zeros_like(),
+            c: self.c.zeros_like(),
+            prev: START_TOKEN,
+            mask: 0.0,
+            sampler: None,
+        };
+        ctl.reset();
+        ctl
+    }
+
+    /// The exported network's inputs for one step from the current state (each with a leading
+    /// dimension of 1): image, goal, previous action, mask, h, c. Rows of many controllers
+    /// concatenated make a batch for [`TorchController::forward_batch`].
+    pub fn step_inputs(&self, input: &ControlInput<'_>) -> Result<Vec<Tensor>> {
+        let (image, goal) = (input.image, input.goal);
         let s = self.config.image_size as usize;
         if image.width != s || image.height != s {
             return Err(PolicyError::Input {
@@ -180,9 +221,18 @@ impl TorchController {
         let g = Tensor::from_slice(&goal.features()).view([1, 3]);
         let prev = Tensor::from_slice(&[self.prev]);
         let mask = Tensor::from_slice(&[self.mask]);
-        Ok(tch::no_grad(|| {
-            self.module.forward_ts(&[img, g, prev, mask, self.h.shallow_clone(), self.c.shallow_clone()])
-        })?)
+        Ok(vec![img, g, prev, mask, self.h.shallow_clone(), self.c.shallow_clone()])
+    }
+
+    /// The exported network on a batch of inputs → `[B, 4 + 1 + 4·hidden]` (logits, value, new
+    /// h, new c). A row's output depends on the batch's size, not on the other rows.
+    pub fn forward_batch(&self, inputs: &[Tensor]) -> Result<Tensor> {
+        self.shared_network().forward_batch(inputs)
+    }
+
+    /// The network alone, to run batches from any thread.
+    pub fn shared_network(&self) -> SharedPolicy {
+        SharedPolicy { module: Arc::clone(&self.module) }
     }
 
     /// Logits and value of the next step without advancing the state.
@@ -215,6 +265,20 @@ impl Controller for TorchController {
 impl TorchController {
     fn act_with(&mut self, input: &ControlInput<'_>, allow_stop: bool) -> Result<Action> {
         let out = self.forward(input.image, input.goal)?;
+        self.act_on_output(&out, allow_stop)
+    }
+
+    /// The action from the network's output row for this controller's step (`[1, packed]`, from
+    /// [`TorchController::forward_batch`] on its [`TorchController::step_inputs`]), the state
+    /// moved on: what [`Controller::act`] (`allow_stop`) or [`Controller::act_moving`] does after
+    /// its forward pass.
+    pub fn act_on_output(&mut self, out: &Tensor, allow_stop: bool) -> Result<Action> {
+        if out.size() != [1, self.config.packed_width()] {
+            return Err(PolicyError::Input {
+                what: "network output",
+                reason: format!("shape {:?}, expected [1, {}]", out.size(), self.config.packed_width()),
+            });
+        }
         let state = LSTM_LAYERS * self.config.hidden;
         let mut logits: Vec<f32> = Vec::<f32>::try_from(out.narrow(1, 0, NUM_ACTIONS).flatten(0, -1))?;
         if !allow_stop {

@@ -24,7 +24,9 @@ pub mod ppo;
 mod testing;
 pub mod train;
 
-pub use controller::{ControlInput, Controller, PolarGoal, TorchController, images_to_tensor, sidecar};
+pub use controller::{
+    ControlInput, Controller, PolarGoal, SharedPolicy, TorchController, images_to_tensor, sidecar,
+};
 pub use error::{PolicyError, Result};
 pub use net::{PolicyConfig, PolicyNet};
 pub use train::{EvalResult, LogPoint, Progress, TrainConfig, Trainer};

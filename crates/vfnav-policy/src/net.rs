@@ -344,12 +344,12 @@ impl PolicyNet {
         h: &Tensor,
         c: &Tensor,
     ) -> Tensor {
-        let b = images.size()[0];
         let hid = self.config.hidden;
-        let unpack = |x: &Tensor| x.view([b, LSTM_LAYERS, hid]).transpose(0, 1).contiguous();
+        // -1, not the batch size: a traced export then takes any batch.
+        let unpack = |x: &Tensor| x.view([-1, LSTM_LAYERS, hid]).transpose(0, 1).contiguous();
         let (logits, value, (nh, nc)) =
             self.step(images, goals, prev_actions, masks, &(unpack(h), unpack(c)));
-        let pack = |x: &Tensor| x.transpose(0, 1).contiguous().view([b, LSTM_LAYERS * hid]);
+        let pack = |x: &Tensor| x.transpose(0, 1).reshape([-1, LSTM_LAYERS * hid]);
         Tensor::cat(&[logits, value.unsqueeze(1), pack(&nh), pack(&nc)], 1)
     }
 }
