@@ -403,11 +403,12 @@ impl Default for TrainConfig {
             dart_noise: 0.25,
             dart_epochs: 6,
             dagger_beta0: 0.0,
-            // The committed model's schedule (docs/RESULTS.md): 40 DAgger rollouts, 13,959 PPO
-            // updates (the committed run had the auxiliary task on only from 768,000 PPO steps).
+            // The committed model's schedule (docs/RESULTS.md): 40 DAgger rollouts, 22,909 PPO
+            // updates (the committed run had the auxiliary task on only from 768,000 PPO steps
+            // and its learning rate falling to 0 over the last 1,536,000, `--lr-final 0`).
             bc_steps: 20_480,
             bc_lr: 2e-3,
-            ppo_steps: 7_147_008,
+            ppo_steps: 11_729_408,
             value_warmup_updates: 10,
             max_episode_steps: 200,
             eval_every: 150,
@@ -846,7 +847,8 @@ impl Trainer {
             Some(end) if self.progress.lr_decay_since.map(|d| d.1) != Some(end) => {
                 self.progress.lr_decay_since = Some((self.progress.ppo_steps, end));
             }
-            None => self.progress.lr_decay_since = None,
+            // Continued at the constant rate: the record goes (the curve keeps each update's rate).
+            None if self.progress.ppo_steps < self.cfg.ppo_steps => self.progress.lr_decay_since = None,
             _ => {}
         }
         if self.cfg.dart_rollouts > 0 && !self.progress.dart_done {
