@@ -353,6 +353,23 @@ fn the_committed_checkpoint_holds_the_committed_models_weights() {
         let d = (ours - theirs).abs().max().double_value(&[]);
         assert!(d < 1e-4, "checkpoint and policy.pt differ by {d}");
     }
+    // The committed file takes any batch (`vfnav eval --batch`): three rows, each its own.
+    let b = 3;
+    let image = Tensor::rand([b, 3, s, s], (Kind::Float, Device::Cpu)) * 255.0;
+    let goal = Tensor::rand([b, 3], (Kind::Float, Device::Cpu));
+    let prev = Tensor::from_slice(&[0i64, 1, 2]);
+    let mask = Tensor::ones([b], (Kind::Float, Device::Cpu));
+    let h = Tensor::randn([b, 2 * hid], (Kind::Float, Device::Cpu)) * 0.3;
+    let c = Tensor::randn([b, 2 * hid], (Kind::Float, Device::Cpu)) * 0.3;
+    let batch = module.forward_ts(&[&image, &goal, &prev, &mask, &h, &c].map(|t| t.shallow_clone())).unwrap();
+    assert_eq!(batch.size()[0], b);
+    for k in 0..b {
+        let row = |t: &Tensor| t.narrow(0, k, 1);
+        let one =
+            module.forward_ts(&[row(&image), row(&goal), row(&prev), row(&mask), row(&h), row(&c)]).unwrap();
+        let d = (batch.narrow(0, k, 1) - one).abs().max().double_value(&[]);
+        assert!(d < 1e-4, "row {k} of a batch differs from its own pass by {d}");
+    }
 }
 
 #[test]
