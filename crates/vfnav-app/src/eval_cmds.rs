@@ -361,7 +361,7 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
         work_queue(
             &todo,
             cores,
-            |_| -> anyhow::Result<(Option<Encoders>, TorchController)> {
+            || -> anyhow::Result<(Option<Encoders>, TorchController)> {
                 let enc = if visual { Some(models.encoders()?) } else { None };
                 Ok((enc, models.controller()?))
             },
@@ -377,7 +377,7 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
         let out = work_queue(
             &todo,
             workers,
-            |_| -> anyhow::Result<(crate::batch::Member<'_, '_>, TorchController)> {
+            || -> anyhow::Result<(crate::batch::Member<'_, '_>, TorchController)> {
                 let ctl = pool.lock().ok().and_then(|mut p| p.pop()).context("controller pool")?;
                 Ok((batcher.join(), ctl))
             },
@@ -442,12 +442,12 @@ pub fn trajectory_csv(t: &[crate::navigator::TrajPoint]) -> String {
 }
 
 /// Runs `job` on every item of `items` with `workers` threads (at most one per item), each with
-/// its worker made once by `init(index)` on its thread, taking the next item as it gets free.
+/// its worker made once by `init` on its thread, taking the next item as it gets free.
 /// The results come back in the items' order; a worker that cannot be made fails the whole run.
 fn work_queue<I: Copy + Sync, W, R: Send>(
     items: &[I],
     workers: usize,
-    init: impl Fn(usize) -> anyhow::Result<W> + Sync,
+    init: impl Fn() -> anyhow::Result<W> + Sync,
     job: impl Fn(&mut W, I) -> R + Sync,
 ) -> anyhow::Result<Vec<R>> {
     let next = std::sync::atomic::AtomicUsize::new(0);
@@ -455,10 +455,9 @@ fn work_queue<I: Copy + Sync, W, R: Send>(
     let workers = workers.clamp(1, items.len().max(1));
     std::thread::scope(|scope| -> anyhow::Result<()> {
         let handles: Vec<_> = (0..workers)
-            .map(|index| {
-                let (init, job, next, slots) = (&init, &job, &next, &slots);
-                scope.spawn(move || -> anyhow::Result<()> {
-                    let mut w = init(index).inspect_err(|_| {
+            .map(|_| {
+                scope.spawn(|| -> anyhow::Result<()> {
+                    let mut w = init().inspect_err(|_| {
                         // The others stop after their current item.
                         next.store(items.len(), std::sync::atomic::Ordering::Relaxed);
                     })?;
@@ -638,7 +637,7 @@ pub fn loc_eval(job: &LocJob) -> anyhow::Result<Vec<LocResults>> {
     let parts = work_queue(
         &items,
         rayon::current_num_threads(),
-        |_| if visual { load_enc().map(Some) } else { Ok(None) },
+        || if visual { load_enc().map(Some) } else { Ok(None) },
         |enc: &mut Option<Encoders>, (pi, k)| -> anyhow::Result<Vec<LocAccumulator>> {
             let (plan, ctx) = (&plans[pi], &contexts[pi]);
             let ep = sample_episode(&ctx.world, job.seed, k, &EpisodeParams::evaluation())
@@ -843,7 +842,7 @@ mod tests {
         let out = work_queue(
             &items,
             3,
-            |_| {
+            || {
                 made.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                 Ok(Vec::<u64>::new())
             },
@@ -856,9 +855,9 @@ mod tests {
         assert_eq!(out, items.iter().map(|k| k * k).collect::<Vec<_>>());
         let workers = made.load(std::sync::atomic::Ordering::Relaxed);
         assert_eq!(workers, 3);
-        let e = work_queue(&items, 2, |_| -> anyhow::Result<()> { bail!("no models here") }, |_, k| k);
+        let e = work_queue(&items, 2, || -> anyhow::Result<()> { bail!("no models here") }, |_, k| k);
         assert!(e.is_err_and(|e| e.to_string().contains("no models here")));
-        let none: Vec<u64> = work_queue(&[], 2, |_| Ok(()), |_, k: u64| k).unwrap_or_default();
+        let none: Vec<u64> = work_queue(&[], 2, || Ok(()), |_, k: u64| k).unwrap_or_default();
         assert!(none.is_empty());
     }
 }
