@@ -182,7 +182,10 @@ impl<'m> Batcher<'m> {
                 drop(s);
                 let net = if kind == 0 { Net::Image } else { Net::Policy };
                 let (ids, inputs): (Vec<u64>, Vec<Vec<Tensor>>) = rows.into_iter().unzip();
-                let out = self.forward(net, inputs);
+                // A panic in the pass becomes every row's error, not rows left waiting forever.
+                let out =
+                    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.forward(net, inputs)))
+                        .unwrap_or_else(|_| Err(anyhow::anyhow!("a batched forward pass panicked")));
                 s = self.lock();
                 s.running -= 1;
                 s.rows_running -= k;
@@ -225,7 +228,8 @@ impl<'m> Batcher<'m> {
             let mut parts: Vec<Tensor> = rows.iter().map(|r| r[a].shallow_clone()).collect();
             let pad = rows[0][a].zeros_like();
             parts.extend((k..self.size).map(|_| pad.shallow_clone()));
-            batch.push(Tensor::cat(&parts, 0));
+            // The fallible form: a panic here would leave the other rows of the pass unanswered.
+            batch.push(Tensor::f_cat(&parts, 0)?);
         }
         let out = match net {
             Net::Image => {
@@ -239,6 +243,6 @@ impl<'m> Batcher<'m> {
             out.size(),
             self.size
         );
-        Ok((0..k as i64).map(|i| out.narrow(0, i, 1)).collect())
+        Ok((0..k as i64).map(|i| out.f_narrow(0, i, 1)).collect::<Result<_, _>>()?)
     }
 }
