@@ -5,6 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
+use tch::Tensor;
 use vfnav_app::batch::{Batcher, Net};
 use vfnav_app::eval_cmds::{EvalJob, eval, merge};
 use vfnav_app::navigator::{
@@ -245,6 +246,21 @@ fn batched_episodes_do_not_depend_on_their_companions() {
     assert_eq!(log.record, all.per_episode[4]);
     let (passes, rows) = batcher.counts();
     assert_eq!(rows[1], passes[1], "alone, one policy row per pass");
+    // A pass that fails (here: two of the policy's six inputs) answers with its error, and the
+    // batcher goes on serving.
+    let bad: Vec<Tensor> =
+        (0..2).map(|_| Tensor::zeros([1, 3], (tch::Kind::Float, tch::Device::Cpu))).collect();
+    assert!(batcher.call(Net::Policy, bad).is_err());
+    let good = master
+        .step_inputs(&vfnav_policy::ControlInput {
+            image: &vfnav_sim::Image::new(
+                master.config().image_size as usize,
+                master.config().image_size as usize,
+            ),
+            goal: vfnav_policy::PolarGoal { rho_m: 2.0, phi_rad: 0.5 },
+        })
+        .unwrap();
+    assert_eq!(batcher.call(Net::Policy, good).unwrap().size(), vec![1, master.config().packed_width()]);
     assert!(rows[0] > 0 && rows[1] >= log.record.steps / 2, "{rows:?}");
 }
 
