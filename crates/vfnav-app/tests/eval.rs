@@ -224,16 +224,15 @@ fn batched_episodes_do_not_depend_on_their_companions() {
     let enc = paths.encoders().unwrap();
     let master = paths.controller().unwrap();
     let batcher = Batcher::new(3, 1, Some(&enc), &master).unwrap();
+    // One policy row: a blank image and a goal `rho` m away at bearing `phi`.
+    let blank_step = |rho_m: f64, phi_rad: f64| {
+        let s = master.config().image_size as usize;
+        let image = vfnav_sim::Image::new(s, s);
+        let goal = vfnav_policy::PolarGoal { rho_m, phi_rad };
+        master.step_inputs(&vfnav_policy::ControlInput { image: &image, goal }).unwrap()
+    };
     // A thread that has not joined is refused, not left waiting.
-    let rows = master
-        .step_inputs(&vfnav_policy::ControlInput {
-            image: &vfnav_sim::Image::new(
-                master.config().image_size as usize,
-                master.config().image_size as usize,
-            ),
-            goal: vfnav_policy::PolarGoal { rho_m: 1.0, phi_rad: 0.0 },
-        })
-        .unwrap();
+    let rows = blank_step(1.0, 0.0);
     assert!(batcher.call(Net::Policy, rows).unwrap_err().to_string().contains("not joined"));
     let ctx = PlanContext::new(&p, 3, Some(&enc), None).unwrap();
     let ep = vfnav_sim::sample_episode(&ctx.world, 3, 4, &vfnav_sim::EpisodeParams::evaluation()).unwrap();
@@ -251,15 +250,7 @@ fn batched_episodes_do_not_depend_on_their_companions() {
     let bad: Vec<Tensor> =
         (0..2).map(|_| Tensor::zeros([1, 3], (tch::Kind::Float, tch::Device::Cpu))).collect();
     assert!(batcher.call(Net::Policy, bad).is_err());
-    let good = master
-        .step_inputs(&vfnav_policy::ControlInput {
-            image: &vfnav_sim::Image::new(
-                master.config().image_size as usize,
-                master.config().image_size as usize,
-            ),
-            goal: vfnav_policy::PolarGoal { rho_m: 2.0, phi_rad: 0.5 },
-        })
-        .unwrap();
+    let good = blank_step(2.0, 0.5);
     assert_eq!(batcher.call(Net::Policy, good).unwrap().size(), vec![1, master.config().packed_width()]);
     assert!(rows[0] > 0 && rows[1] >= log.record.steps / 2, "{rows:?}");
 }
