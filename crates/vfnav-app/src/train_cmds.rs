@@ -27,6 +27,8 @@ pub enum EncoderPreset {
     Default,
     /// The first committed models' plain strided CNN (no residual blocks), same sizes.
     Plain,
+    /// Three strided convolutions over 128 × 32 panoramas: about a quarter of the default's cost, worse matching.
+    Compact,
     /// The paper's ResNet-50 image branch over 512 × 128 panoramas (for a GPU).
     Resnet50,
 }
@@ -272,6 +274,9 @@ pub fn train_descriptors(
         match preset {
             EncoderPreset::Default => DescConfig::default(),
             EncoderPreset::Plain => DescConfig { encoder: EncoderConfig::plain(), ..DescConfig::default() },
+            EncoderPreset::Compact => {
+                DescConfig { encoder: EncoderConfig::compact(), ..DescConfig::default() }
+            }
             EncoderPreset::Resnet50 => {
                 DescConfig { encoder: EncoderConfig::resnet50(), ..DescConfig::default() }
             }

@@ -99,6 +99,14 @@ impl EncoderConfig {
         Self { image_resnet: None, ..Self::default() }
     }
 
+    /// A cheap image branch: three strided 3×3 convolutions with GroupNorm (channels 32, 64,
+    /// 128) over 128 × 32 panoramas (total stride 8: 16 columns, one per segment); about a
+    /// quarter of the small ResNet's cost per panorama, with worse single-panorama matching
+    /// (docs/DESCRIPTORS.md).
+    pub fn compact() -> Self {
+        Self { width: 128, height: 32, image_channels: vec![32, 64, 128], ..Self::plain() }
+    }
+
     /// The paper's image branch: ResNet-50 (bottleneck blocks 3, 4, 6, 3; widths 64 … 512;
     /// 2,048 channels out) over 512 × 128 panoramas (total stride 32: 16 columns, one per
     /// segment), D 128. About 23.8 M parameters in the image branch; it does not train on a
@@ -979,6 +987,25 @@ mod tests {
             let d = (rotate_t(&a, 1) - b).abs().max().double_value(&[]);
             assert!(d < 1e-4, "ResNet image branch (bottleneck {bottleneck}): {d}");
         }
+    }
+
+    #[test]
+    fn the_compact_preset_gives_one_column_per_segment_of_its_small_panoramas() {
+        tch::manual_seed(2);
+        let cfg = EncoderConfig::compact();
+        cfg.validate().unwrap();
+        assert_eq!((cfg.width, cfg.height, cfg.image_stride()), (128, 32, 8));
+        let vs = nn::VarStore::new(Device::Cpu);
+        let image = ImageEncoder::new(&(vs.root() / "image"), &cfg);
+        let x = Tensor::rand([2, 3, cfg.height, cfg.width], (Kind::Float, Device::Cpu)) * 255.0;
+        let a = image.forward(&x);
+        assert_eq!(a.size(), [2, 16, 128]);
+        // A turn of one segment (8 columns) rolls the descriptor by one segment, with no
+        // pooling in between: the last convolution's columns are the segments.
+        let b = image.forward(&x.roll([-8], [3]));
+        let d = (rotate_t(&a, 1) - b).abs().max().double_value(&[]);
+        assert!(d < 1e-4, "compact image branch: {d}");
+        assert!(EncoderConfig { width: 256, ..EncoderConfig::compact() }.validate().is_err());
     }
 
     #[test]
