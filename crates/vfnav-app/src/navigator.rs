@@ -345,6 +345,9 @@ pub struct EpisodeLog {
     pub topo_points: Vec<Point>,
     /// Time per part.
     pub times: StepTimes,
+    /// Forward passes of the policy network: one per step it chose the action, two on a step
+    /// where a new short-term goal replaced the one it stopped at.
+    pub policy_calls: u64,
 }
 
 fn arr(p: Pose) -> [f64; 3] {
@@ -410,7 +413,9 @@ fn policy_act(
     batch: Option<&Batcher<'_>>,
     input: &ControlInput<'_>,
     allow_stop: bool,
+    calls: &mut u64,
 ) -> anyhow::Result<Action> {
+    *calls += 1;
     Ok(match batch {
         None if allow_stop => controller.act(input)?,
         None => controller.act_moving(input)?,
@@ -517,6 +522,7 @@ pub fn run_episode_with(
     }
     let mut last_door: Option<usize> = topo.as_ref().and_then(|(_, g)| g.door);
     let mut last_action = Action::Stop;
+    let mut policy_calls = 0u64;
     let mut last_collided = false;
     let mut success = false;
     let mut unstick = opts.unstick.map(Unstick::new);
@@ -622,8 +628,15 @@ pub fn run_episode_with(
             // estimate, above): on the last leg the policy chooses among the moving actions. Its
             // own STOP, learnt for "within 0.3 m of the goal", lands outside the success radius
             // whenever the estimate is off the other way.
-            let moving_only = is_final && goal_src == GoalSource::Topo;
-            let mut a = policy_act(controller, nets.batch, &input, !moving_only)?;
+            // A grid planner's look-ahead point has no successor to hand over when the policy
+            // stops at it (the next step's path gives the next one), so there the policy also
+            // chooses among the moving actions: one pass of its network per step.
+            let moving_only = match goal_src {
+                GoalSource::Topo => is_final,
+                GoalSource::Astar | GoalSource::DstarLite => !is_final,
+                GoalSource::Direct => false,
+            };
+            let mut a = policy_act(controller, nets.batch, &input, !moving_only, &mut policy_calls)?;
             if a == Action::Stop && !is_final {
                 // STOP at an intermediate goal: the door (or look-ahead point) counts as reached.
                 if let Some((p, cur)) = topo.as_mut()
@@ -635,7 +648,7 @@ pub fn run_episode_with(
                     last_door = g.door;
                 }
                 let again = ControlInput { image, goal: PolarGoal::from_pose(pose_of(est), target) };
-                a = policy_act(controller, nets.batch, &again, true)?;
+                a = policy_act(controller, nets.batch, &again, true, &mut policy_calls)?;
                 if a == Action::Stop && vfnav_floorplan::dist(target, goal) > 1e-9 {
                     a = Action::Forward;
                 }
@@ -693,6 +706,7 @@ pub fn run_episode_with(
         trajectory,
         topo_points,
         times,
+        policy_calls,
     })
 }
 

@@ -335,3 +335,35 @@ fn localization_methods_in_one_pass_equal_their_own_runs() {
     assert!(format!("{e:#}").contains("given twice"), "{e:#}");
     assert!(!dir.path().join("one.json").exists() && !dir.path().join("l-cann.json").exists());
 }
+
+#[test]
+fn grid_planners_run_the_policy_once_per_step() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = models();
+    let plans = plan(dir.path());
+    let p = vfnav_floorplan::FloorPlan::read(plans.join("r2v-test.json")).unwrap();
+    let paths = ModelPaths::new(&m).unwrap();
+    let enc = paths.encoders().unwrap();
+    let ctx = PlanContext::new(&p, 3, Some(&enc), None).unwrap();
+    let opts = NavOptions::default();
+    let mut passes = 0;
+    for method in [Method::Astar, Method::DstarLite] {
+        for k in 0..3 {
+            let ep =
+                vfnav_sim::sample_episode(&ctx.world, 3, k, &vfnav_sim::EpisodeParams::evaluation()).unwrap();
+            let env_seed = vfnav_app::eval_cmds::episode_env_seed(&p.name, 3, k);
+            let mut ctl = paths.controller().unwrap();
+            let log = run_episode(&ctx, Some(&enc), &mut ctl, ep, method, &opts, env_seed).unwrap();
+            // The smoke policy stops often; at a look-ahead point that used to cost a second
+            // pass on the same observation (its recurrent state moved twice in one step).
+            assert!(
+                log.policy_calls <= log.record.steps,
+                "{method:?} episode {k}: {} passes in {} steps",
+                log.policy_calls,
+                log.record.steps
+            );
+            passes += log.policy_calls;
+        }
+    }
+    assert!(passes > 0);
+}
