@@ -176,12 +176,8 @@ pub fn train_policy(
         ),
         None => method,
     };
-    let method = match trainer.progress.lr_decay_since {
-        Some((at, end)) => format!(
-            "{method}; from PPO step {at} on, the learning rate fell linearly from {} to {end} at the last \
-             PPO step (each update's rate is on the learning curve)",
-            cfg.ppo.lr
-        ),
+    let method = match lr_schedule(&trainer.progress.log, trainer.progress.bc_steps, cfg.ppo.lr) {
+        Some(text) => format!("{method}; {text}"),
         None => method,
     };
     let report = serde_json::json!({
@@ -361,6 +357,48 @@ pub fn train_descriptors(
     Ok(())
 }
 
+/// The PPO learning rate over a run as the learning curve recorded it, in words: runs at a
+/// constant rate and linear falls, a new one wherever the rate rose (a continuation that extended
+/// a decay restarts it from a higher rate). Points without a rate ran at `lr0` (the constant rate
+/// before rates were recorded). `None` for a run whose rate never changed.
+fn lr_schedule(log: &[vfnav_policy::train::LogPoint], bc_steps: u64, lr0: f64) -> Option<String> {
+    let pts: Vec<(u64, f64)> = log
+        .iter()
+        .filter(|p| p.phase == "ppo")
+        .map(|p| (p.env_steps.saturating_sub(bc_steps), p.lr.unwrap_or(lr0)))
+        .collect();
+    if pts.iter().all(|&(_, r)| r == lr0) {
+        return None;
+    }
+    let mut parts = Vec::new();
+    let mut k = 0;
+    while k < pts.len() {
+        // A run of equal rates, then a run of falling ones, up to the next rise.
+        let start = pts[k];
+        let mut j = k;
+        while j + 1 < pts.len() && pts[j + 1].1 == start.1 {
+            j += 1;
+        }
+        if j > k || j + 1 == pts.len() || pts[j + 1].1 > start.1 {
+            parts.push(format!("{:.2e} from PPO step {} to {}", start.1, start.0, pts[j].0));
+        }
+        if j + 1 < pts.len() && pts[j + 1].1 < pts[j].1 {
+            let from = pts[j];
+            let mut e = j + 1;
+            while e + 1 < pts.len() && pts[e + 1].1 < pts[e].1 {
+                e += 1;
+            }
+            parts.push(format!(
+                "falling linearly from {:.2e} at PPO step {} to {:.2e} at {}",
+                from.1, from.0, pts[e].1, pts[e].0
+            ));
+            j = e;
+        }
+        k = j + 1;
+    }
+    Some(format!("the learning rate (each update's is on the learning curve): {}", parts.join(", then ")))
+}
+
 fn collect_txt(dir: &Path, out: &mut Vec<PathBuf>) {
     if let Ok(rd) = std::fs::read_dir(dir) {
         for e in rd.flatten() {
@@ -371,5 +409,40 @@ fn collect_txt(dir: &Path, out: &mut Vec<PathBuf>) {
                 out.push(p);
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::lr_schedule;
+    use vfnav_policy::train::LogPoint;
+
+    fn ppo(step: u64, lr: Option<f64>) -> LogPoint {
+        LogPoint { phase: "ppo".into(), env_steps: 100 + step, lr, ..LogPoint::default() }
+    }
+
+    #[test]
+    fn the_learning_rate_is_told_as_the_curve_recorded_it() {
+        let bc = LogPoint { phase: "bc".into(), env_steps: 100, ..LogPoint::default() };
+        let flat = [bc.clone(), ppo(10, None), ppo(20, Some(2e-4))];
+        assert_eq!(lr_schedule(&flat, 100, 2e-4), None);
+        // Constant, a fall to near 0, then a continuation that restarted the fall from half.
+        let log = [
+            bc,
+            ppo(10, None),
+            ppo(20, None),
+            ppo(30, Some(2e-4)),
+            ppo(40, Some(1e-4)),
+            ppo(50, Some(1e-8)),
+            ppo(60, Some(1e-4)),
+            ppo(70, Some(1e-8)),
+        ];
+        let text = lr_schedule(&log, 100, 2e-4).unwrap();
+        assert_eq!(
+            text,
+            "the learning rate (each update's is on the learning curve): 2.00e-4 from PPO step 10 to 30, \
+             then falling linearly from 2.00e-4 at PPO step 30 to 1.00e-8 at 50, then falling linearly \
+             from 1.00e-4 at PPO step 60 to 1.00e-8 at 70"
+        );
     }
 }

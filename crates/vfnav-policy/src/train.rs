@@ -403,12 +403,13 @@ impl Default for TrainConfig {
             dart_noise: 0.25,
             dart_epochs: 6,
             dagger_beta0: 0.0,
-            // The committed model's schedule (docs/RESULTS.md): 40 DAgger rollouts, 22,909 PPO
-            // updates (the committed run had the auxiliary task on only from 768,000 PPO steps
-            // and its learning rate falling to 0 over the last 1,536,000, `--lr-final 0`).
+            // The committed model's schedule (docs/RESULTS.md): 40 DAgger rollouts, 25,909 PPO
+            // updates (the committed run had the auxiliary task on only from 768,000 PPO steps;
+            // its learning rate fell linearly to 0 from 10,193,408 steps to 11,729,408, and again
+            // from 1.25e-4 at 11,729,408 to 0 at the last, `--lr-final 0` twice).
             bc_steps: 20_480,
             bc_lr: 2e-3,
-            ppo_steps: 11_729_408,
+            ppo_steps: 13_265_408,
             value_warmup_updates: 10,
             max_episode_steps: 200,
             eval_every: 150,
