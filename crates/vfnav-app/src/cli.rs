@@ -121,7 +121,7 @@ pub enum Command {
         /// Folder for image_encoder.pt, map_encoder.pt, descriptor.json and the report.
         #[arg(long, default_value = "fixtures/models")]
         out_dir: PathBuf,
-        /// Optimizer steps (default 8000).
+        /// Optimizer steps (default: 16,000 for the default preset, 8,000 for the others).
         #[arg(long)]
         steps: Option<usize>,
         /// Seed.

@@ -23,11 +23,13 @@ pub enum TrainPreset {
 /// Which encoder sizes `train-descriptors` trains.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum EncoderPreset {
-    /// The committed models' sizes (a small ResNet over 256 × 64 panoramas): trains on a CPU.
+    /// The committed models' sizes (a slim ResNet, widths 16, 32, 64, over 256 × 64 panoramas): trains on a CPU.
     Default,
+    /// The fourth to fourteenth sessions' committed sizes: the same ResNet at twice the widths, better alone, twice the cost.
+    Small,
     /// The first committed models' plain strided CNN (no residual blocks), same sizes.
     Plain,
-    /// Three strided convolutions over 128 × 32 panoramas: about a quarter of the default's cost, worse matching.
+    /// Three strided convolutions over 128 × 32 panoramas: about half the default's cost, worse matching.
     Compact,
     /// The paper's ResNet-50 image branch over 512 × 128 panoramas (for a GPU).
     Resnet50,
@@ -269,12 +271,18 @@ pub fn train_descriptors(
     } else {
         match preset {
             EncoderPreset::Default => DescConfig::default(),
-            EncoderPreset::Plain => DescConfig { encoder: EncoderConfig::plain(), ..DescConfig::default() },
+            // The other presets keep the 8,000 steps they were measured with.
+            EncoderPreset::Small => {
+                DescConfig { encoder: EncoderConfig::small(), steps: 8000, ..DescConfig::default() }
+            }
+            EncoderPreset::Plain => {
+                DescConfig { encoder: EncoderConfig::plain(), steps: 8000, ..DescConfig::default() }
+            }
             EncoderPreset::Compact => {
-                DescConfig { encoder: EncoderConfig::compact(), ..DescConfig::default() }
+                DescConfig { encoder: EncoderConfig::compact(), steps: 8000, ..DescConfig::default() }
             }
             EncoderPreset::Resnet50 => {
-                DescConfig { encoder: EncoderConfig::resnet50(), ..DescConfig::default() }
+                DescConfig { encoder: EncoderConfig::resnet50(), steps: 8000, ..DescConfig::default() }
             }
         }
     };

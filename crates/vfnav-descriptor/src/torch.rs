@@ -65,7 +65,7 @@ impl Default for EncoderConfig {
             height: 64,
             image_channels: vec![32, 64, 96, 128],
             map_channels: vec![64, 128, 128],
-            image_resnet: Some(ResNetConfig::small()),
+            image_resnet: Some(ResNetConfig::slim()),
         }
     }
 }
@@ -76,6 +76,13 @@ impl ResNetConfig {
     /// stride 16, so 256-pixel panoramas give one column per segment.
     pub fn small() -> Self {
         Self { stem: 16, blocks: vec![1, 1, 1], widths: vec![32, 64, 128], bottleneck: false }
+    }
+
+    /// The committed default since the fifteenth session: [`ResNetConfig::small`] at half its
+    /// stage widths (16, 32, 64; the same 16-channel stem; 79,312 parameters in the trunk, the
+    /// first stage without a skip projection). About half the small ResNet's time per panorama.
+    pub fn slim() -> Self {
+        Self { widths: vec![16, 32, 64], ..Self::small() }
     }
 }
 
@@ -105,6 +112,13 @@ impl EncoderConfig {
     /// (docs/DESCRIPTORS.md).
     pub fn compact() -> Self {
         Self { width: 128, height: 32, image_channels: vec![32, 64, 128], ..Self::plain() }
+    }
+
+    /// The committed image branch of the fourth to fourteenth sessions: [`ResNetConfig::small`]
+    /// (twice the default's stage widths) over the same 256 × 64 panoramas: better
+    /// single-panorama matching, about twice the time per panorama (docs/BENCHMARKS.md).
+    pub fn small() -> Self {
+        Self { image_resnet: Some(ResNetConfig::small()), ..Self::default() }
     }
 
     /// The paper's image branch: ResNet-50 (bottleneck blocks 3, 4, 6, 3; widths 64 … 512;
@@ -437,7 +451,7 @@ impl Default for TrainConfig {
         Self {
             encoder: EncoderConfig::default(),
             batch: 32,
-            steps: 8000,
+            steps: 16_000,
             lr: 1e-3,
             margin: 0.5,
             houses: 64,
@@ -1009,6 +1023,27 @@ mod tests {
     }
 
     #[test]
+    fn the_default_is_the_small_resnet_at_half_its_widths() {
+        let (slim, small) = (EncoderConfig::default(), EncoderConfig::small());
+        slim.validate().unwrap();
+        assert_eq!((slim.width, slim.height, slim.d, slim.image_stride()), (256, 64, 128, 16));
+        let (r, s) = (slim.image_resnet.clone().unwrap(), small.image_resnet.clone().unwrap());
+        assert_eq!(r.widths.iter().map(|w| w * 2).collect::<Vec<_>>(), s.widths);
+        assert_eq!((r.stem, &r.blocks), (s.stem, &s.blocks));
+        let count = |cfg: &EncoderConfig| {
+            let vs = nn::VarStore::new(Device::Cpu);
+            let _ = ImageEncoder::new(&(vs.root() / "image"), cfg);
+            vs.variables().values().map(Tensor::numel).sum::<usize>()
+        };
+        let (n_slim, n_small) = (count(&slim), count(&small));
+        assert!(n_slim * 3 < n_small, "{n_slim} parameters against {n_small}");
+        let vs = nn::VarStore::new(Device::Cpu);
+        let image = ImageEncoder::new(&(vs.root() / "image"), &slim);
+        let x = Tensor::rand([1, 3, slim.height, slim.width], (Kind::Float, Device::Cpu)) * 255.0;
+        assert_eq!(image.forward(&x).size(), [1, slim.v, slim.d]);
+    }
+
+    #[test]
     fn the_resnet50_preset_is_resnet50() {
         let cfg = EncoderConfig::resnet50();
         cfg.validate().unwrap();
@@ -1027,17 +1062,20 @@ mod tests {
         assert!(EncoderConfig { width: 255, ..EncoderConfig::default() }.validate().is_err());
         EncoderConfig::default().validate().unwrap();
         EncoderConfig::tiny().validate().unwrap();
-        // The CPU default: stem 3·16·49, blocks 16→32, 32→64, 64→128 (two 3×3 and a 1×1 skip
-        // each), GroupNorm's two parameters per channel after every convolution.
-        let small = nn::VarStore::new(Device::Cpu);
-        let _image = ImageEncoder::new(&(small.root() / "image"), &EncoderConfig::default());
-        let trunk: i64 = small
-            .variables()
-            .iter()
-            .filter(|(k, _)| !k.starts_with("image.proj"))
-            .map(|(_, t)| t.numel() as i64)
-            .sum();
-        assert_eq!(trunk, 304_784);
+        // The small ResNet: stem 3·16·49, blocks 16→32, 32→64, 64→128 (two 3×3 and a 1×1 skip
+        // each), GroupNorm's two parameters per channel after every convolution; the default
+        // at half those widths: blocks 16→16 (no skip projection), 16→32, 32→64.
+        let trunk = |cfg: &EncoderConfig| -> i64 {
+            let vs = nn::VarStore::new(Device::Cpu);
+            let _image = ImageEncoder::new(&(vs.root() / "image"), cfg);
+            vs.variables()
+                .iter()
+                .filter(|(k, _)| !k.starts_with("image.proj"))
+                .map(|(_, t)| t.numel() as i64)
+                .sum()
+        };
+        assert_eq!(trunk(&EncoderConfig::small()), 304_784);
+        assert_eq!(trunk(&EncoderConfig::default()), 79_312);
     }
 
     #[test]
