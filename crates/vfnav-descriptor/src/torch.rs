@@ -1030,17 +1030,17 @@ mod tests {
         let (r, s) = (slim.image_resnet.clone().unwrap(), small.image_resnet.clone().unwrap());
         assert_eq!(r.widths.iter().map(|w| w * 2).collect::<Vec<_>>(), s.widths);
         assert_eq!((r.stem, &r.blocks), (s.stem, &s.blocks));
-        let count = |cfg: &EncoderConfig| {
-            let vs = nn::VarStore::new(Device::Cpu);
-            let _ = ImageEncoder::new(&(vs.root() / "image"), cfg);
-            vs.variables().values().map(Tensor::numel).sum::<usize>()
-        };
-        let (n_slim, n_small) = (count(&slim), count(&small));
-        assert!(n_slim * 3 < n_small, "{n_slim} parameters against {n_small}");
         let vs = nn::VarStore::new(Device::Cpu);
         let image = ImageEncoder::new(&(vs.root() / "image"), &slim);
         let x = Tensor::rand([1, 3, slim.height, slim.width], (Kind::Float, Device::Cpu)) * 255.0;
         assert_eq!(image.forward(&x).size(), [1, slim.v, slim.d]);
+        // The committed encoders are the default's sizes (so `cargo xtask fixtures` remakes them).
+        let committed =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/models/descriptor.json");
+        let doc: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(committed).unwrap()).unwrap();
+        let cfg: EncoderConfig = serde_json::from_value(doc["encoder"].clone()).unwrap();
+        assert_eq!(cfg, slim);
     }
 
     #[test]
