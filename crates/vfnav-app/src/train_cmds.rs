@@ -269,22 +269,16 @@ pub fn train_descriptors(
     let mut cfg = if smoke {
         DescConfig { encoder: EncoderConfig::tiny(), batch: 4, houses: 2, steps: 4, ..DescConfig::default() }
     } else {
-        match preset {
-            EncoderPreset::Default => DescConfig::default(),
-            // The other presets keep the 8,000 steps they were measured with.
-            EncoderPreset::Small => {
-                DescConfig { encoder: EncoderConfig::small(), steps: 8000, ..DescConfig::default() }
-            }
-            EncoderPreset::Plain => {
-                DescConfig { encoder: EncoderConfig::plain(), steps: 8000, ..DescConfig::default() }
-            }
-            EncoderPreset::Compact => {
-                DescConfig { encoder: EncoderConfig::compact(), steps: 8000, ..DescConfig::default() }
-            }
-            EncoderPreset::Resnet50 => {
-                DescConfig { encoder: EncoderConfig::resnet50(), steps: 8000, ..DescConfig::default() }
-            }
-        }
+        let encoder = match preset {
+            EncoderPreset::Default => EncoderConfig::default(),
+            EncoderPreset::Small => EncoderConfig::small(),
+            EncoderPreset::Plain => EncoderConfig::plain(),
+            EncoderPreset::Compact => EncoderConfig::compact(),
+            EncoderPreset::Resnet50 => EncoderConfig::resnet50(),
+        };
+        // The other presets keep the 8,000 steps they were measured with.
+        let measured = if preset == EncoderPreset::Default { DescConfig::default().steps } else { 8000 };
+        DescConfig { encoder, steps: measured, ..DescConfig::default() }
     };
     cfg.seed = seed;
     if let Some(s) = steps {
