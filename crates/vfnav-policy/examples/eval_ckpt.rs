@@ -34,6 +34,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ..EnvConfig::default()
     };
     let (mut succ, mut total) = (0, 0);
+    // (episodes, SPL sum, successes) by geodesic distance: 1-2, 2-4, 4-8 m.
+    let mut bins = [(0usize, 0.0f64, 0usize); 3];
     for k in 0..episodes {
         let w = worlds[k % worlds.len()].clone();
         let ep = sample_episode(&w, 99, k as u64, &EpisodeParams::short_goals())?;
@@ -79,13 +81,31 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         };
         total += 1;
         succ += usize::from(r.success);
+        let spl = if r.success { geo / env.path_m().max(geo).max(1e-9) } else { 0.0 };
+        let bin = if geo < 2.0 {
+            0
+        } else if geo < 4.0 {
+            1
+        } else {
+            2
+        };
+        bins[bin].0 += 1;
+        bins[bin].1 += spl;
+        bins[bin].2 += usize::from(r.success);
         println!(
-            "ep {k}: geo {geo:.2} m, {steps} steps, success {}, final d {:.2} m, collisions {}, actions [stop fwd left right] {counts:?}, agree {agree}, confusion label->act {confusion:?}",
+            "ep {k}: geo {geo:.2} m, path {:.2} m, spl {spl:.3}, {steps} steps, success {}, final d {:.2} m, collisions {}, actions [stop fwd left right] {counts:?}, agree {agree}, confusion label->act {confusion:?}",
+            env.path_m(),
             r.success,
             env.distance_to_goal(),
             env.collisions()
         );
     }
     println!("success {succ}/{total}");
+    for (name, (n, spl, ok)) in ["1-2 m", "2-4 m", "4-8 m"].iter().zip(bins) {
+        println!(
+            "geodesic {name}: {n} episodes, success {ok}, SPL sum {spl:.2} (mean {:.3})",
+            spl / n.max(1) as f64
+        );
+    }
     Ok(())
 }

@@ -1051,13 +1051,20 @@ impl Trainer {
         std::fs::rename(&tmp, dir.join("policy.ot"))
             .map_err(|source| PolicyError::Io { path: dir.join("policy.ot"), source })?;
         let doc = serde_json::json!({ "config": self.cfg, "progress": self.progress });
+        // Written beside and renamed over, as the weights: a run cut off mid-write keeps the last
+        // whole progress.
         let path = dir.join("progress.json");
-        std::fs::write(&path, serde_json::to_string(&doc).unwrap_or_default())
-            .map_err(|source| PolicyError::Io { path, source })
+        let tmp = dir.join("progress.json.tmp");
+        std::fs::write(&tmp, serde_json::to_string(&doc).unwrap_or_default())
+            .map_err(|source| PolicyError::Io { path: tmp.clone(), source })?;
+        std::fs::rename(&tmp, &path).map_err(|source| PolicyError::Io { path, source })
     }
 
     /// Resumes from `dir` if it holds a checkpoint of the same configuration (the step counts may
-    /// differ: a run can be extended or shortened); else a fresh start.
+    /// differ: a run can be extended or shortened, and the auxiliary task, the share of door goals
+    /// and the learning-rate decay may change); a fresh start if `dir` holds no checkpoint. A
+    /// checkpoint of another configuration is an error naming the fields that differ, never
+    /// overwritten.
     pub fn resume_or_new(cfg: TrainConfig, dir: &Path) -> Result<Self> {
         let mut t = Self::new(cfg)?;
         let path = dir.join("progress.json");
@@ -1076,24 +1083,34 @@ impl Trainer {
                 lr_final: None,
                 ..c.clone()
             };
-            let saved = serde_json::from_value::<TrainConfig>(doc["config"].clone()).ok();
-            let same = saved.as_ref().map(neutral) == Some(neutral(&t.cfg));
-            if same {
-                let progress: Progress = serde_json::from_value(doc["progress"].clone()).map_err(|e| {
-                    PolicyError::Model { path: path.clone(), reason: format!("corrupt checkpoint: {e}") }
-                })?;
-                // A run continued with the auxiliary task on has no head in its checkpoint yet: the
-                // head starts fresh; anything else missing is an error.
-                let missing = t.vs.load_partial(dir.join("policy.ot"))?;
-                if let Some(name) = missing.iter().find(|n| !n.starts_with(AUX_PATH)) {
-                    return Err(PolicyError::Model {
-                        path: dir.join("policy.ot"),
-                        reason: format!("checkpoint lacks the variable {name}"),
-                    });
-                }
-                t.rng = ChaCha8Rng::seed_from_u64(t.cfg.seed ^ progress.episodes.wrapping_mul(0x9e37_79b9));
-                t.progress = progress;
+            let saved = serde_json::from_value::<TrainConfig>(doc["config"].clone()).map_err(|e| {
+                PolicyError::Model { path: path.clone(), reason: format!("corrupt checkpoint: {e}") }
+            })?;
+            if neutral(&saved) != neutral(&t.cfg) {
+                // Going on would overwrite another run's weights and learning curve with a fresh run.
+                return Err(PolicyError::Model {
+                    path: path.clone(),
+                    reason: format!(
+                        "this checkpoint holds a run of another configuration (it differs in {}); \
+                         pass another checkpoint folder (--ckpt) or model path, or delete this one",
+                        config_differences(&neutral(&saved), &neutral(&t.cfg)).join(", ")
+                    ),
+                });
             }
+            let progress: Progress = serde_json::from_value(doc["progress"].clone()).map_err(|e| {
+                PolicyError::Model { path: path.clone(), reason: format!("corrupt checkpoint: {e}") }
+            })?;
+            // A run continued with the auxiliary task on has no head in its checkpoint yet: the
+            // head starts fresh; anything else missing is an error.
+            let missing = t.vs.load_partial(dir.join("policy.ot"))?;
+            if let Some(name) = missing.iter().find(|n| !n.starts_with(AUX_PATH)) {
+                return Err(PolicyError::Model {
+                    path: dir.join("policy.ot"),
+                    reason: format!("checkpoint lacks the variable {name}"),
+                });
+            }
+            t.rng = ChaCha8Rng::seed_from_u64(t.cfg.seed ^ progress.episodes.wrapping_mul(0x9e37_79b9));
+            t.progress = progress;
         }
         Ok(t)
     }
@@ -1197,6 +1214,30 @@ pub fn evaluate_net_on(
         success: done_eps.iter().filter(|d| d.0).count() as f64 / k,
         spl: done_eps.iter().map(|d| d.1).sum::<f64>() / k,
     })
+}
+
+/// The dotted names of the fields in which two configurations differ (e.g. `policy.hidden`).
+fn config_differences(a: &TrainConfig, b: &TrainConfig) -> Vec<String> {
+    fn walk(prefix: &str, a: &serde_json::Value, b: &serde_json::Value, out: &mut Vec<String>) {
+        match (a, b) {
+            (serde_json::Value::Object(x), serde_json::Value::Object(y)) => {
+                let mut keys: Vec<&String> = x.keys().chain(y.keys()).collect();
+                keys.sort();
+                keys.dedup();
+                for k in keys {
+                    let name = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                    let null = serde_json::Value::Null;
+                    walk(&name, x.get(k).unwrap_or(&null), y.get(k).unwrap_or(&null), out);
+                }
+            }
+            _ if a != b => out.push(prefix.to_string()),
+            _ => {}
+        }
+    }
+    let mut out = Vec::new();
+    let value = |c: &TrainConfig| serde_json::to_value(c).unwrap_or_default();
+    walk("", &value(a), &value(b), &mut out);
+    out
 }
 
 /// The default checkpoint folder for a model file: `<model>.ckpt/`.

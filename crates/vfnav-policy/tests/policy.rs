@@ -229,6 +229,37 @@ fn trainer_smoke_run_checkpoints_and_resumes() {
 }
 
 #[test]
+fn a_checkpoint_of_another_configuration_is_refused_and_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = TrainConfig { dart_rollouts: 0, ..TrainConfig::smoke() };
+    let mut t = Trainer::resume_or_new(cfg.clone(), dir.path()).unwrap();
+    t.run(dir.path(), 1, &mut |_, _| {}).unwrap();
+    let progress = std::fs::read(dir.path().join("progress.json")).unwrap();
+    let weights = std::fs::read(dir.path().join("policy.ot")).unwrap();
+    // Another seed and another width: not the same run, so not resumed, and not started over
+    // on top of it either.
+    let mut other = TrainConfig { seed: cfg.seed + 1, ..cfg.clone() };
+    other.policy.hidden += 8;
+    let e = Trainer::resume_or_new(other, dir.path()).expect_err("another configuration resumed").to_string();
+    assert!(e.contains("progress.json") && e.contains("another configuration"), "{e}");
+    assert!(e.contains("seed") && e.contains("policy.hidden") && !e.contains("ppo_steps"), "{e}");
+    assert_eq!(std::fs::read(dir.path().join("progress.json")).unwrap(), progress);
+    assert_eq!(std::fs::read(dir.path().join("policy.ot")).unwrap(), weights);
+    // What may change for a continuation still resumes.
+    let longer =
+        TrainConfig { ppo_steps: cfg.ppo_steps + 32, lr_final: Some(0.0), door_goals: 0.5, ..cfg.clone() };
+    assert_eq!(Trainer::resume_or_new(longer, dir.path()).unwrap().progress, t.progress);
+    assert!(!dir.path().join("progress.json.tmp").exists());
+    // A checkpoint whose configuration cannot be read is an error too, not a fresh start.
+    let mut doc: serde_json::Value = serde_json::from_slice(&progress).unwrap();
+    doc["config"] = serde_json::json!({ "envs": "eight" });
+    std::fs::write(dir.path().join("progress.json"), doc.to_string()).unwrap();
+    let e =
+        Trainer::resume_or_new(cfg, dir.path()).expect_err("unreadable configuration resumed").to_string();
+    assert!(e.contains("corrupt checkpoint"), "{e}");
+}
+
+#[test]
 fn a_run_without_the_auxiliary_task_continues_with_it() {
     let dir = tempfile::tempdir().unwrap();
     let off = TrainConfig { aux: AuxParams::off(), dart_rollouts: 0, ..TrainConfig::smoke() };
