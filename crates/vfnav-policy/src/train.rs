@@ -406,10 +406,13 @@ impl Default for TrainConfig {
             // The committed model's schedule (docs/RESULTS.md): 40 DAgger rollouts, 25,909 PPO
             // updates (the committed run had the auxiliary task on only from 768,000 PPO steps;
             // its learning rate fell linearly to 0 from 10,193,408 steps to 11,729,408, and again
-            // from 1.25e-4 at 11,729,408 to 0 at the last, `--lr-final 0` twice).
+            // from 1.25e-4 at 11,729,408 to 0 at 13,265,408, `--lr-final 0` twice; then from the
+            // full 2.5e-4 again to 1e-6 at 14,601,216, `--lr-final 0.000001`, a run first aimed at
+            // about 15.27 M steps and shortened at 13,701,120, where the rate stepped from 1.96e-4
+            // to 1.69e-4; then from 2.5e-4 to 2e-6 at the last, `--lr-final 0.000002`).
             bc_steps: 20_480,
             bc_lr: 2e-3,
-            ppo_steps: 13_265_408,
+            ppo_steps: 15_941_632,
             value_warmup_updates: 10,
             max_episode_steps: 200,
             eval_every: 150,
