@@ -1072,10 +1072,11 @@ impl Trainer {
         let mut t = Self::new(cfg)?;
         let path = dir.join("progress.json");
         if let Ok(text) = std::fs::read_to_string(&path) {
-            let doc: serde_json::Value = serde_json::from_str(&text).map_err(|e| PolicyError::Model {
+            let corrupt = |e: serde_json::Error| PolicyError::Model {
                 path: path.clone(),
                 reason: format!("corrupt checkpoint: {e}"),
-            })?;
+            };
+            let doc: serde_json::Value = serde_json::from_str(&text).map_err(corrupt)?;
             // The same run: equal configuration except for how long each phase lasts; the
             // auxiliary task and the share of door goals may also change for a continuation.
             let neutral = |c: &TrainConfig| TrainConfig {
@@ -1086,9 +1087,7 @@ impl Trainer {
                 lr_final: None,
                 ..c.clone()
             };
-            let saved = serde_json::from_value::<TrainConfig>(doc["config"].clone()).map_err(|e| {
-                PolicyError::Model { path: path.clone(), reason: format!("corrupt checkpoint: {e}") }
-            })?;
+            let saved = serde_json::from_value::<TrainConfig>(doc["config"].clone()).map_err(corrupt)?;
             if neutral(&saved) != neutral(&t.cfg) {
                 // Going on would overwrite another run's weights and learning curve with a fresh run.
                 return Err(PolicyError::Model {
@@ -1100,9 +1099,7 @@ impl Trainer {
                     ),
                 });
             }
-            let progress: Progress = serde_json::from_value(doc["progress"].clone()).map_err(|e| {
-                PolicyError::Model { path: path.clone(), reason: format!("corrupt checkpoint: {e}") }
-            })?;
+            let progress: Progress = serde_json::from_value(doc["progress"].clone()).map_err(corrupt)?;
             // A run continued with the auxiliary task on has no head in its checkpoint yet: the
             // head starts fresh; anything else missing is an error.
             let missing = t.vs.load_partial(dir.join("policy.ot"))?;
