@@ -1088,14 +1088,15 @@ impl Trainer {
                 ..c.clone()
             };
             let saved = serde_json::from_value::<TrainConfig>(doc["config"].clone()).map_err(corrupt)?;
-            if neutral(&saved) != neutral(&t.cfg) {
+            let (theirs, ours) = (neutral(&saved), neutral(&t.cfg));
+            if theirs != ours {
                 // Going on would overwrite another run's weights and learning curve with a fresh run.
                 return Err(PolicyError::Model {
                     path: path.clone(),
                     reason: format!(
                         "this checkpoint holds a run of another configuration (it differs in {}); \
                          pass another checkpoint folder (--ckpt) or model path, or delete this one",
-                        config_differences(&neutral(&saved), &neutral(&t.cfg)).join(", ")
+                        config_differences(&theirs, &ours).join(", ")
                     ),
                 });
             }
