@@ -111,10 +111,18 @@ pub enum Command {
         /// run can be continued with another share (default: the preset's, 0).
         #[arg(long)]
         door_goals: Option<f64>,
-        /// Let PPO's learning rate fall linearly from the preset's (2.5e-4) to this rate at the
-        /// last PPO step, from where it is first given (a continuation may give it).
+        /// Let PPO's learning rate fall linearly from --lr (the preset's 2.5e-4) to this rate at
+        /// the last PPO step, from where it is first given (a continuation may give it).
         #[arg(long)]
         lr_final: Option<f64>,
+        /// PPO's learning rate (default: the preset's, 2.5e-4); with a new --lr-final, the decay
+        /// starts from it. A continuation may change it.
+        #[arg(long)]
+        lr: Option<f64>,
+        /// Environments per PPO update (default: the preset's, 8 for the default); a continuation
+        /// may change it (each update then collects envs × 64 steps).
+        #[arg(long)]
+        envs: Option<usize>,
     },
     /// Train the image and map encoders (triplet loss), export TorchScript, evaluate matching.
     TrainDescriptors {
@@ -470,15 +478,24 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             let scene = crate::sim_cmds::load_scene(plan.as_deref(), scene.as_deref(), seed)?;
             crate::sim_cmds::render(scene, pose, (width, height), &out, forward)
         }
-        Command::TrainPolicy { out, preset, bc_steps, ppo_steps, seed, ckpt, door_goals, lr_final } => {
-            crate::train_cmds::train_policy(
-                &out,
-                preset,
-                crate::train_cmds::Overrides { bc_steps, ppo_steps, door_goals, lr_final },
-                seed,
-                ckpt,
-            )
-        }
+        Command::TrainPolicy {
+            out,
+            preset,
+            bc_steps,
+            ppo_steps,
+            seed,
+            ckpt,
+            door_goals,
+            lr_final,
+            lr,
+            envs,
+        } => crate::train_cmds::train_policy(
+            &out,
+            preset,
+            crate::train_cmds::Overrides { bc_steps, ppo_steps, door_goals, lr_final, lr, envs },
+            seed,
+            ckpt,
+        ),
         Command::TrainDescriptors { out_dir, steps, seed, ckpt, smoke, preset } => {
             crate::train_cmds::train_descriptors(&out_dir, steps, seed, ckpt, smoke, preset)
         }

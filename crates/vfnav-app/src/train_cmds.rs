@@ -49,6 +49,10 @@ pub struct Overrides {
     pub door_goals: Option<f64>,
     /// PPO's learning rate at the last step (linear decay).
     pub lr_final: Option<f64>,
+    /// PPO's learning rate (the start of a decay).
+    pub lr: Option<f64>,
+    /// Environments per update.
+    pub envs: Option<usize>,
 }
 
 /// Trains, checkpointing next to `out` (`OUT.ckpt/`), and exports to `out`.
@@ -73,6 +77,14 @@ pub fn train_policy(
     if let Some(d) = over.door_goals {
         anyhow::ensure!((0.0..=1.0).contains(&d), "--door-goals must be a share between 0 and 1, got {d}");
         cfg.door_goals = d;
+    }
+    if let Some(lr) = over.lr {
+        anyhow::ensure!(lr.is_finite() && lr > 0.0, "--lr must be a positive learning rate, got {lr}");
+        cfg.ppo.lr = lr;
+    }
+    if let Some(n) = over.envs {
+        anyhow::ensure!(n > 0, "--envs must be at least 1");
+        cfg.envs = n;
     }
     if let Some(lr) = over.lr_final {
         anyhow::ensure!(

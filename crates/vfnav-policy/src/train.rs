@@ -1078,13 +1078,16 @@ impl Trainer {
             };
             let doc: serde_json::Value = serde_json::from_str(&text).map_err(corrupt)?;
             // The same run: equal configuration except for how long each phase lasts; the
-            // auxiliary task and the share of door goals may also change for a continuation.
+            // auxiliary task, the share of door goals, the learning rate and the number of
+            // environments per update may also change for a continuation.
             let neutral = |c: &TrainConfig| TrainConfig {
                 bc_steps: 0,
                 ppo_steps: 0,
                 aux: AuxParams::off(),
                 door_goals: 0.0,
                 lr_final: None,
+                envs: 0,
+                ppo: PpoParams { lr: 0.0, ..c.ppo.clone() },
                 ..c.clone()
             };
             let saved = serde_json::from_value::<TrainConfig>(doc["config"].clone()).map_err(corrupt)?;

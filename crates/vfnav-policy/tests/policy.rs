@@ -246,9 +246,21 @@ fn a_checkpoint_of_another_configuration_is_refused_and_kept() {
     assert_eq!(std::fs::read(dir.path().join("progress.json")).unwrap(), progress);
     assert_eq!(std::fs::read(dir.path().join("policy.ot")).unwrap(), weights);
     // What may change for a continuation still resumes.
-    let longer =
-        TrainConfig { ppo_steps: cfg.ppo_steps + 32, lr_final: Some(0.0), door_goals: 0.5, ..cfg.clone() };
-    assert_eq!(Trainer::resume_or_new(longer, dir.path()).unwrap().progress, t.progress);
+    let mut longer = TrainConfig {
+        ppo_steps: cfg.ppo_steps + 64,
+        lr_final: Some(0.0),
+        door_goals: 0.5,
+        envs: cfg.envs * 2,
+        ..cfg.clone()
+    };
+    longer.ppo.lr /= 2.0;
+    let mut more = Trainer::resume_or_new(longer.clone(), dir.path()).unwrap();
+    assert_eq!(more.progress, t.progress);
+    // ... and trains on with the new batch: one update of twice the environments.
+    let (before, mut lrs) = (more.progress.ppo_steps, Vec::new());
+    more.run(dir.path(), 1, &mut |p, _| lrs.push(p.lr)).unwrap();
+    assert_eq!(more.progress.ppo_steps - before, (longer.envs * longer.rollout * lrs.len()) as u64);
+    assert_eq!(lrs.first().copied().flatten(), Some(longer.ppo.lr), "{lrs:?}");
     assert!(!dir.path().join("progress.json.tmp").exists());
     // A checkpoint whose configuration cannot be read is an error too, not a fresh start.
     let mut doc: serde_json::Value = serde_json::from_slice(&progress).unwrap();
