@@ -256,9 +256,10 @@ fn a_checkpoint_of_another_configuration_is_refused_and_kept() {
     longer.ppo.lr /= 2.0;
     let mut more = Trainer::resume_or_new(longer.clone(), dir.path()).unwrap();
     assert_eq!(more.progress, t.progress);
-    // ... and trains on with the new batch: one update of twice the environments.
+    // ... and trains on with the new batch: 64 more steps are two updates of 4 × 8.
     let (before, mut lrs) = (more.progress.ppo_steps, Vec::new());
     more.run(dir.path(), 1, &mut |p, _| lrs.push(p.lr)).unwrap();
+    assert_eq!(lrs.len(), 64 / (longer.envs * longer.rollout), "{lrs:?}");
     assert_eq!(more.progress.ppo_steps - before, (longer.envs * longer.rollout * lrs.len()) as u64);
     assert_eq!(lrs.first().copied().flatten(), Some(longer.ppo.lr), "{lrs:?}");
     assert!(!dir.path().join("progress.json.tmp").exists());
