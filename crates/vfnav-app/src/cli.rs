@@ -123,6 +123,15 @@ pub enum Command {
         /// may change it (each update then collects envs × 64 steps).
         #[arg(long)]
         envs: Option<usize>,
+        /// LSTM hidden size (default: the preset's, 256 for the default).
+        #[arg(long)]
+        hidden: Option<i64>,
+        /// Start from the checkpoint in this folder of a run with a narrower LSTM (the same
+        /// configuration otherwise), its LSTM widened to --hidden without changing what the
+        /// network does, its learning curve carried on; the folder is only read. Ignored when
+        /// the run's own checkpoint exists (the widened run then resumes).
+        #[arg(long)]
+        widen_from: Option<PathBuf>,
     },
     /// Train the image and map encoders (triplet loss), export TorchScript, evaluate matching.
     TrainDescriptors {
@@ -489,12 +498,15 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             lr_final,
             lr,
             envs,
+            hidden,
+            widen_from,
         } => crate::train_cmds::train_policy(
             &out,
             preset,
-            crate::train_cmds::Overrides { bc_steps, ppo_steps, door_goals, lr_final, lr, envs },
+            crate::train_cmds::Overrides { bc_steps, ppo_steps, door_goals, lr_final, lr, envs, hidden },
             seed,
             ckpt,
+            widen_from.as_deref(),
         ),
         Command::TrainDescriptors { out_dir, steps, seed, ckpt, smoke, preset } => {
             crate::train_cmds::train_descriptors(&out_dir, steps, seed, ckpt, smoke, preset)

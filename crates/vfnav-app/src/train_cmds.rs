@@ -53,6 +53,8 @@ pub struct Overrides {
     pub lr: Option<f64>,
     /// Environments per update.
     pub envs: Option<usize>,
+    /// LSTM hidden size.
+    pub hidden: Option<i64>,
 }
 
 /// Trains, checkpointing next to `out` (`OUT.ckpt/`), and exports to `out`.
@@ -62,6 +64,7 @@ pub fn train_policy(
     over: Overrides,
     seed: u64,
     ckpt: Option<PathBuf>,
+    widen_from: Option<&Path>,
 ) -> anyhow::Result<()> {
     let mut cfg = match preset {
         TrainPreset::Default => TrainConfig::default(),
@@ -86,6 +89,10 @@ pub fn train_policy(
         anyhow::ensure!(n > 0, "--envs must be at least 1");
         cfg.envs = n;
     }
+    if let Some(h) = over.hidden {
+        anyhow::ensure!(h > 0, "--hidden must be at least 1, got {h}");
+        cfg.policy.hidden = h;
+    }
     if let Some(lr) = over.lr_final {
         anyhow::ensure!(
             lr.is_finite() && lr >= 0.0 && lr <= cfg.ppo.lr,
@@ -95,8 +102,28 @@ pub fn train_policy(
         cfg.lr_final = Some(lr);
     }
     let ckpt = ckpt.unwrap_or_else(|| checkpoint_dir(out));
-    let mut trainer = Trainer::resume_or_new(cfg.clone(), &ckpt)
-        .with_context(|| format!("checkpoint {}", ckpt.display()))?;
+    let mut trainer = match widen_from {
+        Some(src) if !ckpt.join("progress.json").exists() => {
+            println!(
+                "widening the LSTM of the run in {} to {} hidden units; checkpoints go to {}",
+                src.display(),
+                cfg.policy.hidden,
+                ckpt.display()
+            );
+            Trainer::widen_from(cfg.clone(), src).with_context(|| format!("checkpoint {}", src.display()))?
+        }
+        _ => {
+            if let Some(src) = widen_from {
+                println!(
+                    "resuming the run in {} (--widen-from {} is for its start only)",
+                    ckpt.display(),
+                    src.display()
+                );
+            }
+            Trainer::resume_or_new(cfg.clone(), &ckpt)
+                .with_context(|| format!("checkpoint {}", ckpt.display()))?
+        }
+    };
     let total = cfg.bc_steps + cfg.ppo_steps;
     let bar = ProgressBar::new(total);
     bar.set_style(
@@ -190,6 +217,12 @@ pub fn train_policy(
         ),
         None => method,
     };
+    let method = trainer.progress.widened.iter().fold(method, |m, (at, from)| {
+        format!(
+            "{m}; at PPO step {at} the LSTM was widened from {from} hidden units (the new units' \
+             outgoing weights zero, so the network acted as before) and training went on"
+        )
+    });
     let method = match lr_schedule(&trainer.progress.log, trainer.progress.bc_steps, cfg.ppo.lr) {
         Some(text) => format!("{method}; {text}"),
         None => method,

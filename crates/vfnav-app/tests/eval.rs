@@ -32,7 +32,8 @@ fn models() -> PathBuf {
             }
             let _ = std::fs::remove_dir_all(root.join("ckpt"));
             let over = Overrides { lr_final: Some(1e-4), ..Overrides::default() };
-            train_policy(&m.join("policy.pt"), TrainPreset::Smoke, over, 0, Some(root.join("ckpt"))).unwrap();
+            train_policy(&m.join("policy.pt"), TrainPreset::Smoke, over, 0, Some(root.join("ckpt")), None)
+                .unwrap();
             m
         })
         .clone()

@@ -1,15 +1,18 @@
 //! Diagnostic: where a PPO minibatch's time goes (CNN features vs the step-by-step LSTM), on
-//! the default network with a `[64, 4]` sequence batch.
+//! the default network (or one with another LSTM hidden size) with a `[64, 4]` sequence batch.
 //!
-//! `cargo run --release -p vfnav-policy --example update_profile`
+//! `cargo run --release -p vfnav-policy --example update_profile [HIDDEN]`
 #![allow(clippy::print_stdout)]
 use std::time::Instant;
 
 use tch::{Device, Kind, Tensor, nn};
 use vfnav_policy::net::{PolicyConfig, PolicyNet};
 
-fn main() {
-    let cfg = PolicyConfig::default();
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let mut cfg = PolicyConfig::default();
+    if let Some(h) = std::env::args().nth(1) {
+        cfg.hidden = h.parse().map_err(|_| format!("HIDDEN must be a whole number, not {h:?}"))?;
+    }
     let vs = nn::VarStore::new(Device::Cpu);
     let net = PolicyNet::new(&vs.root(), &cfg);
     let (t, b) = (64i64, 4i64);
@@ -30,4 +33,5 @@ fn main() {
         let all = t0.elapsed().as_secs_f64();
         println!("round {round}: features fwd+bwd {:.3} s, whole sequence fwd+bwd {all:.3} s", cnn);
     }
+    Ok(())
 }

@@ -66,7 +66,7 @@ pub fn free_distances(nav: &NavGrid, pose: Pose, bearings: usize, range_m: f64) 
 /// The prediction head: LSTM output → one share per bearing (sigmoid).
 #[derive(Debug)]
 pub struct AuxHead {
-    linear: nn::Linear,
+    pub(crate) linear: nn::Linear,
 }
 
 impl AuxHead {

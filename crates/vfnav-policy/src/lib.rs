@@ -23,6 +23,7 @@ pub mod ppo;
 #[cfg(test)]
 mod testing;
 pub mod train;
+pub mod widen;
 
 pub use controller::{
     ControlInput, Controller, PolarGoal, SharedPolicy, TorchController, images_to_tensor, sidecar,

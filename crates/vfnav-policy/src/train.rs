@@ -489,6 +489,37 @@ pub struct EvalResult {
     pub success: f64,
     /// SPL.
     pub spl: f64,
+    /// Each episode's outcome, in the order they ended (not saved in the progress).
+    #[serde(skip)]
+    pub outcomes: Vec<EpisodeOutcome>,
+}
+
+impl EpisodeOutcome {
+    /// The episode's SPL term: `geodesic / max(path, geodesic)` on success, else 0.
+    pub fn spl(&self) -> f64 {
+        if self.success { self.geodesic_m / self.path_m.max(self.geodesic_m).max(1e-9) } else { 0.0 }
+    }
+}
+
+/// How one evaluation episode ended.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct EpisodeOutcome {
+    /// Index of the episode (its draw from the evaluation houses).
+    pub index: usize,
+    /// STOP within the success radius.
+    pub success: bool,
+    /// Whether the policy chose STOP (else the step limit ended it).
+    pub stopped: bool,
+    /// Shortest-path length from start to goal, metres.
+    pub geodesic_m: f64,
+    /// Length driven, metres.
+    pub path_m: f64,
+    /// Actions taken, STOP included.
+    pub steps: usize,
+    /// Blocked moves.
+    pub collisions: usize,
+    /// Geodesic distance to the goal at the end, metres.
+    pub final_distance_m: f64,
 }
 
 /// Where a run is; saved with each checkpoint.
@@ -525,6 +556,10 @@ pub struct Progress {
     /// from `ppo.lr` to this final rate at the run's last PPO step (none: constant rate).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lr_decay_since: Option<(u64, f64)>,
+    /// Each widening of the LSTM ([`Trainer::widen_from`]): the PPO step at which it was done
+    /// and the hidden size before.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub widened: Vec<(u64, i64)>,
 }
 
 /// The PPO learning rate at `step` of a run of `total` steps: `lr0`, or falling linearly from
@@ -1072,26 +1107,8 @@ impl Trainer {
         let mut t = Self::new(cfg)?;
         let path = dir.join("progress.json");
         if let Ok(text) = std::fs::read_to_string(&path) {
-            let corrupt = |e: serde_json::Error| PolicyError::Model {
-                path: path.clone(),
-                reason: format!("corrupt checkpoint: {e}"),
-            };
-            let doc: serde_json::Value = serde_json::from_str(&text).map_err(corrupt)?;
-            // The same run: equal configuration except for how long each phase lasts; the
-            // auxiliary task, the share of door goals, the learning rate and the number of
-            // environments per update may also change for a continuation.
-            let neutral = |c: &TrainConfig| TrainConfig {
-                bc_steps: 0,
-                ppo_steps: 0,
-                aux: AuxParams::off(),
-                door_goals: 0.0,
-                lr_final: None,
-                envs: 0,
-                ppo: PpoParams { lr: 0.0, ..c.ppo.clone() },
-                ..c.clone()
-            };
-            let saved = serde_json::from_value::<TrainConfig>(doc["config"].clone()).map_err(corrupt)?;
-            let (theirs, ours) = (neutral(&saved), neutral(&t.cfg));
+            let (saved, progress) = read_checkpoint(&path, &text)?;
+            let (theirs, ours) = (neutral_config(&saved), neutral_config(&t.cfg));
             if theirs != ours {
                 // Going on would overwrite another run's weights and learning curve with a fresh run.
                 return Err(PolicyError::Model {
@@ -1103,20 +1120,99 @@ impl Trainer {
                     ),
                 });
             }
-            let progress: Progress = serde_json::from_value(doc["progress"].clone()).map_err(corrupt)?;
             // A run continued with the auxiliary task on has no head in its checkpoint yet: the
             // head starts fresh; anything else missing is an error.
             let missing = t.vs.load_partial(dir.join("policy.ot"))?;
-            if let Some(name) = missing.iter().find(|n| !n.starts_with(AUX_PATH)) {
-                return Err(PolicyError::Model {
-                    path: dir.join("policy.ot"),
-                    reason: format!("checkpoint lacks the variable {name}"),
-                });
-            }
-            t.rng = ChaCha8Rng::seed_from_u64(t.cfg.seed ^ progress.episodes.wrapping_mul(0x9e37_79b9));
-            t.progress = progress;
+            refuse_missing(&missing, &dir.join("policy.ot"))?;
+            t.adopt(progress);
         }
         Ok(t)
+    }
+
+    /// Starts a run from the checkpoint in `src` of a run with a narrower LSTM (the same
+    /// configuration but `policy.hidden`, up to what [`Trainer::resume_or_new`] lets change):
+    /// its weights widened to `cfg.policy.hidden` ([`crate::widen`]; the network acts exactly as
+    /// before) and its progress carried on, so the learning curve goes on from its step counts.
+    /// `src` is only read.
+    pub fn widen_from(cfg: TrainConfig, src: &Path) -> Result<Self> {
+        let path = src.join("progress.json");
+        let text = std::fs::read_to_string(&path)
+            .map_err(|source| PolicyError::Io { path: path.clone(), source })?;
+        let (saved, mut progress) = read_checkpoint(&path, &text)?;
+        let (old_h, new_h) = (saved.policy.hidden, cfg.policy.hidden);
+        let as_ours =
+            TrainConfig { policy: PolicyConfig { hidden: new_h, ..saved.policy.clone() }, ..saved.clone() };
+        let (theirs, ours) = (neutral_config(&as_ours), neutral_config(&cfg));
+        if theirs != ours || old_h > new_h {
+            let mut diff = config_differences(&theirs, &ours);
+            if old_h > new_h {
+                diff.push(format!("policy.hidden ({old_h} > {new_h}: a network can only be widened)"));
+            }
+            return Err(PolicyError::Model {
+                path,
+                reason: format!(
+                    "cannot widen this run into the one asked for: it differs in {}",
+                    diff.join(", ")
+                ),
+            });
+        }
+        let mut old_vs = nn::VarStore::new(Device::Cpu);
+        let _old_net = PolicyNet::new(&old_vs.root(), &saved.policy);
+        let _old_aux =
+            cfg.aux.is_on().then(|| AuxHead::new(&(old_vs.root() / AUX_PATH), old_h, cfg.aux.bearings));
+        let missing = old_vs.load_partial(src.join("policy.ot"))?;
+        refuse_missing(&missing, &src.join("policy.ot"))?;
+        let mut t = Self::new(cfg)?;
+        // A head the old checkpoint lacked stays fresh in the old store too, then is widened
+        // like the rest.
+        crate::widen::widen_vars(&old_vs, old_h, &mut t.vs, new_h)?;
+        progress.widened.push((progress.ppo_steps, old_h));
+        t.adopt(progress);
+        Ok(t)
+    }
+
+    fn adopt(&mut self, progress: Progress) {
+        self.rng = ChaCha8Rng::seed_from_u64(self.cfg.seed ^ progress.episodes.wrapping_mul(0x9e37_79b9));
+        self.progress = progress;
+    }
+}
+
+/// A checkpoint's configuration and progress (`text` is `path`'s content).
+fn read_checkpoint(path: &Path, text: &str) -> Result<(TrainConfig, Progress)> {
+    let corrupt = |e: serde_json::Error| PolicyError::Model {
+        path: path.to_path_buf(),
+        reason: format!("corrupt checkpoint: {e}"),
+    };
+    let doc: serde_json::Value = serde_json::from_str(text).map_err(corrupt)?;
+    let saved = serde_json::from_value::<TrainConfig>(doc["config"].clone()).map_err(corrupt)?;
+    let progress: Progress = serde_json::from_value(doc["progress"].clone()).map_err(corrupt)?;
+    Ok((saved, progress))
+}
+
+/// A configuration with what may change for a continuation blanked: the same run is one of
+/// equal configuration except for how long each phase lasts; the auxiliary task, the share of
+/// door goals, the learning rate and the number of environments per update may also change.
+fn neutral_config(c: &TrainConfig) -> TrainConfig {
+    TrainConfig {
+        bc_steps: 0,
+        ppo_steps: 0,
+        aux: AuxParams::off(),
+        door_goals: 0.0,
+        lr_final: None,
+        envs: 0,
+        ppo: PpoParams { lr: 0.0, ..c.ppo.clone() },
+        ..c.clone()
+    }
+}
+
+/// Only the auxiliary head may be missing from a checkpoint's weights.
+fn refuse_missing(missing: &[String], path: &Path) -> Result<()> {
+    match missing.iter().find(|n| !n.starts_with(AUX_PATH)) {
+        Some(name) => Err(PolicyError::Model {
+            path: path.to_path_buf(),
+            reason: format!("checkpoint lacks the variable {name}"),
+        }),
+        None => Ok(()),
     }
 }
 
@@ -1147,7 +1243,8 @@ pub fn evaluate_net_on(
     let n = 8.min(episodes.max(1));
     let mut envs: Vec<Env> =
         (0..n).map(|k| Env::new(worlds[k % worlds.len()].clone(), ecfg, 7_000 + k as u64)).collect();
-    let (mut done_eps, mut started) = (Vec::new(), 0usize);
+    let (mut done_eps, mut started) = (Vec::<EpisodeOutcome>::new(), 0usize);
+    let mut index = vec![0usize; n];
     let mut active = vec![false; n];
     let mut prev = vec![START_TOKEN; n];
     let mut mask = vec![0.0f32; n];
@@ -1159,6 +1256,7 @@ pub fn evaluate_net_on(
             env.set_world(w);
             env.reset(ep)?;
             active[e] = true;
+            index[e] = started;
             started += 1;
         }
     }
@@ -1195,14 +1293,22 @@ pub fn evaluate_net_on(
             mask[e] = 1.0;
             if r.done {
                 let env = &envs[e];
-                let geo = env.episode().map_or(0.0, |ep| ep.geodesic_m);
-                done_eps
-                    .push((r.success, if r.success { geo / env.path_m().max(geo).max(1e-9) } else { 0.0 }));
+                done_eps.push(EpisodeOutcome {
+                    index: index[e],
+                    success: r.success,
+                    stopped: acts[e] == Action::Stop as i64,
+                    geodesic_m: env.episode().map_or(0.0, |ep| ep.geodesic_m),
+                    path_m: env.path_m(),
+                    steps: env.observation().steps,
+                    collisions: env.collisions(),
+                    final_distance_m: r.distance_m,
+                });
                 if started < episodes {
                     let w = worlds[started % worlds.len()].clone();
                     let ep = sample_episode(&w, 99, started as u64, params)?;
                     envs[e].set_world(w);
                     envs[e].reset(ep)?;
+                    index[e] = started;
                     started += 1;
                     prev[e] = START_TOKEN;
                     mask[e] = 0.0;
@@ -1215,8 +1321,9 @@ pub fn evaluate_net_on(
     let k = done_eps.len().max(1) as f64;
     Ok(EvalResult {
         episodes: done_eps.len(),
-        success: done_eps.iter().filter(|d| d.0).count() as f64 / k,
-        spl: done_eps.iter().map(|d| d.1).sum::<f64>() / k,
+        success: done_eps.iter().filter(|d| d.success).count() as f64 / k,
+        spl: done_eps.iter().map(EpisodeOutcome::spl).sum::<f64>() / k,
+        outcomes: done_eps,
     })
 }
 

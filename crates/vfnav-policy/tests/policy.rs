@@ -273,6 +273,51 @@ fn a_checkpoint_of_another_configuration_is_refused_and_kept() {
 }
 
 #[test]
+fn a_run_widened_to_a_bigger_lstm_acts_as_before_and_trains_on_from_its_step_counts() {
+    let (src, dst) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let cfg = TrainConfig { dart_rollouts: 0, ..TrainConfig::smoke() };
+    let mut t = Trainer::resume_or_new(cfg.clone(), src.path()).unwrap();
+    t.run(src.path(), 1, &mut |_, _| {}).unwrap();
+    let before = t.evaluate(8).unwrap();
+    let kept = (
+        std::fs::read(src.path().join("progress.json")).unwrap(),
+        std::fs::read(src.path().join("policy.ot")).unwrap(),
+    );
+
+    let mut wide = TrainConfig { ppo_steps: cfg.ppo_steps + 64, ..cfg.clone() };
+    wide.policy.hidden = cfg.policy.hidden * 2;
+    let mut w = Trainer::widen_from(wide.clone(), src.path()).unwrap();
+    // The same policy: the same greedy episodes, step for step.
+    let after = w.evaluate(8).unwrap();
+    assert_eq!(after.outcomes, before.outcomes);
+    assert_eq!(w.progress.ppo_steps, t.progress.ppo_steps);
+    assert_eq!(w.progress.widened, vec![(t.progress.ppo_steps, cfg.policy.hidden)]);
+    // It trains on into its own folder; the narrow run's checkpoint is untouched.
+    let steps = w.progress.ppo_steps;
+    w.run(dst.path(), 1, &mut |_, _| {}).unwrap();
+    assert_eq!(w.progress.ppo_steps, steps + 64);
+    assert_eq!(std::fs::read(src.path().join("progress.json")).unwrap(), kept.0);
+    assert_eq!(std::fs::read(src.path().join("policy.ot")).unwrap(), kept.1);
+    // The widened run resumes as any run does.
+    let again = Trainer::resume_or_new(wide.clone(), dst.path()).unwrap();
+    assert_eq!(again.progress, w.progress);
+    assert_eq!(again.net().config().hidden, wide.policy.hidden);
+
+    // Narrowing, or widening into another configuration, is refused with the reason.
+    let mut narrow = cfg.clone();
+    narrow.policy.hidden = cfg.policy.hidden / 2;
+    let e = Trainer::widen_from(narrow, src.path()).expect_err("narrowed").to_string();
+    assert!(e.contains("can only be widened"), "{e}");
+    let other = TrainConfig { seed: cfg.seed + 1, ..wide };
+    let e = Trainer::widen_from(other, src.path()).expect_err("another run widened").to_string();
+    assert!(e.contains("seed") && !e.contains("policy.hidden"), "{e}");
+    let e = Trainer::widen_from(cfg, dst.path().join("nothing").as_path())
+        .expect_err("no checkpoint")
+        .to_string();
+    assert!(e.contains("progress.json"), "{e}");
+}
+
+#[test]
 fn a_run_without_the_auxiliary_task_continues_with_it() {
     let dir = tempfile::tempdir().unwrap();
     let off = TrainConfig { aux: AuxParams::off(), dart_rollouts: 0, ..TrainConfig::smoke() };
