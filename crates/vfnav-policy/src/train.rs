@@ -494,13 +494,6 @@ pub struct EvalResult {
     pub outcomes: Vec<EpisodeOutcome>,
 }
 
-impl EpisodeOutcome {
-    /// The episode's SPL term: `geodesic / max(path, geodesic)` on success, else 0.
-    pub fn spl(&self) -> f64 {
-        if self.success { self.geodesic_m / self.path_m.max(self.geodesic_m).max(1e-9) } else { 0.0 }
-    }
-}
-
 /// How one evaluation episode ended.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct EpisodeOutcome {
@@ -520,6 +513,13 @@ pub struct EpisodeOutcome {
     pub collisions: usize,
     /// Geodesic distance to the goal at the end, metres.
     pub final_distance_m: f64,
+}
+
+impl EpisodeOutcome {
+    /// The episode's SPL term: `geodesic / max(path, geodesic)` on success, else 0.
+    pub fn spl(&self) -> f64 {
+        if self.success { self.geodesic_m / self.path_m.max(self.geodesic_m).max(1e-9) } else { 0.0 }
+    }
 }
 
 /// Where a run is; saved with each checkpoint.
@@ -852,7 +852,9 @@ impl Trainer {
             train_spl: self.window.iter().map(|w| w.1).sum::<f64>() / k,
             reward: ro.rewards.iter().map(|&r| r as f64).sum::<f64>() / ro.rewards.len().max(1) as f64,
             update,
-            eval,
+            // The figures only: the progress file does not keep the episodes, so neither does
+            // the progress in memory (a resumed run's equals the one that saved it).
+            eval: eval.map(|e| EvalResult { outcomes: Vec::new(), ..e }),
             seconds: self.timing,
             lr: if phase == "ppo" { self.lr } else { None },
         };
