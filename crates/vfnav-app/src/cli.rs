@@ -362,6 +362,10 @@ pub struct EvalArgs {
     /// the most likely.
     #[arg(long, value_enum, default_value_t = crate::navigator::Actions::Sample)]
     pub actions: crate::navigator::Actions,
+    /// The softmax temperature of sampled actions: 1 draws from the policy's own distribution,
+    /// below 1 sharper (towards the greedy choice), above 1 flatter.
+    #[arg(long, default_value_t = 1.0, value_parser = positive_temperature)]
+    pub temperature: f32,
     /// The navigator's watchdog for a stuck policy (pressing into something, turning in
     /// place; docs/PLANNING.md): `off` runs the paper's navigator.
     #[arg(long, default_value = "on", value_parser = ["on", "off"])]
@@ -534,6 +538,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 plots: a.plots,
                 shard: a.shard.as_deref().map(crate::eval_cmds::parse_shard).transpose()?,
                 actions: a.actions,
+                temperature: a.temperature,
                 unstick: (a.unstick == "on").then(crate::unstick::UnstickParams::default),
                 hd_window_deg: a.hd_window_deg,
                 door_push_m: a.door_push_m,
@@ -642,4 +647,10 @@ mod tests {
         ensure_parent(std::path::Path::new("bare.json")).unwrap();
         std::fs::remove_dir_all(&dir).unwrap();
     }
+}
+
+/// `--temperature`: a positive number.
+fn positive_temperature(text: &str) -> Result<f32, String> {
+    let t: f32 = text.parse().map_err(|e| format!("not a number: {e}"))?;
+    vfnav_policy::train::check_temperature(t).map_err(|e| e.to_string())
 }

@@ -42,6 +42,9 @@ pub struct EvalSettings {
     /// `sample` or `greedy` (runs from before the choice existed were greedy).
     #[serde(default = "greedy_name")]
     pub actions: String,
+    /// The softmax temperature of sampled actions (runs from before it existed: 1).
+    #[serde(default = "unit_temperature")]
+    pub temperature: f32,
     /// The navigator's watchdog ([`crate::unstick`]) on (runs from before it existed had none).
     #[serde(default)]
     pub unstick: bool,
@@ -70,6 +73,10 @@ fn one_batch() -> usize {
 
 fn whole_ring() -> f32 {
     180.0
+}
+
+fn unit_temperature() -> f32 {
+    1.0
 }
 
 fn greedy_name() -> String {
@@ -175,6 +182,8 @@ pub struct EvalJob {
     pub shard: Option<(u64, u64)>,
     /// How the policy's actions are chosen.
     pub actions: Actions,
+    /// The softmax temperature of sampled actions ([`NavOptions::temperature`]).
+    pub temperature: f32,
     /// The navigator's watchdog (see [`NavOptions::unstick`]).
     pub unstick: Option<UnstickParams>,
     /// The head-direction input window, degrees (`LocalizerParams::hd`; 180 = the paper's
@@ -236,6 +245,7 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
         init: format!("{:?}", job.init).to_lowercase(),
         shard: job.shard.map(|(i, n)| format!("{i}/{n}")).unwrap_or_default(),
         actions: format!("{:?}", job.actions).to_lowercase(),
+        temperature: job.temperature,
         unstick: job.unstick.is_some(),
         hd_window_deg: job.hd_window_deg,
         door_push_m: job.door_push_m,
@@ -306,6 +316,7 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
         init: job.init,
         record_trajectory: job.plots.is_some(),
         actions: job.actions,
+        temperature: job.temperature,
         unstick: job.unstick,
         ..NavOptions::default()
     };

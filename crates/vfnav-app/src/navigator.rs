@@ -155,6 +155,9 @@ pub struct NavOptions {
     pub max_steps: usize,
     /// How the policy's actions are chosen.
     pub actions: Actions,
+    /// The softmax temperature of sampled actions (1: the policy's own distribution; below 1
+    /// sharper, towards the greedy choice). Greedy actions ignore it.
+    pub temperature: f32,
     /// The watchdog that frees the robot when the policy is stuck pressing into something or
     /// turning in place ([`crate::unstick`]; on by default); `None`: the paper's navigator.
     pub unstick: Option<UnstickParams>,
@@ -192,6 +195,7 @@ impl Default for NavOptions {
             record_trajectory: false,
             max_steps: 500,
             actions: Actions::Sample,
+            temperature: 1.0,
             unstick: Some(UnstickParams::default()),
         }
     }
@@ -463,7 +467,7 @@ pub fn run_episode_with(
     controller.reset();
     match opts.actions {
         // Seeded by the episode, not by the worker that happens to run it.
-        Actions::Sample => controller.sample_actions(env_seed ^ 0x5eed_ac71),
+        Actions::Sample => controller.sample_actions_at(env_seed ^ 0x5eed_ac71, opts.temperature)?,
         Actions::Greedy => controller.greedy_actions(),
     }
     let start = env.observation().pose;

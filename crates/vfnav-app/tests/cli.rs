@@ -42,6 +42,21 @@ fn bad_input_exits_non_zero_with_one_line() {
     let out = vfnav().args(["import", "r2v", "/nonexistent/plan.txt", "--out", "x.json"]).output().unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/plan.txt"));
+    // A sampling temperature that is not a positive number is refused before anything runs.
+    let res = dir.path().join("r.json");
+    for t in ["0", "-1", "warm"] {
+        let out = vfnav()
+            .args(["eval", "--plans"])
+            .arg(&bad)
+            .args(["--method", "vfnav", &format!("--temperature={t}"), "--out"])
+            .arg(&res)
+            .output()
+            .unwrap();
+        assert!(!out.status.success());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("--temperature") && err.contains(t), "{err}");
+        assert!(!res.exists(), "no output on failure");
+    }
 }
 
 #[test]

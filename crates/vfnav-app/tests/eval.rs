@@ -64,6 +64,7 @@ fn job(plans: &Path, models: &Path, out: PathBuf, method: Method, shard: Option<
         plots: None,
         shard,
         actions: Actions::Sample,
+        temperature: 1.0,
         unstick: Some(UnstickParams::default()),
         hd_window_deg: 90.0,
         door_push_m: 0.0,

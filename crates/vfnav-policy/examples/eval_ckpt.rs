@@ -12,7 +12,7 @@ use tch::{Device, Tensor, nn};
 use vfnav_policy::net::{PolicyNet, START_TOKEN};
 use vfnav_policy::train::{TrainConfig, choose, make_worlds};
 use vfnav_policy::{PolarGoal, images_to_tensor};
-use vfnav_sim::{Action, EVAL_SEEDS, Env, EnvConfig, EpisodeParams, sample_episode};
+use vfnav_sim::{Action, Env, EnvConfig, EpisodeParams, sample_episode};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
@@ -24,7 +24,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut vs = nn::VarStore::new(Device::Cpu);
     let net = PolicyNet::new(&vs.root(), &cfg.policy);
     vs.load(dir.join("policy.ot"))?;
-    let worlds = make_worlds(EVAL_SEEDS.start + 900_000, 8)?;
+    let worlds = make_worlds(vfnav_policy::train::TEST_HOUSES, 8)?;
     let s = cfg.policy.image_size as usize;
     let ecfg = EnvConfig {
         panorama: None,

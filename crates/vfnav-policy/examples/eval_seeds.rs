@@ -3,14 +3,21 @@
 //! mean and spread over the seeds. The sampled figures move with the seed by a few points on 256
 //! episodes; compare checkpoints over several seeds, not one.
 //!
-//! `cargo run --release -p vfnav-policy --example eval_seeds -- CKPT_DIR EPISODES SEED...`
-//! (every checkpoint meets the same episodes with the same actuation noise; seed 0 is the
-//! trainer's own sampled figure). It also tells where the SPL goes: failures (STOP away from the
+//! `cargo run --release -p vfnav-policy --example eval_seeds -- CKPT_DIR EPISODES SEED...
+//! [--temperature T[,T...]] [--houses test|validation]` (every checkpoint meets the same episodes
+//! with the same actuation noise; seed 0 is the trainer's own sampled figure). `--temperature`
+//! divides the logits before drawing (1, the default: the policy's own distribution; a list runs
+//! each); `--houses validation` runs 8 other unseen houses, to choose such a setting by before
+//! measuring it on the test houses, and `--houses FIRST_SEED:COUNT` any other set (the episodes
+//! go round the houses in turn). It also tells where the SPL goes: failures (STOP away from the
 //! goal, or the step limit) against longer paths than the shortest one.
 #![allow(clippy::print_stdout)]
 use tch::{Device, nn};
 use vfnav_policy::net::PolicyNet;
-use vfnav_policy::train::{EpisodeOutcome, TrainConfig, evaluate_net};
+use vfnav_policy::train::{
+    EpisodeOutcome, EvalSpec, TEST_HOUSES, TrainConfig, VALIDATION_HOUSES, check_temperature,
+    evaluate_net_spec,
+};
 
 /// Where the SPL goes: the share lost to failures (by kind) and to longer paths, and how much
 /// longer the successful paths are.
@@ -50,43 +57,131 @@ fn breakdown(label: &str, eps: &[EpisodeOutcome]) {
     );
 }
 
+/// How much of the figure is the choice of houses: success and SPL per house (episode `i` is in
+/// house `i % houses`; seeds pooled), their spread over the houses, and the standard error of the
+/// mean that spread gives (the episodes of one house are not independent draws).
+fn by_house(label: &str, eps: &[EpisodeOutcome], houses: usize) {
+    let mut sums = vec![(0.0f64, 0.0f64, 0usize); houses];
+    for e in eps {
+        let h = &mut sums[e.index % houses];
+        h.0 += f64::from(u8::from(e.success));
+        h.1 += e.spl();
+        h.2 += 1;
+    }
+    let per: Vec<(f64, f64)> =
+        sums.iter().filter(|h| h.2 > 0).map(|h| (h.0 / h.2 as f64, h.1 / h.2 as f64)).collect();
+    if per.len() < 2 {
+        return;
+    }
+    let n = per.len() as f64;
+    let stat = |f: &dyn Fn(&(f64, f64)) -> f64| {
+        let m = per.iter().map(f).sum::<f64>() / n;
+        let sd = (per.iter().map(|r| (f(r) - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        let (lo, hi) =
+            per.iter().map(f).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+        (m, sd, sd / n.sqrt(), lo, hi)
+    };
+    let (s, p) = (stat(&|r| r.0), stat(&|r| r.1));
+    println!(
+        "{label}, per house ({} houses): success {:.3} (sd over houses {:.3}, standard error {:.3}, range \
+         {:.2}–{:.2}), SPL {:.3} (sd {:.3}, standard error {:.3}, range {:.2}–{:.2})",
+        per.len(),
+        s.0,
+        s.1,
+        s.2,
+        s.3,
+        s.4,
+        p.0,
+        p.1,
+        p.2,
+        p.3,
+        p.4
+    );
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let args: Vec<String> = std::env::args().collect();
-    let usage = "usage: eval_seeds CKPT_DIR EPISODES SEED...";
-    let dir = std::path::PathBuf::from(args.get(1).ok_or(usage)?);
-    let episodes: usize = args.get(2).ok_or(usage)?.parse()?;
-    let seeds = args[3..].iter().map(|s| s.parse::<u64>()).collect::<Result<Vec<_>, _>>()?;
+    let usage = "usage: eval_seeds CKPT_DIR EPISODES SEED... [--temperature T[,T...]] [--houses test|validation|FIRST_SEED:COUNT]";
+    let mut args = std::env::args().skip(1);
+    let (mut positional, mut temperatures) = (Vec::new(), vec![1.0f32]);
+    let (mut first_house, mut houses) = (TEST_HOUSES, 8usize);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--temperature" => {
+                let list = args.next().ok_or(usage)?;
+                temperatures = list
+                    .split(',')
+                    .map(|t| t.parse::<f32>().map_err(|e| format!("--temperature {t}: {e}")))
+                    .collect::<Result<_, _>>()?;
+                for &t in &temperatures {
+                    check_temperature(t)?;
+                }
+            }
+            "--houses" => {
+                (first_house, houses) = match args.next().as_deref() {
+                    Some("test") => (TEST_HOUSES, 8),
+                    Some("validation") => (VALIDATION_HOUSES, 8),
+                    Some(range) => {
+                        let (a, n) = range.split_once(':').ok_or(usage)?;
+                        (a.parse()?, n.parse()?)
+                    }
+                    None => return Err(usage.into()),
+                }
+            }
+            _ => positional.push(a),
+        }
+    }
+    let dir = std::path::PathBuf::from(positional.first().ok_or(usage)?);
+    let episodes: usize = positional.get(1).ok_or(usage)?.parse()?;
+    let seeds = positional[2..].iter().map(|s| s.parse::<u64>()).collect::<Result<Vec<_>, _>>()?;
     let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("progress.json"))?)?;
     let cfg: TrainConfig = serde_json::from_value(doc["config"].clone())?;
     let mut vs = nn::VarStore::new(Device::Cpu);
     let net = PolicyNet::new(&vs.root(), &cfg.policy);
     // The auxiliary head is not needed to act.
     vs.load_partial(dir.join("policy.ot"))?;
-    let g = evaluate_net(&net, &cfg, episodes, None, Device::Cpu)?;
-    println!("greedy: success {:.3}, SPL {:.3} over {} episodes", g.success, g.spl, g.episodes);
+    let base = EvalSpec { first_house, houses, ..EvalSpec::test(episodes) };
+    let houses = match (first_house, houses) {
+        (TEST_HOUSES, 8) => "test".to_string(),
+        (VALIDATION_HOUSES, 8) => "validation".to_string(),
+        (a, n) => format!("{n} ({a}..{})", a + n as u64),
+    };
+    let g = evaluate_net_spec(&net, &cfg, &base, Device::Cpu)?;
+    println!(
+        "{houses} houses, greedy: success {:.3}, SPL {:.3} over {} episodes",
+        g.success, g.spl, g.episodes
+    );
     breakdown("greedy", &g.outcomes);
-    let (mut runs, mut pooled) = (Vec::new(), Vec::new());
-    for &seed in &seeds {
-        let r = evaluate_net(&net, &cfg, episodes, Some(seed), Device::Cpu)?;
-        println!("sampled, seed {seed}: success {:.3}, SPL {:.3}", r.success, r.spl);
-        runs.push((r.success, r.spl));
-        pooled.extend(r.outcomes);
-    }
-    if !pooled.is_empty() {
-        breakdown("sampled, all seeds", &pooled);
-    }
-    if runs.len() > 1 {
-        let n = runs.len() as f64;
-        let stat = |f: &dyn Fn(&(f64, f64)) -> f64| {
-            let m = runs.iter().map(f).sum::<f64>() / n;
-            let sd = (runs.iter().map(|r| (f(r) - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
-            (m, sd)
-        };
-        let ((sm, ss), (pm, ps)) = (stat(&|r| r.0), stat(&|r| r.1));
-        println!(
-            "sampled over {} seeds: success {sm:.3} ± {ss:.3}, SPL {pm:.3} ± {ps:.3} (mean ± sd)",
-            runs.len()
-        );
+    by_house("greedy", &g.outcomes, base.houses);
+    for &temperature in &temperatures {
+        let (mut runs, mut pooled) = (Vec::new(), Vec::new());
+        for &seed in &seeds {
+            let spec = EvalSpec { sample_seed: Some(seed), temperature, ..base };
+            let r = evaluate_net_spec(&net, &cfg, &spec, Device::Cpu)?;
+            println!(
+                "sampled at temperature {temperature}, seed {seed}: success {:.3}, SPL {:.3}",
+                r.success, r.spl
+            );
+            runs.push((r.success, r.spl));
+            pooled.extend(r.outcomes);
+        }
+        if !pooled.is_empty() {
+            breakdown(&format!("sampled at temperature {temperature}, all seeds"), &pooled);
+            by_house(&format!("sampled at temperature {temperature}, all seeds"), &pooled, base.houses);
+        }
+        if runs.len() > 1 {
+            let n = runs.len() as f64;
+            let stat = |f: &dyn Fn(&(f64, f64)) -> f64| {
+                let m = runs.iter().map(f).sum::<f64>() / n;
+                let sd = (runs.iter().map(|r| (f(r) - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+                (m, sd)
+            };
+            let ((sm, ss), (pm, ps)) = (stat(&|r| r.0), stat(&|r| r.1));
+            println!(
+                "{houses} houses, sampled at temperature {temperature} over {} seeds: success {sm:.3} ± {ss:.3}, \
+                 SPL {pm:.3} ± {ps:.3} (mean ± sd)",
+                runs.len()
+            );
+        }
     }
     Ok(())
 }

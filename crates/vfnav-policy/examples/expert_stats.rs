@@ -6,11 +6,11 @@ use std::sync::Arc;
 
 use vfnav_policy::expert::expert_action;
 use vfnav_policy::train::make_worlds;
-use vfnav_sim::{Action, EVAL_SEEDS, Env, EnvConfig, EpisodeParams, sample_episode};
+use vfnav_sim::{Action, Env, EnvConfig, EpisodeParams, sample_episode};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let episodes: usize = std::env::args().nth(1).map_or(Ok(64), |s| s.parse())?;
-    let worlds = make_worlds(EVAL_SEEDS.start + 900_000, 8)?;
+    let worlds = make_worlds(vfnav_policy::train::TEST_HOUSES, 8)?;
     let cfg = EnvConfig { panorama: None, forward: None, max_steps: 500, ..EnvConfig::default() };
     for (name, params) in
         [("short goals", EpisodeParams::short_goals()), ("evaluation", EpisodeParams::evaluation())]

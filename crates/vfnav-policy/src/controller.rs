@@ -118,6 +118,8 @@ pub struct TorchController {
     /// Draws actions from the policy's distribution (as PPO trains it) instead of taking the most
     /// likely one.
     sampler: Option<ChaCha8Rng>,
+    /// The softmax temperature of the drawn actions (1: the policy's own distribution).
+    temperature: f32,
 }
 
 impl TorchController {
@@ -151,6 +153,7 @@ impl TorchController {
             prev: START_TOKEN,
             mask: 0.0,
             sampler: None,
+            temperature: 1.0,
         };
         let probe = Image::new(ctl.config.image_size as usize, ctl.config.image_size as usize);
         let out = ctl.forward(&probe, PolarGoal { rho_m: 1.0, phi_rad: 0.0 }).map_err(|e| {
@@ -172,6 +175,17 @@ impl TorchController {
     /// distribution it was trained with would break out.
     pub fn sample_actions(&mut self, seed: u64) {
         self.sampler = Some(ChaCha8Rng::seed_from_u64(seed));
+        self.temperature = 1.0;
+    }
+
+    /// [`TorchController::sample_actions`] from the policy's softmax at `temperature` (the logits
+    /// divided by it: below 1 sharper, towards the greedy choice; above 1 flatter). Refuses a
+    /// temperature that is not a positive number.
+    pub fn sample_actions_at(&mut self, seed: u64, temperature: f32) -> Result<()> {
+        let temperature = crate::train::check_temperature(temperature)?;
+        self.sample_actions(seed);
+        self.temperature = temperature;
+        Ok(())
     }
 
     /// From now on takes the most likely action (the default).
@@ -200,6 +214,7 @@ impl TorchController {
             prev: START_TOKEN,
             mask: 0.0,
             sampler: None,
+            temperature: 1.0,
         };
         ctl.reset();
         ctl
@@ -284,7 +299,7 @@ impl TorchController {
         if !allow_stop {
             logits[0] = f32::NEG_INFINITY;
         }
-        let a = crate::train::choose(&logits, self.sampler.as_mut()).0 as i64;
+        let a = crate::train::choose_at(&logits, self.sampler.as_mut(), self.temperature).0 as i64;
         self.h = out.narrow(1, NUM_ACTIONS + 1, state);
         self.c = out.narrow(1, NUM_ACTIONS + 1 + state, state);
         self.prev = a;

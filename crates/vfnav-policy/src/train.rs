@@ -312,9 +312,35 @@ pub fn sample(logits: &[f32], rng: &mut impl Rng) -> (usize, f32) {
 /// An action of categorical logits: drawn with `sampler` when there is one ([`sample`]), else
 /// the most likely ([`greedy`]); with its log-probability.
 pub fn choose(logits: &[f32], sampler: Option<&mut ChaCha8Rng>) -> (usize, f32) {
+    choose_at(logits, sampler, 1.0)
+}
+
+/// [`choose`] with the logits divided by `temperature` before drawing: 1 is the policy's own
+/// distribution, below 1 sharper (towards the greedy choice), above 1 flatter. The
+/// log-probability returned is of the tempered distribution. A temperature that is not a
+/// positive finite number draws as 1 would; [`check_temperature`] refuses it first.
+pub fn choose_at(logits: &[f32], sampler: Option<&mut ChaCha8Rng>, temperature: f32) -> (usize, f32) {
     match sampler {
+        Some(rng) if temperature != 1.0 && temperature.is_finite() && temperature > 0.0 => {
+            let scaled: Vec<f32> = logits.iter().map(|&l| l / temperature).collect();
+            sample(&scaled, rng)
+        }
         Some(rng) => sample(logits, rng),
         None => greedy(logits),
+    }
+}
+
+/// A sampling temperature as [`choose_at`] takes it: a positive finite number.
+pub fn check_temperature(temperature: f32) -> Result<f32> {
+    if temperature.is_finite() && temperature > 0.0 {
+        Ok(temperature)
+    } else {
+        Err(PolicyError::Input {
+            what: "sampling temperature",
+            reason: format!(
+                "must be a positive number (1: the policy's own distribution), got {temperature}"
+            ),
+        })
     }
 }
 
@@ -1239,8 +1265,62 @@ pub fn evaluate_net_on(
     sample_seed: Option<u64>,
     device: Device,
 ) -> Result<EvalResult> {
-    let mut sampler = sample_seed.map(ChaCha8Rng::seed_from_u64);
-    let worlds = make_worlds(EVAL_SEEDS.start + 900_000, 8)?;
+    let spec = EvalSpec { params: *params, sample_seed, ..EvalSpec::test(episodes) };
+    evaluate_net_spec(net, cfg, &spec, device)
+}
+
+/// The first seed of the 8 unseen houses of the policy's final evaluation (the test houses:
+/// report on them, do not choose by them).
+pub const TEST_HOUSES: u64 = EVAL_SEEDS.start + 900_000;
+/// The first seed of 8 other unseen houses, to choose settings by (the sampling temperature,
+/// say) before measuring them on [`TEST_HOUSES`].
+pub const VALIDATION_HOUSES: u64 = EVAL_SEEDS.start + 700_000;
+
+/// Which episodes a ground-truth-pose evaluation runs and how it chooses actions.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EvalSpec {
+    /// How the episodes are drawn (short goals, door goals).
+    pub params: EpisodeParams,
+    /// How many.
+    pub episodes: usize,
+    /// Draw the actions with a generator of this seed; `None`: take the most likely action.
+    pub sample_seed: Option<u64>,
+    /// Softmax temperature of the drawn actions ([`choose_at`]; 1: the policy's own distribution).
+    pub temperature: f32,
+    /// The seed of the first house ([`TEST_HOUSES`] or [`VALIDATION_HOUSES`]).
+    pub first_house: u64,
+    /// How many houses, seeds `first_house..first_house + houses` (8 for the two sets above); the
+    /// episodes go round them in turn.
+    pub houses: usize,
+}
+
+impl EvalSpec {
+    /// The trainer's final evaluation: `episodes` short goals in the test houses, greedy.
+    pub fn test(episodes: usize) -> Self {
+        Self {
+            params: EpisodeParams::short_goals(),
+            episodes,
+            sample_seed: None,
+            temperature: 1.0,
+            first_house: TEST_HOUSES,
+            houses: 8,
+        }
+    }
+}
+
+/// A ground-truth-pose evaluation of `net` as `spec` says.
+pub fn evaluate_net_spec(
+    net: &PolicyNet,
+    cfg: &TrainConfig,
+    spec: &EvalSpec,
+    device: Device,
+) -> Result<EvalResult> {
+    let (params, episodes, temperature) = (&spec.params, spec.episodes, check_temperature(spec.temperature)?);
+    let mut sampler = spec.sample_seed.map(ChaCha8Rng::seed_from_u64);
+    if spec.houses == 0 {
+        return Err(PolicyError::Input { what: "evaluation", reason: "needs at least one house".into() });
+    }
+    let worlds = make_worlds(spec.first_house, spec.houses)?;
     let ecfg = EnvConfig { jitter: false, max_steps: 500, ..env_config(cfg) };
     let n = 8.min(episodes.max(1));
     let mut envs: Vec<Env> =
@@ -1284,8 +1364,10 @@ pub fn evaluate_net_on(
         });
         state = ns;
         let rows: Vec<f32> = Vec::<f32>::try_from(logits.to_device(Device::Cpu).flatten(0, -1))?;
-        let acts: Vec<i64> =
-            rows.chunks(NUM_ACTIONS as usize).map(|row| choose(row, sampler.as_mut()).0 as i64).collect();
+        let acts: Vec<i64> = rows
+            .chunks(NUM_ACTIONS as usize)
+            .map(|row| choose_at(row, sampler.as_mut(), temperature).0 as i64)
+            .collect();
         for e in 0..n {
             if !active[e] {
                 continue;

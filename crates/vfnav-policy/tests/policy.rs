@@ -521,3 +521,86 @@ fn the_learning_rate_decays_linearly_from_where_a_continuation_asks() {
         assert!((lr - lr0 * (1.0 - k as f64 / 4.0)).abs() < 1e-12, "update {k}: {lr}");
     }
 }
+
+/// Tempered sampling (`--temperature`): below 1 the likeliest action is drawn more often, above
+/// 1 less, with the log-probability of the tempered distribution; the controller and the
+/// evaluation both use it, and refuse a temperature that is not a positive number.
+#[test]
+fn the_sampling_temperature_sharpens_or_flattens_the_policy_and_bad_ones_are_refused() {
+    use vfnav_policy::train::{EvalSpec, check_temperature, choose_at, evaluate_net_spec};
+    // FORWARD one nat above the others: at T the probability is e^(1/T) / (e^(1/T) + 3).
+    let logits = [0.0f32, 1.0, 0.0, 0.0];
+    let expected = |t: f64| (1.0 / t).exp() / ((1.0 / t).exp() + 3.0);
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    for t in [0.25f32, 1.0, 4.0] {
+        let n = 4000;
+        let mut hits = 0;
+        for _ in 0..n {
+            let (a, logp) = choose_at(&logits, Some(&mut rng), t);
+            let p = if a == 1 { expected(f64::from(t)) } else { (1.0 - expected(f64::from(t))) / 3.0 };
+            assert!(
+                (f64::from(logp) - p.ln()).abs() < 1e-5,
+                "T {t}: log-probability {logp} of {a}, expected {}",
+                p.ln()
+            );
+            hits += usize::from(a == 1);
+        }
+        let f = hits as f64 / n as f64;
+        assert!(
+            (f - expected(f64::from(t))).abs() < 0.03,
+            "T {t}: FORWARD drawn {f}, expected {}",
+            expected(f64::from(t))
+        );
+    }
+    // Greedy ignores the temperature.
+    assert_eq!(choose_at(&logits, None, 0.25).0, 1);
+    for bad in [0.0f32, -1.0, f32::NAN, f32::INFINITY] {
+        let e = check_temperature(bad).unwrap_err().to_string();
+        assert!(e.contains("temperature"), "{e}");
+    }
+
+    // A network that mostly stops at once: STOP 1.5 nats above each other action (p 0.6).
+    tch::manual_seed(3);
+    let cfg = TrainConfig { policy: tiny(), ..TrainConfig::smoke() };
+    let vs = nn::VarStore::new(Device::Cpu);
+    let net = PolicyNet::new(&vs.root(), &cfg.policy);
+    tch::no_grad(|| {
+        let mut bias = vs.variables()["actor.bias"].shallow_clone();
+        bias.copy_(&Tensor::from_slice(&[1.5f32, 0.0, 0.0, 0.0]));
+    });
+    let base = EvalSpec { houses: 1, ..EvalSpec::test(16) };
+    let steps = |spec: &EvalSpec| -> Vec<usize> {
+        evaluate_net_spec(&net, &cfg, spec, Device::Cpu).unwrap().outcomes.iter().map(|o| o.steps).collect()
+    };
+    assert!(steps(&base).iter().all(|&s| s == 1), "greedy stops at once");
+    let drawn = steps(&EvalSpec { sample_seed: Some(1), ..base });
+    assert!(drawn.iter().any(|&s| s > 1), "at T 1 some episodes move first: {drawn:?}");
+    let sharp = steps(&EvalSpec { sample_seed: Some(1), temperature: 0.05, ..base });
+    assert!(sharp.iter().all(|&s| s == 1), "at T 0.05 the draw is the greedy choice: {sharp:?}");
+    for bad in [EvalSpec { temperature: 0.0, ..base }, EvalSpec { houses: 0, ..base }] {
+        assert!(evaluate_net_spec(&net, &cfg, &bad, Device::Cpu).is_err(), "{bad:?} accepted");
+    }
+
+    // The controller: the same sharpening, a refused temperature named.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("policy.pt");
+    export_policy(&vs, &cfg.policy, &path, serde_json::json!({})).unwrap();
+    let mut ctl = TorchController::load(&path).unwrap();
+    let image = vfnav_sim::Image::new(8, 8);
+    let input = ControlInput { image: &image, goal: PolarGoal { rho_m: 1.0, phi_rad: 0.3 } };
+    let stops = |ctl: &mut TorchController| {
+        (0..400)
+            .filter(|_| {
+                ctl.reset();
+                ctl.act(&input).unwrap() == vfnav_sim::Action::Stop
+            })
+            .count()
+    };
+    ctl.sample_actions_at(2, 0.05).unwrap();
+    assert_eq!(stops(&mut ctl), 400);
+    ctl.sample_actions(2);
+    let at_one = stops(&mut ctl);
+    assert!((200..280).contains(&at_one), "p 0.6 at T 1: {at_one} of 400");
+    let e = ctl.sample_actions_at(2, -0.5).unwrap_err().to_string();
+    assert!(e.contains("temperature") && e.contains("-0.5"), "{e}");
+}
