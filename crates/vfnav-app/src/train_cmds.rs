@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 use vfnav_policy::export::export_policy;
-use vfnav_policy::train::checkpoint_dir;
+use vfnav_policy::train::{EvalSpec, checkpoint_dir};
 use vfnav_policy::{TrainConfig, Trainer};
 
 use crate::plot::{Series, line_chart};
@@ -175,6 +175,22 @@ pub fn train_policy(
         "door goals, sampled: success {:.3}, SPL {:.3} over {} episodes",
         doors.success, doors.spl, doors.episodes
     );
+    // The target measured on many buildings (a smoke run: two houses).
+    let broad = if preset == TrainPreset::Smoke {
+        EvalSpec { houses: 2, episodes: final_episodes, ..EvalSpec::broad() }
+    } else {
+        EvalSpec::broad()
+    };
+    println!(
+        "evaluating on {} short-goal episodes in {} other unseen houses (ground-truth pose)...",
+        broad.episodes, broad.houses
+    );
+    let broad_greedy = trainer.evaluate_spec(&broad)?;
+    let broad_sampled = trainer.evaluate_spec(&EvalSpec { sample_seed: Some(0), ..broad })?;
+    println!(
+        "{} houses: greedy success {:.3}, SPL {:.3}; sampled success {:.3}, SPL {:.3}",
+        broad.houses, broad_greedy.success, broad_greedy.spl, broad_sampled.success, broad_sampled.spl
+    );
     let dart_steps = (cfg.dart_rollouts * cfg.rollout * cfg.envs) as u64;
     let driver = if cfg.dagger_beta0 > 0.0 {
         format!("the expert driving with probability {} falling to 0 over the first half", cfg.dagger_beta0)
@@ -232,6 +248,12 @@ pub fn train_policy(
         "final_eval": eval,
         "final_eval_sampled": sampled,
         "final_eval_door_goals_sampled": doors,
+        "broad_eval": {
+            "houses": broad.houses,
+            "first_house_seed": broad.first_house,
+            "greedy": broad_greedy,
+            "sampled": broad_sampled,
+        },
         "bc_env_steps": trainer.progress.bc_steps,
         "ppo_env_steps": trainer.progress.ppo_steps,
         "ppo_updates": trainer.progress.ppo_updates,

@@ -369,3 +369,24 @@ fn grid_planners_run_the_policy_once_per_step() {
     }
     assert!(passes > 0);
 }
+
+/// `train-policy`'s report measures the target on many houses too (a smoke run: two).
+#[test]
+fn the_policy_report_holds_the_evaluation_on_many_houses() {
+    let m = models();
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(m.join("policy_report.json")).unwrap()).unwrap();
+    let broad = &report["broad_eval"];
+    assert_eq!(broad["houses"], 2, "{broad}");
+    assert_eq!(broad["first_house_seed"], vfnav_policy::train::BROAD_HOUSES);
+    for kind in ["greedy", "sampled"] {
+        let e = &broad[kind];
+        assert!(e["episodes"].as_u64().unwrap() > 0, "{kind}: {e}");
+        for k in ["success", "spl"] {
+            let v = e[k].as_f64().unwrap();
+            assert!((0.0..=1.0).contains(&v), "{kind} {k} {v}");
+        }
+    }
+    // The 8 test houses' figures stay where they were.
+    assert!(report["final_eval"]["episodes"].as_u64().unwrap() > 0);
+}

@@ -1109,6 +1109,11 @@ impl Trainer {
         evaluate_net_on(&self.net, &self.cfg, &params, episodes, Some(seed), self.device)
     }
 
+    /// An evaluation as `spec` says (other houses, a sampling temperature, more episodes).
+    pub fn evaluate_spec(&self, spec: &EvalSpec) -> Result<EvalResult> {
+        evaluate_net_spec(&self.net, &self.cfg, spec, self.device)
+    }
+
     /// Saves the variables and the progress into `dir`.
     pub fn save_checkpoint(&self, dir: &Path) -> Result<()> {
         std::fs::create_dir_all(dir).map_err(|source| PolicyError::Io { path: dir.to_path_buf(), source })?;
@@ -1275,6 +1280,8 @@ pub const TEST_HOUSES: u64 = EVAL_SEEDS.start + 900_000;
 /// The first seed of 8 other unseen houses, to choose settings by (the sampling temperature,
 /// say) before measuring them on [`TEST_HOUSES`].
 pub const VALIDATION_HOUSES: u64 = EVAL_SEEDS.start + 700_000;
+/// The first seed of the 256 unseen houses of [`EvalSpec::broad`].
+pub const BROAD_HOUSES: u64 = EVAL_SEEDS.start + 400_000;
 
 /// Which episodes a ground-truth-pose evaluation runs and how it chooses actions.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -1305,6 +1312,14 @@ impl EvalSpec {
             first_house: TEST_HOUSES,
             houses: 8,
         }
+    }
+
+    /// The target measured on many buildings: 2,048 short goals, 8 in each of 256 unseen
+    /// houses ([`BROAD_HOUSES`]), greedy. Eight houses are a small sample of buildings: their
+    /// SPL differs from house to house by about 0.1 (sd), so the mean of 8 has a standard
+    /// error near 0.035 and of 256 near 0.006 (docs/RESULTS.md).
+    pub fn broad() -> Self {
+        Self { episodes: 2048, first_house: BROAD_HOUSES, houses: 256, ..Self::test(2048) }
     }
 }
 
