@@ -623,6 +623,12 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     }
 }
 
+/// `--temperature`: a positive number.
+fn positive_temperature(text: &str) -> Result<f32, String> {
+    let t: f32 = text.parse().map_err(|e| format!("not a number: {e}"))?;
+    vfnav_policy::train::check_temperature(t).map_err(|e| e.to_string())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -647,10 +653,4 @@ mod tests {
         ensure_parent(std::path::Path::new("bare.json")).unwrap();
         std::fs::remove_dir_all(&dir).unwrap();
     }
-}
-
-/// `--temperature`: a positive number.
-fn positive_temperature(text: &str) -> Result<f32, String> {
-    let t: f32 = text.parse().map_err(|e| format!("not a number: {e}"))?;
-    vfnav_policy::train::check_temperature(t).map_err(|e| e.to_string())
 }

@@ -4,13 +4,14 @@
 //! episodes; compare checkpoints over several seeds, not one.
 //!
 //! `cargo run --release -p vfnav-policy --example eval_seeds -- CKPT_DIR EPISODES SEED...
-//! [--temperature T[,T...]] [--houses test|validation]` (every checkpoint meets the same episodes
-//! with the same actuation noise; seed 0 is the trainer's own sampled figure). `--temperature`
-//! divides the logits before drawing (1, the default: the policy's own distribution; a list runs
-//! each); `--houses validation` runs 8 other unseen houses, to choose such a setting by before
-//! measuring it on the test houses, and `--houses FIRST_SEED:COUNT` any other set (the episodes
-//! go round the houses in turn). It also tells where the SPL goes: failures (STOP away from the
-//! goal, or the step limit) against longer paths than the shortest one.
+//! [--temperature T[,T...]] [--houses test|validation|FIRST_SEED:COUNT]` (every checkpoint meets
+//! the same episodes with the same actuation noise; seed 0 is the trainer's own sampled figure).
+//! `--temperature` divides the logits before drawing (1, the default: the policy's own
+//! distribution; a list runs each); `--houses validation` runs 8 other unseen houses, to choose
+//! such a setting by before measuring it on the test houses, and `--houses FIRST_SEED:COUNT` any
+//! other set (the episodes go round the houses in turn; `1400000:256` is the trainer's
+//! `broad_eval`). It also tells where the SPL goes: failures (STOP away from the goal, or the step
+//! limit) against longer paths than the shortest one, and how the figures spread over the houses.
 #![allow(clippy::print_stdout)]
 use tch::{Device, nn};
 use vfnav_policy::net::PolicyNet;

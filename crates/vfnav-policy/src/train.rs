@@ -1319,7 +1319,7 @@ impl EvalSpec {
     /// SPL differs from house to house by about 0.1 (sd), so the mean of 8 has a standard
     /// error near 0.035 and of 256 near 0.006 (docs/RESULTS.md).
     pub fn broad() -> Self {
-        Self { episodes: 2048, first_house: BROAD_HOUSES, houses: 256, ..Self::test(2048) }
+        Self { first_house: BROAD_HOUSES, houses: 256, ..Self::test(2048) }
     }
 }
 
