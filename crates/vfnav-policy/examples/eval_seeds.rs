@@ -58,6 +58,13 @@ fn breakdown(label: &str, eps: &[EpisodeOutcome]) {
     );
 }
 
+/// Mean and sample standard deviation of `f` over `rows` (at least two).
+fn mean_sd(rows: &[(f64, f64)], f: &dyn Fn(&(f64, f64)) -> f64) -> (f64, f64) {
+    let n = rows.len() as f64;
+    let m = rows.iter().map(f).sum::<f64>() / n;
+    (m, (rows.iter().map(|r| (f(r) - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt())
+}
+
 /// How much of the figure is the choice of houses: success and SPL per house (episode `i` is in
 /// house `i % houses`; seeds pooled), their spread over the houses, and the standard error of the
 /// mean that spread gives (the episodes of one house are not independent draws).
@@ -74,13 +81,11 @@ fn by_house(label: &str, eps: &[EpisodeOutcome], houses: usize) {
     if per.len() < 2 {
         return;
     }
-    let n = per.len() as f64;
     let stat = |f: &dyn Fn(&(f64, f64)) -> f64| {
-        let m = per.iter().map(f).sum::<f64>() / n;
-        let sd = (per.iter().map(|r| (f(r) - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        let (m, sd) = mean_sd(&per, f);
         let (lo, hi) =
             per.iter().map(f).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
-        (m, sd, sd / n.sqrt(), lo, hi)
+        (m, sd, sd / (per.len() as f64).sqrt(), lo, hi)
     };
     let (s, p) = (stat(&|r| r.0), stat(&|r| r.1));
     println!(
@@ -170,13 +175,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             by_house(&format!("sampled at temperature {temperature}, all seeds"), &pooled, base.houses);
         }
         if runs.len() > 1 {
-            let n = runs.len() as f64;
-            let stat = |f: &dyn Fn(&(f64, f64)) -> f64| {
-                let m = runs.iter().map(f).sum::<f64>() / n;
-                let sd = (runs.iter().map(|r| (f(r) - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
-                (m, sd)
-            };
-            let ((sm, ss), (pm, ps)) = (stat(&|r| r.0), stat(&|r| r.1));
+            let ((sm, ss), (pm, ps)) = (mean_sd(&runs, &|r| r.0), mean_sd(&runs, &|r| r.1));
             println!(
                 "{houses} houses, sampled at temperature {temperature} over {} seeds: success {sm:.3} ± {ss:.3}, \
                  SPL {pm:.3} ± {ps:.3} (mean ± sd)",
