@@ -1294,9 +1294,9 @@ pub struct EvalSpec {
     pub sample_seed: Option<u64>,
     /// Softmax temperature of the drawn actions ([`choose_at`]; 1: the policy's own distribution).
     pub temperature: f32,
-    /// The seed of the first house ([`TEST_HOUSES`] or [`VALIDATION_HOUSES`]).
+    /// The seed of the first house ([`TEST_HOUSES`], [`VALIDATION_HOUSES`], [`BROAD_HOUSES`]).
     pub first_house: u64,
-    /// How many houses, seeds `first_house..first_house + houses` (8 for the two sets above); the
+    /// How many houses, seeds `first_house..first_house + houses` (8, 8 and 256 for those); the
     /// episodes go round them in turn.
     pub houses: usize,
 }
