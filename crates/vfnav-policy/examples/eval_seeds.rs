@@ -16,7 +16,7 @@
 use tch::{Device, nn};
 use vfnav_policy::net::PolicyNet;
 use vfnav_policy::train::{
-    EpisodeOutcome, EvalSpec, TEST_HOUSES, TrainConfig, VALIDATION_HOUSES, check_temperature,
+    EpisodeOutcome, EvalSpec, NEAR_GOAL_M, TEST_HOUSES, TrainConfig, VALIDATION_HOUSES, check_temperature,
     evaluate_net_spec,
 };
 
@@ -55,6 +55,36 @@ fn breakdown(label: &str, eps: &[EpisodeOutcome]) {
         long.1,
         ok.iter().map(|e| e.steps as f64).sum::<f64>() / ok.len().max(1) as f64,
         ok.iter().map(|e| e.collisions as f64).sum::<f64>() / ok.len().max(1) as f64,
+    );
+}
+
+/// Where the longer paths come from: the SPL lost to them in same-room and through-door episodes,
+/// and the successes' extra metres before first coming within `NEAR_GOAL_M` of the goal (over the
+/// geodesic less that radius) and after it (the end game, over the radius less the success
+/// radius a direct approach would need).
+fn path_excess(label: &str, eps: &[EpisodeOutcome]) {
+    let n = eps.len().max(1) as f64;
+    let lost = |cross: bool| {
+        let of: Vec<&EpisodeOutcome> = eps.iter().filter(|e| e.cross_room == cross).collect();
+        let path = of.iter().filter(|e| e.success).map(|e| 1.0 - e.spl()).sum::<f64>();
+        let fail = of.iter().filter(|e| !e.success).count() as f64;
+        (of.len(), path / n, fail / n, of.iter().map(|e| e.spl()).sum::<f64>() / of.len().max(1) as f64)
+    };
+    let (same, cross) = (lost(false), lost(true));
+    let ok: Vec<&EpisodeOutcome> = eps.iter().filter(|e| e.success).collect();
+    let k = ok.len().max(1) as f64;
+    let before = ok
+        .iter()
+        .filter_map(|e| e.path_near_m.map(|p| p - (e.geodesic_m - NEAR_GOAL_M).max(0.0)))
+        .sum::<f64>()
+        / k;
+    let after = ok.iter().filter_map(|e| e.path_near_m.map(|p| e.path_m - p)).sum::<f64>() / k;
+    let geo = ok.iter().map(|e| e.geodesic_m).sum::<f64>() / k;
+    println!(
+        "{label}: same room {} episodes (SPL {:.3}; lost to longer paths {:.3}, to failures {:.3}), through a door {} \
+         (SPL {:.3}; lost {:.3}, {:.3}) of the whole; successes: mean geodesic {geo:.2} m, extra metres before \
+         coming within {NEAR_GOAL_M} m {before:.2}, metres driven after it {after:.2}",
+        same.0, same.3, same.1, same.2, cross.0, cross.3, cross.1, cross.2
     );
 }
 
@@ -157,6 +187,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         g.success, g.spl, g.episodes
     );
     breakdown("greedy", &g.outcomes);
+    path_excess("greedy", &g.outcomes);
     by_house("greedy", &g.outcomes, base.houses);
     for &temperature in &temperatures {
         let (mut runs, mut pooled) = (Vec::new(), Vec::new());
@@ -172,6 +203,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         if !pooled.is_empty() {
             breakdown(&format!("sampled at temperature {temperature}, all seeds"), &pooled);
+            path_excess(&format!("sampled at temperature {temperature}, all seeds"), &pooled);
             by_house(&format!("sampled at temperature {temperature}, all seeds"), &pooled, base.houses);
         }
         if runs.len() > 1 {

@@ -539,7 +539,15 @@ pub struct EpisodeOutcome {
     pub collisions: usize,
     /// Geodesic distance to the goal at the end, metres.
     pub final_distance_m: f64,
+    /// Whether start and goal are in different rooms (the goal is through a door).
+    pub cross_room: bool,
+    /// Length driven until the robot first came within [`NEAR_GOAL_M`] (geodesic) of the goal,
+    /// metres; `None` when it never did. What it drove after that is the end game.
+    pub path_near_m: Option<f64>,
 }
+
+/// The geodesic distance to the goal at which [`EpisodeOutcome::path_near_m`] is taken, metres.
+pub const NEAR_GOAL_M: f64 = 1.0;
 
 impl EpisodeOutcome {
     /// The episode's SPL term: `geodesic / max(path, geodesic)` on success, else 0.
@@ -1342,6 +1350,7 @@ pub fn evaluate_net_spec(
         (0..n).map(|k| Env::new(worlds[k % worlds.len()].clone(), ecfg, 7_000 + k as u64)).collect();
     let (mut done_eps, mut started) = (Vec::<EpisodeOutcome>::new(), 0usize);
     let mut index = vec![0usize; n];
+    let mut near = vec![None::<f64>; n];
     let mut active = vec![false; n];
     let mut prev = vec![START_TOKEN; n];
     let mut mask = vec![0.0f32; n];
@@ -1390,6 +1399,9 @@ pub fn evaluate_net_spec(
             let r = envs[e].step(Action::ALL[acts[e] as usize])?;
             prev[e] = acts[e];
             mask[e] = 1.0;
+            if near[e].is_none() && r.distance_m <= NEAR_GOAL_M {
+                near[e] = Some(envs[e].path_m());
+            }
             if r.done {
                 let env = &envs[e];
                 done_eps.push(EpisodeOutcome {
@@ -1401,6 +1413,8 @@ pub fn evaluate_net_spec(
                     steps: env.observation().steps,
                     collisions: env.collisions(),
                     final_distance_m: r.distance_m,
+                    cross_room: env.episode().is_some_and(|ep| ep.start_room != ep.goal_room),
+                    path_near_m: near[e].take(),
                 });
                 if started < episodes {
                     let w = worlds[started % worlds.len()].clone();

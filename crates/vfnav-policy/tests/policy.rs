@@ -604,3 +604,36 @@ fn the_sampling_temperature_sharpens_or_flattens_the_policy_and_bad_ones_are_ref
     let e = ctl.sample_actions_at(2, -0.5).unwrap_err().to_string();
     assert!(e.contains("temperature") && e.contains("-0.5"), "{e}");
 }
+
+#[test]
+fn the_evaluation_records_the_end_game_and_whether_the_goal_is_through_a_door() {
+    use vfnav_policy::train::{EvalSpec, NEAR_GOAL_M, evaluate_net_spec, make_worlds};
+    // A network that never stops and draws FORWARD a little more often than a turn: a random walk for the
+    // whole step limit, which now and then passes near the goal.
+    tch::manual_seed(4);
+    let cfg = TrainConfig { policy: tiny(), ..TrainConfig::smoke() };
+    let vs = nn::VarStore::new(Device::Cpu);
+    let net = PolicyNet::new(&vs.root(), &cfg.policy);
+    tch::no_grad(|| {
+        let mut bias = vs.variables()["actor.bias"].shallow_clone();
+        bias.copy_(&Tensor::from_slice(&[-20.0f32, 0.7, 0.0, 0.0]));
+    });
+    let spec = EvalSpec { houses: 1, sample_seed: Some(1), ..EvalSpec::test(24) };
+    let r = evaluate_net_spec(&net, &cfg, &spec, Device::Cpu).unwrap();
+    let world = &make_worlds(spec.first_house, 1).unwrap()[0];
+    let (mut near, mut kinds) = (0, [0usize; 2]);
+    for o in &r.outcomes {
+        let ep = vfnav_sim::sample_episode(world, 99, o.index as u64, &spec.params).unwrap();
+        assert_eq!(o.cross_room, ep.start_room != ep.goal_room, "episode {}", o.index);
+        kinds[usize::from(o.cross_room)] += 1;
+        if o.final_distance_m <= NEAR_GOAL_M {
+            assert!(o.path_near_m.is_some(), "episode {} ends near the goal: {o:?}", o.index);
+        }
+        if let Some(p) = o.path_near_m {
+            near += 1;
+            assert!(p > 0.0 && p <= o.path_m + 1e-9, "episode {}: {o:?}", o.index);
+        }
+    }
+    println!("{near} of {} came near; same room / through a door: {kinds:?}", r.outcomes.len());
+    assert!(near > 0 && kinds[0] > 0 && kinds[1] > 0, "{near} near, {kinds:?}");
+}
