@@ -525,6 +525,20 @@ fn the_learning_rate_decays_linearly_from_where_a_continuation_asks() {
 /// Tempered sampling (`--temperature`): below 1 the likeliest action is drawn more often, above
 /// 1 less, with the log-probability of the tempered distribution; the controller and the
 /// evaluation both use it, and refuse a temperature that is not a positive number.
+/// A tiny network (seeded with `seed`) whose actor bias is `bias` (STOP, FORWARD, LEFT, RIGHT), so
+/// its action distribution is about the softmax of `bias` whatever the input.
+fn biased_net(seed: i64, bias: [f32; 4]) -> (TrainConfig, nn::VarStore, PolicyNet) {
+    tch::manual_seed(seed);
+    let cfg = TrainConfig { policy: tiny(), ..TrainConfig::smoke() };
+    let vs = nn::VarStore::new(Device::Cpu);
+    let net = PolicyNet::new(&vs.root(), &cfg.policy);
+    tch::no_grad(|| {
+        let mut b = vs.variables()["actor.bias"].shallow_clone();
+        b.copy_(&Tensor::from_slice(&bias));
+    });
+    (cfg, vs, net)
+}
+
 #[test]
 fn the_sampling_temperature_sharpens_or_flattens_the_policy_and_bad_ones_are_refused() {
     use vfnav_policy::train::{EvalSpec, check_temperature, choose_at, evaluate_net_spec};
@@ -560,14 +574,7 @@ fn the_sampling_temperature_sharpens_or_flattens_the_policy_and_bad_ones_are_ref
     }
 
     // A network that mostly stops at once: STOP 1.5 nats above each other action (p 0.6).
-    tch::manual_seed(3);
-    let cfg = TrainConfig { policy: tiny(), ..TrainConfig::smoke() };
-    let vs = nn::VarStore::new(Device::Cpu);
-    let net = PolicyNet::new(&vs.root(), &cfg.policy);
-    tch::no_grad(|| {
-        let mut bias = vs.variables()["actor.bias"].shallow_clone();
-        bias.copy_(&Tensor::from_slice(&[1.5f32, 0.0, 0.0, 0.0]));
-    });
+    let (cfg, vs, net) = biased_net(3, [1.5, 0.0, 0.0, 0.0]);
     let base = EvalSpec { houses: 1, ..EvalSpec::test(16) };
     let steps = |spec: &EvalSpec| -> Vec<usize> {
         evaluate_net_spec(&net, &cfg, spec, Device::Cpu).unwrap().outcomes.iter().map(|o| o.steps).collect()
@@ -610,14 +617,7 @@ fn the_evaluation_records_the_end_game_and_whether_the_goal_is_through_a_door() 
     use vfnav_policy::train::{EvalSpec, NEAR_GOAL_M, evaluate_net_spec, make_worlds};
     // A network that never stops and draws FORWARD a little more often than a turn: a random walk for the
     // whole step limit, which now and then passes near the goal.
-    tch::manual_seed(4);
-    let cfg = TrainConfig { policy: tiny(), ..TrainConfig::smoke() };
-    let vs = nn::VarStore::new(Device::Cpu);
-    let net = PolicyNet::new(&vs.root(), &cfg.policy);
-    tch::no_grad(|| {
-        let mut bias = vs.variables()["actor.bias"].shallow_clone();
-        bias.copy_(&Tensor::from_slice(&[-20.0f32, 0.7, 0.0, 0.0]));
-    });
+    let (cfg, _vs, net) = biased_net(4, [-20.0, 0.7, 0.0, 0.0]);
     let spec = EvalSpec { houses: 1, sample_seed: Some(1), ..EvalSpec::test(24) };
     let r = evaluate_net_spec(&net, &cfg, &spec, Device::Cpu).unwrap();
     let world = &make_worlds(spec.first_house, 1).unwrap()[0];
