@@ -522,9 +522,6 @@ fn the_learning_rate_decays_linearly_from_where_a_continuation_asks() {
     }
 }
 
-/// Tempered sampling (`--temperature`): below 1 the likeliest action is drawn more often, above
-/// 1 less, with the log-probability of the tempered distribution; the controller and the
-/// evaluation both use it, and refuse a temperature that is not a positive number.
 /// A tiny network (seeded with `seed`) whose actor bias is `bias` (STOP, FORWARD, LEFT, RIGHT), so
 /// its action distribution is about the softmax of `bias` whatever the input.
 fn biased_net(seed: i64, bias: [f32; 4]) -> (TrainConfig, nn::VarStore, PolicyNet) {
@@ -539,6 +536,9 @@ fn biased_net(seed: i64, bias: [f32; 4]) -> (TrainConfig, nn::VarStore, PolicyNe
     (cfg, vs, net)
 }
 
+/// Tempered sampling (`--temperature`): below 1 the likeliest action is drawn more often, above
+/// 1 less, with the log-probability of the tempered distribution; the controller and the
+/// evaluation both use it, and refuse a temperature that is not a positive number.
 #[test]
 fn the_sampling_temperature_sharpens_or_flattens_the_policy_and_bad_ones_are_refused() {
     use vfnav_policy::train::{EvalSpec, check_temperature, choose_at, evaluate_net_spec};
