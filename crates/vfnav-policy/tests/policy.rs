@@ -380,18 +380,11 @@ fn a_sequence_equals_its_steps_one_by_one() {
 
 #[test]
 fn acting_among_moving_actions_never_stops() {
-    tch::manual_seed(3);
-    let cfg = tiny();
-    let vs = nn::VarStore::new(Device::Cpu);
-    let _net = PolicyNet::new(&vs.root(), &cfg);
     // A policy that wants to stop: STOP's bias dominates, LEFT comes second.
-    tch::no_grad(|| {
-        let mut bias = vs.variables()["actor.bias"].shallow_clone();
-        bias.copy_(&Tensor::from_slice(&[20.0f32, 0.0, 10.0, 0.0]));
-    });
+    let (cfg, vs, _net) = biased_net(3, [20.0, 0.0, 10.0, 0.0]);
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("policy.pt");
-    export_policy(&vs, &cfg, &path, serde_json::json!({})).unwrap();
+    export_policy(&vs, &cfg.policy, &path, serde_json::json!({})).unwrap();
     let mut ctl = TorchController::load(&path).unwrap();
     let image = vfnav_sim::Image::new(8, 8);
     let input = ControlInput { image: &image, goal: PolarGoal { rho_m: 1.0, phi_rad: 0.3 } };
