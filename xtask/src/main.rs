@@ -260,7 +260,7 @@ fn eval(root: &Path, quick: bool, ablations: bool) -> anyhow::Result<()> {
         (EVAL_EPISODES_PER_HOUSE, EVAL_EPISODES_PER_R2V, LOC_TRAJECTORIES_PER_HOUSE)
     };
     // One navigation run into `dir`, kept if its results are there.
-    let nav = |dir: &Path, m: &str, extra: &[&str]| -> anyhow::Result<()> {
+    let nav = |dir: &Path, m: &str, extra: &[&std::ffi::OsStr]| -> anyhow::Result<()> {
         for (set, plans, n) in [("houses", &houses, per_house), ("r2v", &r2v, per_r2v)] {
             let res = dir.join(format!("nav-{set}-{m}.json"));
             if res.is_file() {
@@ -315,9 +315,11 @@ fn eval(root: &Path, quick: bool, ablations: bool) -> anyhow::Result<()> {
     if ablations {
         // The full method again without each of the navigator's three additions to the paper.
         let t0 = std::time::Instant::now();
-        nav(&out.join("unstick-off"), "vfnav", &["--unstick", "off"])?;
-        nav(&out.join("cross-off"), "vfnav", &["--cross-m", "0"])?;
-        nav(&out.join("replan-off"), "vfnav", &["--replan-off-path", "0"])?;
+        // Each switch is a config file beside the benchmark's plans (fixtures/configs/).
+        for name in ["unstick-off", "cross-off", "replan-off"] {
+            let config = root.join("fixtures/configs").join(format!("{name}.toml"));
+            nav(&out.join(name), "vfnav", &["--config".as_ref(), config.as_os_str()])?;
+        }
         say(&format!(
             "ablations done in {:.0} s: {}, {} and {}",
             t0.elapsed().as_secs_f64(),

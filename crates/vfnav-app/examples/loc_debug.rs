@@ -11,7 +11,7 @@ fn main() {
     let enc = Encoders::load(std::path::Path::new("fixtures/models")).unwrap();
     let ctx =
         vfnav_app::navigator::PlanContext::new(&plan, 5, Some(&enc), Some(&default_cache_dir())).unwrap();
-    let map = ctx.map.as_ref().unwrap();
+    let map = ctx.map.descriptors().unwrap();
     let g = map.spec();
     let grid = Grid { x0: g.x0, y0: g.y0, res_m: g.res, nx: g.nx, ny: g.ny };
     let ep = sample_episode(&ctx.world, 5, 0, &EpisodeParams::evaluation()).unwrap();
@@ -20,7 +20,7 @@ fn main() {
     let mut env = Env::new(Arc::clone(&ctx.world), cfg, 1);
     env.reset(ep).unwrap();
     let s0 = env.observation().pose;
-    let mut loc = Localizer::new(grid, LocalizerParams::default(), Some(ctx.mask.clone())).unwrap();
+    let mut loc = Localizer::new(grid, LocalizerParams::default(), Some(ctx.map.mask().to_vec())).unwrap();
     loc.init_known(CPose { x: s0.x, y: s0.y, yaw: s0.yaw }).unwrap();
     let mut sm = ScoreMap::zeros(g, map.v);
     for t in 0..400 {

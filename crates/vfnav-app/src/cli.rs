@@ -210,8 +210,8 @@ pub enum Command {
         #[arg(long, default_value_t = 0)]
         seed: u64,
         /// Method.
-        #[arg(long, value_enum, default_value_t = crate::navigator::Method::Vfnav)]
-        method: crate::navigator::Method,
+        #[arg(long, value_enum, default_value_t = vfnav_nav::Method::Vfnav)]
+        method: vfnav_nav::Method,
     },
     /// The paper's Tables 1–3 (markdown) from a folder of nav-<set>-<method>.json and
     /// loc-<method>.json results, beside the paper's figures.
@@ -331,7 +331,7 @@ pub struct EvalArgs {
     pub plans: Vec<PathBuf>,
     /// Method.
     #[arg(long, value_enum)]
-    pub method: crate::navigator::Method,
+    pub method: vfnav_nav::Method,
     /// Episodes per plan.
     #[arg(long, default_value_t = 10)]
     pub episodes_per_plan: u64,
@@ -341,12 +341,9 @@ pub struct EvalArgs {
     /// results.json to write.
     #[arg(long)]
     pub out: PathBuf,
-    /// `gt`: the true pose for any method (a diagnostic); `est` (default): the method's own.
-    #[arg(long, default_value = "est", value_parser = ["est", "gt"])]
-    pub pose: String,
     /// Localization start.
-    #[arg(long, value_enum, default_value_t = crate::navigator::Init::Known)]
-    pub init: crate::navigator::Init,
+    #[arg(long, value_enum, default_value_t = vfnav_nav::Init::Known)]
+    pub init: vfnav_nav::Init,
     /// Models folder.
     #[arg(long, default_value = "fixtures/models")]
     pub models: PathBuf,
@@ -358,35 +355,13 @@ pub struct EvalArgs {
     /// Run only shard I of N (episodes whose global index is I mod N); merge with `vfnav merge`.
     #[arg(long)]
     pub shard: Option<String>,
-    /// How the policy's actions are chosen: drawn from its distribution (seeded per episode) or
-    /// the most likely.
-    #[arg(long, value_enum, default_value_t = crate::navigator::Actions::Sample)]
-    pub actions: crate::navigator::Actions,
-    /// The softmax temperature of sampled actions: 1 draws from the policy's own distribution,
-    /// below 1 sharper (towards the greedy choice), above 1 flatter.
-    #[arg(long, default_value_t = 1.0, value_parser = positive_temperature)]
-    pub temperature: f32,
-    /// The navigator's watchdog for a stuck policy (pressing into something, turning in
-    /// place; docs/PLANNING.md): `off` runs the paper's navigator.
-    #[arg(long, default_value = "on", value_parser = ["on", "off"])]
-    pub unstick: String,
-    /// The head-direction ring takes visual evidence only this many degrees either side of its
-    /// peak (docs/LOCALIZATION.md); 180 = the whole ring, as the paper.
-    #[arg(long, default_value_t = vfnav_cann::HeadDirectionParams::default().input_window_deg)]
-    pub hd_window_deg: f32,
-    /// The short-term goal handed to the policy lies this far past a door's centre, into the
-    /// next room (docs/PLANNING.md); 0 = the door centre, as the paper.
-    #[arg(long, default_value_t = crate::navigator::NavOptions::default().planner.door_push_m)]
-    pub door_push_m: f64,
-    /// Door crossing: on reaching a door, the short-term goal becomes the point this far past it
-    /// until the estimate is in the next room (docs/PLANNING.md); 0 = the paper's Algorithm 1.
-    #[arg(long, default_value_t = crate::navigator::NavOptions::default().planner.cross_m)]
-    pub cross_m: f64,
-    /// Replan once the estimate has been this many steps in a row outside the room the current
-    /// door is approached from (docs/PLANNING.md); 0 = the paper's Algorithm 1, which keeps the
-    /// door until it is reached.
-    #[arg(long, default_value_t = crate::navigator::NavOptions::default().planner.replan_off_path)]
-    pub replan_off_path: u32,
+    /// Step limit of an episode (docs/PROTOCOL.md: 500).
+    #[arg(long, default_value_t = 500)]
+    pub max_steps: usize,
+    /// A TOML file of the navigator's options and the ablation switches (docs/PROTOCOL.md,
+    /// fixtures/configs/); every key left out keeps the benchmark's default.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
     /// Episodes run side by side per core, their image-encoder and policy calls in batches of
     /// this size (faster; the results depend on it, not on timing or sharding); 1 = one episode
     /// per core, every call on its own.
@@ -417,8 +392,8 @@ pub struct LocEvalArgs {
     #[arg(long, default_value = "fixtures/models")]
     pub models: PathBuf,
     /// Localization start.
-    #[arg(long, value_enum, default_value_t = crate::navigator::Init::Known)]
-    pub init: crate::navigator::Init,
+    #[arg(long, value_enum, default_value_t = vfnav_nav::Init::Known)]
+    pub init: vfnav_nav::Init,
     /// Override the distance unit of Eq. 13, m.
     #[arg(long)]
     pub q_unit_m: Option<f32>,
@@ -532,18 +507,15 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 episodes_per_plan: a.episodes_per_plan,
                 seed: a.seed,
                 out: a.out,
-                pose_gt: a.pose == "gt",
                 init: a.init,
                 models: a.models,
                 plots: a.plots,
                 shard: a.shard.as_deref().map(crate::eval_cmds::parse_shard).transpose()?,
-                actions: a.actions,
-                temperature: a.temperature,
-                unstick: (a.unstick == "on").then(crate::unstick::UnstickParams::default),
-                hd_window_deg: a.hd_window_deg,
-                door_push_m: a.door_push_m,
-                cross_m: a.cross_m,
-                replan_off_path: a.replan_off_path,
+                config: match &a.config {
+                    Some(path) => crate::config::RunConfig::read(path)?,
+                    None => crate::config::RunConfig::default(),
+                },
+                max_steps: a.max_steps,
                 batch: a.batch,
             };
             let r = crate::eval_cmds::eval(&job)?;
@@ -621,12 +593,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Doctor => crate::doctor::run(),
     }
-}
-
-/// `--temperature`: a positive number.
-fn positive_temperature(text: &str) -> Result<f32, String> {
-    let t: f32 = text.parse().map_err(|e| format!("not a number: {e}"))?;
-    vfnav_policy::train::check_temperature(t).map_err(|e| e.to_string())
 }
 
 #[cfg(test)]

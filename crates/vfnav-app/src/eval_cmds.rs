@@ -14,12 +14,11 @@ use vfnav_floorplan::FloorPlan;
 use vfnav_metrics::{EpisodeRecord, LocAccumulator, LocSummary, NavResults};
 use vfnav_sim::{EpisodeParams, sample_episode, stable_hash};
 
-use crate::batch::Batcher;
-use crate::navigator::{
-    Actions, Init, Method, ModelPaths, NavOptions, Nets, PlanContext, PoseSource, draw_episode, run_episode,
-    run_episode_with,
-};
-use crate::unstick::UnstickParams;
+use crate::config::RunConfig;
+use crate::navigator::{EpisodeOptions, Nets, PlanContext, draw_episode, run_episode, run_episode_with};
+use vfnav_models::Batcher;
+use vfnav_models::ModelPaths;
+use vfnav_nav::{Init, Method};
 use vfnav_policy::TorchController;
 
 /// Settings of an evaluation: what a partial run must match to be resumed.
@@ -33,54 +32,16 @@ pub struct EvalSettings {
     pub episodes_per_plan: u64,
     /// Seed (furnishing and episodes).
     pub seed: u64,
-    /// Ground-truth pose for every method.
-    pub pose_gt: bool,
     /// `known` or `global`.
     pub init: String,
     /// `I/N` or empty.
     pub shard: String,
-    /// `sample` or `greedy` (runs from before the choice existed were greedy).
-    #[serde(default = "greedy_name")]
-    pub actions: String,
-    /// The softmax temperature of sampled actions (runs from before it existed: 1).
-    #[serde(default = "unit_temperature")]
-    pub temperature: f32,
-    /// The navigator's watchdog ([`crate::unstick`]) on (runs from before it existed had none).
-    #[serde(default)]
-    pub unstick: bool,
-    /// The head-direction input window, degrees (runs from before it existed: 180, the whole
-    /// ring).
-    #[serde(default = "whole_ring")]
-    pub hd_window_deg: f32,
-    /// `PlannerParams::door_push_m` (runs from before it was set: 0, the door centre).
-    #[serde(default)]
-    pub door_push_m: f64,
-    /// `PlannerParams::cross_m` (runs from before it existed: 0, no crossing stage).
-    #[serde(default)]
-    pub cross_m: f64,
-    /// `PlannerParams::replan_off_path` (runs from before it existed: 0, the paper's rule).
-    #[serde(default)]
-    pub replan_off_path: u32,
-    /// Episodes side by side per core with batched network calls (runs from before it
-    /// existed: 1).
-    #[serde(default = "one_batch")]
+    /// Episodes side by side per core with batched network calls.
     pub batch: usize,
-}
-
-fn one_batch() -> usize {
-    1
-}
-
-fn whole_ring() -> f32 {
-    180.0
-}
-
-fn unit_temperature() -> f32 {
-    1.0
-}
-
-fn greedy_name() -> String {
-    "greedy".into()
+    /// Step limit.
+    pub max_steps: usize,
+    /// The navigator's options and the research knobs.
+    pub config: RunConfig,
 }
 
 /// Reads plans from files and folders (recursively, `*.json`), sorted by name; plan names must
@@ -169,8 +130,6 @@ pub struct EvalJob {
     pub seed: u64,
     /// results.json to write.
     pub out: PathBuf,
-    /// Ground-truth pose for every method.
-    pub pose_gt: bool,
     /// Localization start.
     pub init: Init,
     /// Models folder.
@@ -180,23 +139,10 @@ pub struct EvalJob {
     pub plots: Option<PathBuf>,
     /// `(I, N)`: only episodes with global index ≡ I (mod N).
     pub shard: Option<(u64, u64)>,
-    /// How the policy's actions are chosen.
-    pub actions: Actions,
-    /// The softmax temperature of sampled actions ([`NavOptions::temperature`]).
-    pub temperature: f32,
-    /// The navigator's watchdog (see [`NavOptions::unstick`]).
-    pub unstick: Option<UnstickParams>,
-    /// The head-direction input window, degrees (`LocalizerParams::hd`; 180 = the paper's
-    /// whole ring).
-    pub hd_window_deg: f32,
-    /// How far past a door's centre the short-term goal handed to the policy lies
-    /// (`PlannerParams::door_push_m`; 0 = the paper's door centre).
-    pub door_push_m: f64,
-    /// Door crossing distance (`PlannerParams::cross_m`; 0 = the paper's Algorithm 1).
-    pub cross_m: f64,
-    /// Steps off the current door's room before replanning (`PlannerParams::replan_off_path`;
-    /// 0 = the paper's Algorithm 1).
-    pub replan_off_path: u32,
+    /// The navigator's options and the research knobs (`--config`).
+    pub config: RunConfig,
+    /// Step limit of an episode.
+    pub max_steps: usize,
     /// Episodes run side by side per core, their image-encoder and policy calls batched (1: one
     /// episode per core, every call on its own; see `crate::batch`). Results depend on it.
     pub batch: usize,
@@ -241,17 +187,11 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
         plans: plans.iter().map(|p| p.name.clone()).collect(),
         episodes_per_plan: job.episodes_per_plan,
         seed: job.seed,
-        pose_gt: job.pose_gt,
         init: format!("{:?}", job.init).to_lowercase(),
         shard: job.shard.map(|(i, n)| format!("{i}/{n}")).unwrap_or_default(),
-        actions: format!("{:?}", job.actions).to_lowercase(),
-        temperature: job.temperature,
-        unstick: job.unstick.is_some(),
-        hd_window_deg: job.hd_window_deg,
-        door_push_m: job.door_push_m,
-        cross_m: job.cross_m,
-        replan_off_path: job.replan_off_path,
         batch: job.batch,
+        max_steps: job.max_steps,
+        config: job.config.clone(),
     };
     anyhow::ensure!(job.batch >= 1, "--batch must be at least 1");
     let models = ModelPaths::new(&job.models)?;
@@ -302,28 +242,24 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
     if let Some(dir) = &job.plots {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    tch::set_num_threads(1);
+    vfnav_models::set_threads(1);
     let main_enc = models.encoders()?;
-    let visual = matches!(job.method.pose(), PoseSource::Cann | PoseSource::Matching) && !job.pose_gt;
+    let visual = job.method.localization().is_visual() && !job.config.true_pose;
     let writer = Mutex::new(
         std::fs::OpenOptions::new()
             .append(true)
             .open(&partial)
             .with_context(|| format!("opening {}", partial.display()))?,
     );
-    let mut opts = NavOptions {
-        pose_gt: job.pose_gt,
+    let opts = EpisodeOptions {
+        nav: job.config.navigator.clone(),
+        pose_gt: job.config.true_pose,
         init: job.init,
         record_trajectory: job.plots.is_some(),
-        actions: job.actions,
-        temperature: job.temperature,
-        unstick: job.unstick,
-        ..NavOptions::default()
+        max_steps: job.max_steps,
+        actions: job.config.actions,
+        temperature: job.config.temperature,
     };
-    opts.localizer.hd.input_window_deg = job.hd_window_deg;
-    opts.planner.door_push_m = job.door_push_m;
-    opts.planner.cross_m = job.cross_m;
-    opts.planner.replan_off_path = job.replan_off_path;
     let cache = default_cache_dir();
     let started = std::time::Instant::now();
     // Every plan's context first (each built once, in plan order: map descriptors may be
@@ -388,7 +324,7 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
         let out = work_queue(
             &todo,
             workers,
-            || -> anyhow::Result<(crate::batch::Member<'_, '_>, TorchController)> {
+            || -> anyhow::Result<(vfnav_models::Member<'_, '_>, TorchController)> {
                 let ctl = pool.lock().ok().and_then(|mut p| p.pop()).context("controller pool")?;
                 Ok((batcher.join(), ctl))
             },
@@ -630,7 +566,7 @@ pub fn loc_eval(job: &LocJob) -> anyhow::Result<Vec<LocResults>> {
         Encoders::load(enc_dir).with_context(|| format!("loading the encoders from {}", enc_dir.display()))
     };
     let visual = job.methods.iter().any(|&m| m != LocMethod::Odometry);
-    tch::set_num_threads(1);
+    vfnav_models::set_threads(1);
     let main = if visual { Some(load_enc()?) } else { None };
     let cache = default_cache_dir();
     let params: Vec<LocalizerParams> =
@@ -726,12 +662,12 @@ pub fn demo(
         "{}: from ({:.2}, {:.2}) to ({:.2}, {:.2}), {:.2} m apart along the shortest path",
         plan.name, start.x, start.y, goal[0], goal[1], geo
     );
-    let opts = NavOptions { record_trajectory: true, ..NavOptions::default() };
-    tch::set_num_threads(1);
+    let opts = EpisodeOptions { record_trajectory: true, ..EpisodeOptions::default() };
+    vfnav_models::set_threads(1);
     let log = run_episode(&ctx, Some(&enc), &mut ctl, ep, method, &opts, stable_hash(b"demo"))?;
     let png = out.join("trajectory.png");
     draw_episode(&ctx, &log, goal).save(&png)?;
-    ctx.topo.write_json(&out.join("topo.json"))?;
+    ctx.map.topo().write_json(&out.join("topo.json"))?;
     let res = NavResults::aggregate(method.name(), vec![log.record.clone()], log.loc.clone());
     write_atomic(&out.join("results.json"), &(res.to_json() + "\n"))?;
     println!("{}", summary_line(&res));
@@ -748,16 +684,16 @@ pub fn demo(
 pub fn bench_step(plan: &Path, models: &Path, steps: u64, json: bool) -> anyhow::Result<()> {
     let plan = crate::plan_cmds::read_plan(plan)?;
     let models = ModelPaths::new(models)?;
-    tch::set_num_threads(1);
+    vfnav_models::set_threads(1);
     let enc = models.encoders()?;
     let mut ctl = models.controller()?;
     let ctx = PlanContext::new(&plan, 0, Some(&enc), Some(&default_cache_dir()))?;
-    let mut total = crate::navigator::StepTimes::default();
+    let mut total = vfnav_nav::StepTimes::default();
     let mut n = 0u64;
     let mut k = 0u64;
     while n < steps {
         let ep = sample_episode(&ctx.world, 0, k, &EpisodeParams::evaluation())?;
-        let log = run_episode(&ctx, Some(&enc), &mut ctl, ep, Method::Vfnav, &NavOptions::default(), k)?;
+        let log = run_episode(&ctx, Some(&enc), &mut ctl, ep, Method::Vfnav, &EpisodeOptions::default(), k)?;
         total += log.times;
         n += log.record.steps;
         k += 1;
@@ -790,10 +726,10 @@ pub fn bench_score(plan: &Path, models: &Path, views: u64, json: bool) -> anyhow
     use vfnav_sim::{Env, EnvConfig};
     let plan = crate::plan_cmds::read_plan(plan)?;
     let models = ModelPaths::new(models)?;
-    tch::set_num_threads(1);
+    vfnav_models::set_threads(1);
     let enc = models.encoders()?;
     let ctx = PlanContext::new(&plan, 0, Some(&enc), Some(&default_cache_dir()))?;
-    let (map, peak) = match (ctx.map.as_ref(), ctx.peak()) {
+    let (map, peak) = match (ctx.map.descriptors(), ctx.map.peak()) {
         (Some(m), Some(p)) => (m, p),
         _ => bail!("plan {} has no map descriptors", plan.name),
     };

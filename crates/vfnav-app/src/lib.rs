@@ -9,8 +9,8 @@
 //! ```
 #![allow(clippy::print_stdout)]
 
-pub mod batch;
 pub mod cli;
+pub mod config;
 pub mod doctor;
 pub mod eval_cmds;
 pub mod navigator;
@@ -20,4 +20,3 @@ pub mod report_cmds;
 pub mod sim_cmds;
 pub mod topo_cmds;
 pub mod train_cmds;
-pub mod unstick;

@@ -10,8 +10,10 @@ use vfnav_metrics::{LocSummary, NavResults, loc_table, nav_table};
 use vfnav_sim::{EpisodeParams, sample_episode};
 
 use crate::eval_cmds::LocResults;
-use crate::navigator::{Method, ModelPaths, NavOptions, PlanContext, draw_episode, run_episode};
+use crate::navigator::{EpisodeOptions, PlanContext, draw_episode, run_episode};
 use crate::plot::with_legend;
+use vfnav_models::ModelPaths;
+use vfnav_nav::Method;
 
 /// The paper's Table 1 and 2 figures: SR %, SPL %, SoftSPL %, d_G m.
 pub fn paper_nav(method: &str) -> Option<[f64; 4]> {
@@ -139,7 +141,7 @@ fn method_color(m: Method) -> [u8; 3] {
 pub fn figures(plan: &Path, models: &Path, episode: u64, seed: u64, out_dir: &Path) -> anyhow::Result<()> {
     let plan = crate::plan_cmds::read_plan(plan)?;
     let models = ModelPaths::new(models)?;
-    tch::set_num_threads(1);
+    vfnav_models::set_threads(1);
     let enc = models.encoders()?;
     let mut ctl = models.controller()?;
     let ctx = PlanContext::new(&plan, seed, Some(&enc), Some(&default_cache_dir()))?;
@@ -149,7 +151,7 @@ pub fn figures(plan: &Path, models: &Path, episode: u64, seed: u64, out_dir: &Pa
     std::fs::create_dir_all(out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
     let mut canvas = draw_building(ctx.world.building(), 40.0);
     vfnav_sim::draw_furniture(&mut canvas, ctx.world.scene());
-    let opts = NavOptions { record_trajectory: true, ..NavOptions::default() };
+    let opts = EpisodeOptions { record_trajectory: true, ..EpisodeOptions::default() };
     let mut legend = Vec::new();
     let mut fig7 = None;
     let env_seed = crate::eval_cmds::episode_env_seed(&plan.name, seed, episode);

@@ -87,12 +87,12 @@ pub fn render(
     }
     let mut img = Image::new(size.0, size.1);
     world.renderer().panorama(pose, size.0, size.1, &mut img);
-    img.save_png(out)?;
+    vfnav_sim::save_png(&img, out)?;
     println!("{}: panorama {}x{}", out.display(), size.0, size.1);
     if let Some(f) = forward {
         let mut fwd = Image::new(64, 64);
         world.renderer().forward(pose, 64, 64, &mut fwd);
-        fwd.save_png(&f)?;
+        vfnav_sim::save_png(&fwd, &f)?;
         println!("{}: forward view 64x64", f.display());
     }
     Ok(())

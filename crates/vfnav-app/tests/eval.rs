@@ -6,14 +6,13 @@
 use std::path::{Path, PathBuf};
 
 use tch::Tensor;
-use vfnav_app::batch::{Batcher, Net};
-use vfnav_app::eval_cmds::{EvalJob, eval, merge};
-use vfnav_app::navigator::{
-    Actions, Init, Method, ModelPaths, NavOptions, Nets, PlanContext, run_episode, run_episode_with,
-};
+use vfnav_app::config::RunConfig;
+use vfnav_app::eval_cmds::{EvalJob, EvalSettings, eval, merge};
+use vfnav_app::navigator::{EpisodeOptions, Nets, PlanContext, run_episode, run_episode_with};
 use vfnav_app::train_cmds::{Overrides, TrainPreset, train_policy};
-use vfnav_app::unstick::UnstickParams;
 use vfnav_floorplan::{FloorPlan, R2vParams, Wall, import_r2v};
+use vfnav_models::{Batcher, ModelPaths, Net};
+use vfnav_nav::{Init, Method};
 
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -58,18 +57,12 @@ fn job(plans: &Path, models: &Path, out: PathBuf, method: Method, shard: Option<
         episodes_per_plan: 2,
         seed: 3,
         out,
-        pose_gt: false,
         init: Init::Known,
         models: models.to_path_buf(),
         plots: None,
         shard,
-        actions: Actions::Sample,
-        temperature: 1.0,
-        unstick: Some(UnstickParams::default()),
-        hd_window_deg: 90.0,
-        door_push_m: 0.0,
-        cross_m: vfnav_app::navigator::CROSS_M,
-        replan_off_path: vfnav_app::navigator::REPLAN_OFF_PATH,
+        config: RunConfig::default(),
+        max_steps: 500,
         batch: 1,
     }
 }
@@ -133,7 +126,7 @@ fn eval_writes_results_shards_merge_and_resume() {
     let mut ctl = paths.controller().unwrap();
     let ctx = PlanContext::new(&p, 3, Some(&enc), None).unwrap();
     let ep = vfnav_sim::sample_episode(&ctx.world, 3, 1, &vfnav_sim::EpisodeParams::evaluation()).unwrap();
-    let opts = NavOptions { record_trajectory: true, ..NavOptions::default() };
+    let opts = EpisodeOptions { record_trajectory: true, ..EpisodeOptions::default() };
     let env_seed = vfnav_app::eval_cmds::episode_env_seed(&p.name, 3, 1);
     let log = run_episode(&ctx, Some(&enc), &mut ctl, ep, Method::Vfnav, &opts, env_seed).unwrap();
     assert_eq!(log.record, all.per_episode[1]);
@@ -163,35 +156,32 @@ fn eval_writes_results_shards_merge_and_resume() {
     let out = dir.path().join("resumed.json");
     let full = std::fs::read_to_string(dir.path().join("all.json")).unwrap();
     let r: vfnav_metrics::NavResults = serde_json::from_str(&full).unwrap();
-    let mut settings = serde_json::json!({"method": "vfnav", "plans": ["r2v-test"], "episodes_per_plan": 2, "seed": 3,
-        "pose_gt": false, "init": "known", "shard": ""});
+    let mut settings = EvalSettings {
+        method: "vfnav".into(),
+        plans: vec!["r2v-test".into()],
+        episodes_per_plan: 2,
+        seed: 3,
+        init: "known".into(),
+        shard: String::new(),
+        batch: 1,
+        max_steps: 500,
+        config: RunConfig::default(),
+    };
+    settings.config.navigator.planner.cross_m = 0.0;
     let line = serde_json::json!({"record": r.per_episode[0], "loc": null});
     let partial = dir.path().join("resumed.json.partial.jsonl");
-    // A partial run from before actions could be sampled (greedy) is not mixed into a sampling run.
-    std::fs::write(&partial, format!("{settings}\n{line}\n")).unwrap();
+    // A partial run of another configuration is not mixed into this one.
+    let text = |s: &EvalSettings| serde_json::to_string(s).unwrap();
+    std::fs::write(&partial, format!("{}\n{line}\n", text(&settings))).unwrap();
     let e = eval(&job(&plans, &m, out.clone(), Method::Vfnav, None)).unwrap_err();
     assert!(format!("{e:#}").contains("other settings"), "{e:#}");
-    // Nor one from before the watchdog (off) into a run with it.
-    settings["actions"] = "sample".into();
-    std::fs::write(&partial, format!("{settings}\n{line}\n")).unwrap();
+    settings.config = RunConfig::default();
+    settings.max_steps = 400;
+    std::fs::write(&partial, format!("{}\n{line}\n", text(&settings))).unwrap();
     let e = eval(&job(&plans, &m, out.clone(), Method::Vfnav, None)).unwrap_err();
     assert!(format!("{e:#}").contains("other settings"), "{e:#}");
-    settings["unstick"] = true.into();
-    // Nor one from before the head-direction window (the whole ring) into a run with one.
-    std::fs::write(&partial, format!("{settings}\n{line}\n")).unwrap();
-    let e = eval(&job(&plans, &m, out.clone(), Method::Vfnav, None)).unwrap_err();
-    assert!(format!("{e:#}").contains("other settings"), "{e:#}");
-    settings["hd_window_deg"] = 90.0.into();
-    // Nor one from before door crossing (the paper's Algorithm 1) into a run with it.
-    std::fs::write(&partial, format!("{settings}\n{line}\n")).unwrap();
-    let e = eval(&job(&plans, &m, out.clone(), Method::Vfnav, None)).unwrap_err();
-    assert!(format!("{e:#}").contains("other settings"), "{e:#}");
-    settings["cross_m"] = vfnav_app::navigator::CROSS_M.into();
-    // Nor one from before replanning off the path.
-    std::fs::write(&partial, format!("{settings}\n{line}\n")).unwrap();
-    let e = eval(&job(&plans, &m, out.clone(), Method::Vfnav, None)).unwrap_err();
-    assert!(format!("{e:#}").contains("other settings"), "{e:#}");
-    settings["replan_off_path"] = vfnav_app::navigator::REPLAN_OFF_PATH.into();
+    settings.max_steps = 500;
+    let settings = text(&settings);
     std::fs::write(&partial, format!("{settings}\n{line}\n{{\"rec")).unwrap();
     let res = eval(&job(&plans, &m, out, Method::Vfnav, None)).unwrap();
     assert_eq!(res.episodes, 2);
@@ -230,15 +220,15 @@ fn batched_episodes_do_not_depend_on_their_companions() {
     let blank_step = |rho_m: f64, phi_rad: f64| {
         let s = master.config().image_size as usize;
         let image = vfnav_sim::Image::new(s, s);
-        let goal = vfnav_policy::PolarGoal { rho_m, phi_rad };
-        master.step_inputs(&vfnav_policy::ControlInput { image: &image, goal }).unwrap()
+        let goal = vfnav_core::PolarGoal { rho_m, phi_rad };
+        master.step_inputs(&vfnav_core::ControlInput { image: &image, goal }).unwrap()
     };
     // A thread that has not joined is refused, not left waiting.
     let rows = blank_step(1.0, 0.0);
     assert!(batcher.call(Net::Policy, rows).unwrap_err().to_string().contains("not joined"));
     let ctx = PlanContext::new(&p, 3, Some(&enc), None).unwrap();
     let ep = vfnav_sim::sample_episode(&ctx.world, 3, 4, &vfnav_sim::EpisodeParams::evaluation()).unwrap();
-    let opts = NavOptions::default();
+    let opts = EpisodeOptions::default();
     let env_seed = vfnav_app::eval_cmds::episode_env_seed(&p.name, 3, 4);
     let mut ctl = master.fresh();
     let member = batcher.join();
@@ -347,7 +337,7 @@ fn grid_planners_run_the_policy_once_per_step() {
     let paths = ModelPaths::new(&m).unwrap();
     let enc = paths.encoders().unwrap();
     let ctx = PlanContext::new(&p, 3, Some(&enc), None).unwrap();
-    let opts = NavOptions::default();
+    let opts = EpisodeOptions::default();
     let mut passes = 0;
     for method in [Method::Astar, Method::DstarLite] {
         for k in 0..3 {

@@ -9,9 +9,11 @@ use std::sync::Arc;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use tch::{Device, Tensor, nn};
+use vfnav_core::PolarGoal;
+use vfnav_policy::actions::choose;
+use vfnav_policy::images_to_tensor;
 use vfnav_policy::net::{PolicyNet, START_TOKEN};
-use vfnav_policy::train::{TrainConfig, choose, make_worlds};
-use vfnav_policy::{PolarGoal, images_to_tensor};
+use vfnav_policy::train::{TrainConfig, make_worlds};
 use vfnav_sim::{Action, Env, EnvConfig, EpisodeParams, sample_episode};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

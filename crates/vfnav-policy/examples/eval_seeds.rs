@@ -14,10 +14,10 @@
 //! limit) against longer paths than the shortest one, and how the figures spread over the houses.
 #![allow(clippy::print_stdout)]
 use tch::{Device, nn};
+use vfnav_policy::actions::check_temperature;
 use vfnav_policy::net::PolicyNet;
 use vfnav_policy::train::{
-    EpisodeOutcome, EvalSpec, NEAR_GOAL_M, TEST_HOUSES, TrainConfig, VALIDATION_HOUSES, check_temperature,
-    evaluate_net_spec,
+    EpisodeOutcome, EvalSpec, NEAR_GOAL_M, TEST_HOUSES, TrainConfig, VALIDATION_HOUSES, evaluate_net_spec,
 };
 
 /// Where the SPL goes: the share lost to failures (by kind) and to longer paths, and how much

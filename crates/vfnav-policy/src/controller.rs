@@ -1,5 +1,5 @@
-//! What the navigator needs from a control module: the [`Controller`] trait, its input, and the
-//! TorchScript-backed implementation.
+//! The TorchScript-backed control module: [`TorchController`] implements
+//! [`vfnav_core::Controller`] with an exported policy.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -7,58 +7,10 @@ use std::sync::Arc;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use tch::{CModule, Device, Kind, Tensor};
-use vfnav_floorplan::Point;
-use vfnav_sim::{Action, Image, Pose};
+use vfnav_core::{Action, ControlInput, Controller, Image, ModuleError, PolarGoal};
 
 use crate::error::{PolicyError, Result};
 use crate::net::{LSTM_LAYERS, NUM_ACTIONS, PolicyConfig, START_TOKEN};
-
-/// The goal relative to the robot, in polar form.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PolarGoal {
-    /// Distance, metres.
-    pub rho_m: f64,
-    /// Bearing relative to the heading, radians (counter-clockwise).
-    pub phi_rad: f64,
-}
-
-impl PolarGoal {
-    /// The goal `goal` seen from `pose`.
-    pub fn from_pose(pose: Pose, goal: Point) -> Self {
-        let (dx, dy) = (goal[0] - pose.x, goal[1] - pose.y);
-        Self { rho_m: dx.hypot(dy), phi_rad: vfnav_sim::wrap_angle(dy.atan2(dx) - pose.yaw) }
-    }
-
-    /// The network input `[ρ, cos φ, sin φ]`.
-    pub fn features(&self) -> [f32; 3] {
-        [self.rho_m as f32, self.phi_rad.cos() as f32, self.phi_rad.sin() as f32]
-    }
-}
-
-/// One control step's input.
-#[derive(Clone, Copy, Debug)]
-pub struct ControlInput<'a> {
-    /// The forward camera image.
-    pub image: &'a Image,
-    /// The (short-term) goal relative to the estimated pose.
-    pub goal: PolarGoal,
-}
-
-/// A control module: observation in, action out, with recurrent state.
-pub trait Controller: Send {
-    /// Forgets the episode (recurrent state and previous action).
-    fn reset(&mut self);
-    /// The next action.
-    fn act(&mut self, input: &ControlInput<'_>) -> Result<Action>;
-    /// The next action among the moving ones (never STOP), for a caller that decides the stop
-    /// itself. The default takes [`Controller::act`] and drives forward instead of stopping.
-    fn act_moving(&mut self, input: &ControlInput<'_>) -> Result<Action> {
-        Ok(match self.act(input)? {
-            Action::Stop => Action::Forward,
-            a => a,
-        })
-    }
-}
 
 /// Converts images (RGB u8, all the same size) to a float tensor `[B, 3, H, W]` of 0–255.
 pub fn images_to_tensor(images: &[&Image]) -> Result<Tensor> {
@@ -182,7 +134,7 @@ impl TorchController {
     /// divided by it: below 1 sharper, towards the greedy choice; above 1 flatter). Refuses a
     /// temperature that is not a positive number.
     pub fn sample_actions_at(&mut self, seed: u64, temperature: f32) -> Result<()> {
-        let temperature = crate::train::check_temperature(temperature)?;
+        let temperature = crate::actions::check_temperature(temperature)?;
         self.sample_actions(seed);
         self.temperature = temperature;
         Ok(())
@@ -266,14 +218,14 @@ impl Controller for TorchController {
         self.mask = 0.0;
     }
 
-    fn act(&mut self, input: &ControlInput<'_>) -> Result<Action> {
-        self.act_with(input, true)
+    fn act(&mut self, input: &ControlInput<'_>) -> std::result::Result<Action, ModuleError> {
+        Ok(self.act_with(input, true)?)
     }
 
     /// STOP's probability is taken out and the rest renormalized (greedy: the likeliest moving
     /// action; sampled: drawn among the moving actions).
-    fn act_moving(&mut self, input: &ControlInput<'_>) -> Result<Action> {
-        self.act_with(input, false)
+    fn act_moving(&mut self, input: &ControlInput<'_>) -> std::result::Result<Action, ModuleError> {
+        Ok(self.act_with(input, false)?)
     }
 }
 
@@ -299,7 +251,7 @@ impl TorchController {
         if !allow_stop {
             logits[0] = f32::NEG_INFINITY;
         }
-        let a = crate::train::choose_at(&logits, self.sampler.as_mut(), self.temperature).0 as i64;
+        let a = crate::actions::choose_at(&logits, self.sampler.as_mut(), self.temperature).0 as i64;
         self.h = out.narrow(1, NUM_ACTIONS + 1, state);
         self.c = out.narrow(1, NUM_ACTIONS + 1 + state, state);
         self.prev = a;

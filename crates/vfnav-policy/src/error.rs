@@ -9,6 +9,7 @@ pub enum PolicyError {
     #[error("libtorch: {0}")]
     Torch(#[from] tch::TchError),
     /// The simulator reported an error.
+    #[cfg(feature = "train")]
     #[error(transparent)]
     Sim(#[from] vfnav_sim::SimError),
     /// A model file is missing or unreadable.

@@ -1,33 +1,42 @@
 //! The vfnav control module (§4.4): a DD-PPO-style recurrent actor-critic that drives the robot to
-//! a (short-term) goal from the forward camera, trained in `vfnav-sim` with recurrent PPO after an
-//! optional DAgger warm start, and exported to TorchScript for `tch::CModule`.
+//! a (short-term) goal from the forward camera, run from its TorchScript export
+//! ([`TorchController`], an implementation of [`vfnav_core::Controller`]).
+//!
+//! Running a policy needs only libtorch. The `train` feature adds the trainer (recurrent PPO
+//! after an optional DAgger warm start, in `vfnav-sim`), its evaluations and the shortest-path
+//! expert.
 //!
 //! ```no_run
-//! use vfnav_policy::{ControlInput, Controller, PolarGoal, TorchController};
-//! use vfnav_sim::{Image, Pose};
+//! use vfnav_core::{ControlInput, Controller, Image, PolarGoal, Pose};
+//! use vfnav_policy::TorchController;
 //!
 //! let mut policy = TorchController::load(std::path::Path::new("fixtures/models/policy.pt"))?;
 //! let image = Image::new(64, 64);
 //! let goal = PolarGoal::from_pose(Pose { x: 0.0, y: 0.0, yaw: 0.0 }, [2.0, 1.0]);
 //! let action = policy.act(&ControlInput { image: &image, goal })?;
-//! # Ok::<(), vfnav_policy::PolicyError>(())
+//! # Ok::<(), Box<dyn std::error::Error + Send + Sync>>(())
 //! ```
 
+pub mod actions;
+#[cfg(feature = "train")]
 pub mod aux;
 mod controller;
 mod error;
+#[cfg(feature = "train")]
 pub mod expert;
 pub mod export;
 pub mod net;
+#[cfg(feature = "train")]
 pub mod ppo;
-#[cfg(test)]
+#[cfg(all(test, feature = "train"))]
 mod testing;
+#[cfg(feature = "train")]
 pub mod train;
+#[cfg(feature = "train")]
 pub mod widen;
 
-pub use controller::{
-    ControlInput, Controller, PolarGoal, SharedPolicy, TorchController, images_to_tensor, sidecar,
-};
+pub use controller::{SharedPolicy, TorchController, images_to_tensor, sidecar};
 pub use error::{PolicyError, Result};
 pub use net::{PolicyConfig, PolicyNet};
+#[cfg(feature = "train")]
 pub use train::{EvalResult, LogPoint, Progress, TrainConfig, Trainer};

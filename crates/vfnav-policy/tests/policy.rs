@@ -4,11 +4,13 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use tch::nn::OptimizerConfig;
 use tch::{Device, Kind, Tensor, nn};
+use vfnav_core::{ControlInput, Controller, PolarGoal};
+use vfnav_policy::actions::sample;
 use vfnav_policy::aux::AuxParams;
 use vfnav_policy::net::{PolicyConfig, PolicyNet, START_TOKEN};
 use vfnav_policy::ppo::PpoParams;
-use vfnav_policy::train::{Rollout, TrainConfig, Trainer, ppo_lr, ppo_update, sample};
-use vfnav_policy::{ControlInput, Controller, PolarGoal, TorchController, export::export_policy};
+use vfnav_policy::train::{Rollout, TrainConfig, Trainer, ppo_lr, ppo_update};
+use vfnav_policy::{TorchController, export::export_policy};
 
 fn tiny() -> PolicyConfig {
     PolicyConfig {
@@ -534,7 +536,8 @@ fn biased_net(seed: i64, bias: [f32; 4]) -> (TrainConfig, nn::VarStore, PolicyNe
 /// evaluation both use it, and refuse a temperature that is not a positive number.
 #[test]
 fn the_sampling_temperature_sharpens_or_flattens_the_policy_and_bad_ones_are_refused() {
-    use vfnav_policy::train::{EvalSpec, check_temperature, choose_at, evaluate_net_spec};
+    use vfnav_policy::actions::{check_temperature, choose_at};
+    use vfnav_policy::train::{EvalSpec, evaluate_net_spec};
     // FORWARD one nat above the others: at T the probability is e^(1/T) / (e^(1/T) + 3).
     let logits = [0.0f32, 1.0, 0.0, 0.0];
     let expected = |t: f64| (1.0 / t).exp() / ((1.0 / t).exp() + 3.0);

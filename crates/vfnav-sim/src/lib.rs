@@ -33,7 +33,7 @@ pub use error::{Result, SimError};
 pub use furnish::{FurnishParams, furnish, stable_hash};
 pub use house::{EVAL_SEEDS, HouseParams, TRAIN_SEEDS, generate_house};
 pub use navgrid::{DistanceField, NavGrid, NavParams};
-pub use render::{CameraParams, Image, Photometric, Renderer};
+pub use render::{CameraParams, Image, Photometric, Renderer, save_png};
 pub use robot::{Action, Motion, Odometry, Pose, RobotParams, step, wrap_angle};
 pub use scene::{
     Furniture, FurnitureKind, Look, Materials, Rgb, SCENE_FORMAT, Scene, Shape, Texture, draw_furniture,

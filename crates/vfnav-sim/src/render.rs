@@ -10,6 +10,8 @@ use std::path::Path;
 use rand::Rng;
 use vfnav_floorplan::{Building, BuildingParams, Point, SegmentIndex, SlabKind, slabs};
 
+pub use vfnav_core::Image;
+
 use crate::error::{Result, SimError};
 use crate::robot::Pose;
 use crate::scene::{Look, Rgb, Scene, Texture};
@@ -41,39 +43,14 @@ impl Default for CameraParams {
     }
 }
 
-/// An RGB image, row-major, 3 bytes per pixel.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct Image {
-    /// Width, pixels.
-    pub width: usize,
-    /// Height, pixels.
-    pub height: usize,
-    /// `height × width × 3` bytes.
-    pub data: Vec<u8>,
-}
-
-impl Image {
-    /// A black image.
-    pub fn new(width: usize, height: usize) -> Self {
-        Self { width, height, data: vec![0; width * height * 3] }
-    }
-
-    /// Pixel (x, y).
-    pub fn pixel(&self, x: usize, y: usize) -> Rgb {
-        let k = (y * self.width + x) * 3;
-        [self.data[k], self.data[k + 1], self.data[k + 2]]
-    }
-
-    /// Writes a PNG.
-    pub fn save_png(&self, path: impl AsRef<Path>) -> Result<()> {
-        let path = path.as_ref();
-        let img =
-            image::RgbImage::from_raw(self.width as u32, self.height as u32, self.data.clone()).ok_or_else(
-                || SimError::Image { path: path.to_path_buf(), message: "buffer size mismatch".into() },
-            )?;
-        img.save_with_format(path, image::ImageFormat::Png)
-            .map_err(|e| SimError::Image { path: path.to_path_buf(), message: e.to_string() })
-    }
+/// Writes `img` as a PNG.
+pub fn save_png(img: &Image, path: impl AsRef<Path>) -> Result<()> {
+    let path = path.as_ref();
+    let buf = image::RgbImage::from_raw(img.width as u32, img.height as u32, img.data.clone()).ok_or_else(
+        || SimError::Image { path: path.to_path_buf(), message: "buffer size mismatch".into() },
+    )?;
+    buf.save_with_format(path, image::ImageFormat::Png)
+        .map_err(|e| SimError::Image { path: path.to_path_buf(), message: e.to_string() })
 }
 
 /// Photometric jitter for training: brightness and per-channel gains.

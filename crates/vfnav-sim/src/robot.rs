@@ -4,53 +4,9 @@
 use rand::Rng;
 use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
+pub use vfnav_core::{Action, Odometry, Pose, wrap_angle};
 
 use crate::navgrid::NavGrid;
-
-/// A pose in the plan: metres and radians (yaw counter-clockwise from +x).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct Pose {
-    /// x, metres.
-    pub x: f64,
-    /// y, metres.
-    pub y: f64,
-    /// Heading, radians.
-    pub yaw: f64,
-}
-
-/// Wraps an angle to (−π, π].
-pub fn wrap_angle(a: f64) -> f64 {
-    let t = std::f64::consts::TAU;
-    let mut r = a.rem_euclid(t);
-    if r > std::f64::consts::PI {
-        r -= t;
-    }
-    r
-}
-
-/// The discrete actions of point-goal navigation.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[repr(u8)]
-pub enum Action {
-    /// Declare arrival; ends the episode.
-    Stop = 0,
-    /// Move forward 0.25 m.
-    Forward = 1,
-    /// Turn left (counter-clockwise) 10°.
-    Left = 2,
-    /// Turn right 10°.
-    Right = 3,
-}
-
-impl Action {
-    /// All actions, by index.
-    pub const ALL: [Action; 4] = [Action::Stop, Action::Forward, Action::Left, Action::Right];
-
-    /// The action with index `i` (0–3).
-    pub fn from_index(i: usize) -> Option<Self> {
-        Self::ALL.get(i).copied()
-    }
-}
 
 /// Motion and noise parameters.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -96,29 +52,6 @@ impl RobotParams {
             odom_turn_sigma_rad: 0.0,
             odom_dir_sigma_rad: 0.0,
             ..Self::default()
-        }
-    }
-}
-
-/// Odometry of one step (Eq. 7): distance `d`, change of heading `θ`, direction of the movement
-/// relative to the previous heading `α`.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct Odometry {
-    /// Distance moved, metres.
-    pub d: f64,
-    /// Change of heading, radians.
-    pub theta: f64,
-    /// Direction of movement relative to the previous heading, radians.
-    pub alpha: f64,
-}
-
-impl Odometry {
-    /// Applies Eq. 7 to a pose.
-    pub fn apply(&self, p: Pose) -> Pose {
-        Pose {
-            x: p.x + self.d * (p.yaw + self.alpha).cos(),
-            y: p.y + self.d * (p.yaw + self.alpha).sin(),
-            yaw: wrap_angle(p.yaw + self.theta),
         }
     }
 }

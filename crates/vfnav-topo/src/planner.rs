@@ -9,6 +9,7 @@ use crate::graph::TopoGraph;
 
 /// Knobs of Algorithm 1.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct PlannerParams {
     /// A short-term goal (door) counts as reached within this distance (paper: 0.3 m).
     pub reach_m: f64,
@@ -16,11 +17,6 @@ pub struct PlannerParams {
     /// (paper: 0.3 m, the same threshold). With an estimated position, a radius below the
     /// evaluation's success radius leaves room for the estimate's error.
     pub arrive_m: f64,
-    /// The door point handed to the controller is moved this far past the door centre, into the
-    /// room after it (0: the door centre, the paper's choice). A point a little inside the next
-    /// room makes a controller trained on point goals drive *through* the doorway rather than
-    /// stop in it; the branch logic always uses the door centres.
-    pub door_push_m: f64,
     /// Door crossing (0: off, the paper's Algorithm 1). When the position reaches a door while
     /// still in the room before it, the short-term goal becomes the point this far past the door
     /// centre, into the next room, until the position is in that room (or within `reach_m` of
@@ -43,7 +39,7 @@ pub struct PlannerParams {
 
 impl Default for PlannerParams {
     fn default() -> Self {
-        Self { reach_m: 0.3, arrive_m: 0.3, door_push_m: 0.0, cross_m: 0.0, replan_off_path: 0 }
+        Self { reach_m: 0.3, arrive_m: 0.3, cross_m: 0.0, replan_off_path: 0 }
     }
 }
 
@@ -73,8 +69,7 @@ pub enum Branch {
 /// The controller's goal at one step.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ShortTermGoal {
-    /// The point to hand to the controller (the door pushed by `door_push_m`, the crossing
-    /// point, or g_f).
+    /// The point to hand to the controller (the door centre, the crossing point, or g_f).
     pub point: Point,
     /// The door it stands for, if any (plan door index).
     pub door: Option<usize>,
@@ -127,10 +122,11 @@ impl<'g> ShortTermGoalPlanner<'g> {
                 reason: format!("{} (must be > 0)", params.arrive_m),
             });
         }
-        for (name, v) in [("door_push_m", params.door_push_m), ("cross_m", params.cross_m)] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(TopoError::Param { name, reason: format!("{v} (must be ≥ 0)") });
-            }
+        if !(params.cross_m.is_finite() && params.cross_m >= 0.0) {
+            return Err(TopoError::Param {
+                name: "cross_m",
+                reason: format!("{} (must be ≥ 0)", params.cross_m),
+            });
         }
         finite("goal", goal)?;
         let goal_room = graph.l2t(goal)?;
@@ -253,9 +249,6 @@ impl<'g> ShortTermGoalPlanner<'g> {
         let point = match (door, into) {
             (Some(d), Some(room)) if self.crossing.is_some() => {
                 self.graph.past_door(d, room, self.params.cross_m)
-            }
-            (Some(d), Some(room)) if self.params.door_push_m > 0.0 => {
-                self.graph.past_door(d, room, self.params.door_push_m)
             }
             _ => c,
         };

@@ -162,11 +162,6 @@ fn algorithm_1_errors_leave_the_state_and_push_moves_the_point() {
     assert!(p.update([f64::NAN, 0.0]).is_err());
     let k = p.update([4.5, 1.5]).unwrap();
     assert_eq!((k.branch, k.door), (Branch::Keep, Some(1)));
-    // A door point pushed 0.4 m into the room after the door.
-    let params = PlannerParams { door_push_m: 0.4, ..PlannerParams::default() };
-    let (_, first) = ShortTermGoalPlanner::new(&g, params, [1.0, 1.5], goal).unwrap();
-    assert_eq!(first.door, Some(0));
-    assert!((first.point[0] - 3.4).abs() < 1e-9 && (first.point[1] - 1.5).abs() < 1e-9, "{:?}", first.point);
     let bad = PlannerParams { reach_m: 0.0, ..PlannerParams::default() };
     assert!(ShortTermGoalPlanner::new(&g, bad, [1.0, 1.5], goal).is_err());
 }

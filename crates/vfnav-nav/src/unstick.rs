@@ -9,11 +9,14 @@
 //! cleared; after a full circle of turns in a row, it drives one step forward and clears it.
 
 use std::collections::VecDeque;
-use vfnav_sim::Action;
+use vfnav_core::Action;
 
 /// When the watchdog steps in.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct UnstickParams {
+    /// Whether the watchdog runs at all (off: the paper's navigator).
+    pub enabled: bool,
     /// Blocked forward steps among the last `window` steps that start the escape.
     pub blocked: usize,
     /// The window, steps.
@@ -28,7 +31,7 @@ pub struct UnstickParams {
 
 impl Default for UnstickParams {
     fn default() -> Self {
-        Self { blocked: 6, window: 10, escape_turns: 9, escape_forward: 2, spin_turns: 36 }
+        Self { enabled: true, blocked: 6, window: 10, escape_turns: 9, escape_forward: 2, spin_turns: 36 }
     }
 }
 

@@ -17,10 +17,12 @@
 use std::collections::HashMap;
 use std::sync::{Condvar, Mutex, MutexGuard};
 
-use anyhow::{Context, bail};
 use tch::Tensor;
+use vfnav_core::{ControlInput, Image, PolarGoal};
 use vfnav_descriptor::torch::Encoders;
 use vfnav_policy::{SharedPolicy, TorchController};
+
+use crate::error::{ModelsError, Result};
 
 /// Which network a call is for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -105,8 +107,10 @@ impl<'m> Batcher<'m> {
         cores: usize,
         encoders: Option<&'m Encoders>,
         policy: &TorchController,
-    ) -> anyhow::Result<Self> {
-        anyhow::ensure!(size >= 1, "the batch size must be at least 1");
+    ) -> Result<Self> {
+        if size == 0 {
+            return Err(ModelsError::Batch("the batch size must be at least 1".into()));
+        }
         let b = Self {
             size,
             max_running: cores.max(1),
@@ -116,21 +120,20 @@ impl<'m> Batcher<'m> {
             cv: Condvar::new(),
         };
         let s = policy.config().image_size as usize;
-        let probe_image = vfnav_sim::Image::new(s, s);
-        let input = vfnav_policy::ControlInput {
-            image: &probe_image,
-            goal: vfnav_policy::PolarGoal { rho_m: 1.0, phi_rad: 0.0 },
-        };
+        let probe_image = Image::new(s, s);
+        let input = ControlInput { image: &probe_image, goal: PolarGoal { rho_m: 1.0, phi_rad: 0.0 } };
         let rows = policy.step_inputs(&input)?;
-        b.forward(Net::Policy, vec![rows]).context(
-            "the policy does not take a batch (exported before batched export: re-export it with \
-             `cargo run --release -p vfnav-policy --example export_ckpt`, or run with --batch 1)",
-        )?;
+        b.forward(Net::Policy, vec![rows]).map_err(|e| {
+            ModelsError::Batch(format!(
+                "the policy does not take a batch (exported before batched export: re-export it with \
+                 `cargo run --release -p vfnav-policy --example export_ckpt`, or run with --batch 1): {e}"
+            ))
+        })?;
         if let Some(e) = encoders {
             let c = e.config();
-            let pano = vfnav_sim::Image::new(c.width as usize, c.height as usize);
+            let pano = Image::new(c.width as usize, c.height as usize);
             b.forward(Net::Image, vec![vec![e.panorama_input(&pano)?]])
-                .context("the image encoder does not take a batch")?;
+                .map_err(|e| ModelsError::Batch(format!("the image encoder does not take a batch: {e}")))?;
         }
         Ok(b)
     }
@@ -160,17 +163,19 @@ impl<'m> Batcher<'m> {
     /// One call: `inputs` is one row (each tensor with a leading dimension of 1) of `net`'s
     /// inputs; the answer is the row of the output for it (`[1, …]`). The caller must be a
     /// member ([`Batcher::join`]).
-    pub fn call(&self, net: Net, inputs: Vec<Tensor>) -> anyhow::Result<Tensor> {
+    pub fn call(&self, net: Net, inputs: Vec<Tensor>) -> Result<Tensor> {
         let mut s = self.lock();
         if s.active == 0 {
-            bail!("a batched call from a thread that has not joined the batcher");
+            return Err(ModelsError::Batch(
+                "a batched call from a thread that has not joined the batcher".into(),
+            ));
         }
         let id = s.next_id;
         s.next_id += 1;
         s.pending[net.index()].push((id, inputs));
         loop {
             if let Some(r) = s.done.remove(&id) {
-                return r.map_err(|e| anyhow::anyhow!(e));
+                return r.map_err(ModelsError::Batch);
             }
             if let Some(kind) = self.due(&s) {
                 let k = s.pending[kind].len().min(self.size);
@@ -185,14 +190,16 @@ impl<'m> Batcher<'m> {
                 // A panic in the pass becomes every row's error, not rows left waiting forever.
                 let out =
                     std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.forward(net, inputs)))
-                        .unwrap_or_else(|_| Err(anyhow::anyhow!("a batched forward pass panicked")));
+                        .unwrap_or_else(|_| {
+                            Err(ModelsError::Batch("a batched forward pass panicked".into()))
+                        });
                 s = self.lock();
                 s.running -= 1;
                 s.rows_running -= k;
                 match out {
                     Ok(rows) => s.done.extend(ids.into_iter().zip(rows.into_iter().map(Ok))),
                     Err(e) => {
-                        let msg = format!("{e:#}");
+                        let msg = e.to_string();
                         s.done.extend(ids.into_iter().map(|i| (i, Err(msg.clone()))));
                     }
                 }
@@ -218,11 +225,15 @@ impl<'m> Batcher<'m> {
 
     /// One pass over `rows` (at most `size`), padded with zero rows to `size`; the output's rows
     /// for them, in order.
-    fn forward(&self, net: Net, rows: Vec<Vec<Tensor>>) -> anyhow::Result<Vec<Tensor>> {
+    fn forward(&self, net: Net, rows: Vec<Vec<Tensor>>) -> Result<Vec<Tensor>> {
         let k = rows.len();
-        anyhow::ensure!(k >= 1 && k <= self.size, "a pass of {k} rows in batches of {}", self.size);
+        if k == 0 || k > self.size {
+            return Err(ModelsError::Batch(format!("a pass of {k} rows in batches of {}", self.size)));
+        }
         let arity = rows[0].len();
-        anyhow::ensure!(rows.iter().all(|r| r.len() == arity), "rows with different numbers of inputs");
+        if !rows.iter().all(|r| r.len() == arity) {
+            return Err(ModelsError::Batch("rows with different numbers of inputs".into()));
+        }
         let mut batch = Vec::with_capacity(arity);
         for a in 0..arity {
             let mut parts: Vec<Tensor> = rows.iter().map(|r| r[a].shallow_clone()).collect();
@@ -232,17 +243,19 @@ impl<'m> Batcher<'m> {
             batch.push(Tensor::f_cat(&parts, 0)?);
         }
         let out = match net {
-            Net::Image => {
-                self.encoders.context("an image call without encoders")?.describe_batch(&batch[0])?
-            }
+            Net::Image => self
+                .encoders
+                .ok_or_else(|| ModelsError::Batch("an image call without encoders".into()))?
+                .describe_batch(&batch[0])?,
             Net::Policy => self.policy.forward_batch(&batch)?,
         };
-        anyhow::ensure!(
-            out.size().first() == Some(&(self.size as i64)),
-            "the network returned {:?} for a batch of {}",
-            out.size(),
-            self.size
-        );
+        if out.size().first() != Some(&(self.size as i64)) {
+            return Err(ModelsError::Batch(format!(
+                "the network returned {:?} for a batch of {}",
+                out.size(),
+                self.size
+            )));
+        }
         Ok((0..k as i64).map(|i| out.f_narrow(0, i, 1)).collect::<Result<_, _>>()?)
     }
 }

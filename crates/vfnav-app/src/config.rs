@@ -1,0 +1,115 @@
+//! `vfnav eval --config FILE`: the navigator's options and the episode's research knobs in one
+//! TOML file. Every key is optional; a key left out keeps the default of the benchmark, and a
+//! key that names no option is refused with its path.
+
+use std::path::Path;
+
+use anyhow::{Context, bail};
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+use vfnav_nav::NavOptions;
+
+use crate::navigator::Actions;
+
+/// What `--config` sets (docs/PROTOCOL.md lists the keys and the commands that use them).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunConfig {
+    /// The navigator's options: localizer, planner, watchdog.
+    pub navigator: NavOptions,
+    /// How the policy's actions are chosen.
+    pub actions: Actions,
+    /// The softmax temperature of sampled actions (1: the policy's own distribution).
+    pub temperature: f32,
+    /// Use the true pose whatever the method (a diagnostic).
+    pub true_pose: bool,
+}
+
+impl Default for RunConfig {
+    fn default() -> Self {
+        Self {
+            navigator: NavOptions::default(),
+            actions: Actions::Sample,
+            temperature: 1.0,
+            true_pose: false,
+        }
+    }
+}
+
+impl RunConfig {
+    /// Reads a TOML file over the defaults.
+    pub fn read(path: &Path) -> anyhow::Result<Self> {
+        let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        Self::from_toml(&text).with_context(|| format!("config {}", path.display()))
+    }
+
+    /// Parses TOML text over the defaults.
+    pub fn from_toml(text: &str) -> anyhow::Result<Self> {
+        let user: toml::Table =
+            toml::from_str(text).map_err(|e| anyhow::anyhow!("not TOML: {}", e.message()))?;
+        let user = serde_json::to_value(user)?;
+        let mut merged = serde_json::to_value(Self::default())?;
+        merge(&mut merged, &user, "")?;
+        let c: Self = serde_json::from_value(merged).context("a value of the wrong type")?;
+        vfnav_policy::actions::check_temperature(c.temperature)?;
+        Ok(c)
+    }
+}
+
+/// Lays `user` over `base` key by key; a key `base` lacks is refused with its dotted path.
+fn merge(base: &mut Value, user: &Value, path: &str) -> anyhow::Result<()> {
+    match (base, user) {
+        (Value::Object(b), Value::Object(u)) => {
+            for (k, v) in u {
+                let here = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
+                match b.get_mut(k) {
+                    Some(slot) => merge(slot, v, &here)?,
+                    None => bail!("unknown option `{here}`"),
+                }
+            }
+            Ok(())
+        }
+        (Value::Object(_), _) => bail!("`{path}` is a table of options, not a value"),
+        (b, u) => {
+            if u.is_object() {
+                bail!("`{path}` is a value, not a table");
+            }
+            *b = u.clone();
+            Ok(())
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_partial_table_keeps_the_other_defaults() {
+        let c = RunConfig::from_toml("[navigator.planner]\ncross_m = 0.0\n").unwrap();
+        let d = RunConfig::default();
+        assert_eq!(c.navigator.planner.cross_m, 0.0);
+        assert_eq!(c.navigator.planner.arrive_m, d.navigator.planner.arrive_m);
+        assert_eq!(c.navigator.planner.replan_off_path, d.navigator.planner.replan_off_path);
+        assert_eq!(c.navigator.localizer, d.navigator.localizer);
+    }
+
+    #[test]
+    fn an_empty_file_is_the_default() {
+        assert_eq!(RunConfig::from_toml("").unwrap(), RunConfig::default());
+    }
+
+    #[test]
+    fn typos_and_wrong_types_are_refused_by_name() {
+        let e = RunConfig::from_toml("[navigator.planner]\ncros_m = 0.0\n").unwrap_err();
+        assert!(format!("{e:#}").contains("navigator.planner.cros_m"), "{e:#}");
+        let e = RunConfig::from_toml("actions = \"sometimes\"\n").unwrap_err();
+        assert!(format!("{e:#}").contains("wrong type"), "{e:#}");
+        let e = RunConfig::from_toml("navigator = 3\n").unwrap_err();
+        assert!(format!("{e:#}").contains("table"), "{e:#}");
+        assert!(RunConfig::from_toml("temperature = -1.0\n").is_err());
+        let c = RunConfig::from_toml("actions = \"greedy\"\n[navigator.unstick]\nenabled = false\n").unwrap();
+        assert_eq!(c.actions, Actions::Greedy);
+        assert!(!c.navigator.unstick.enabled);
+    }
+}

@@ -1,0 +1,31 @@
+//! The error type of the run-time models.
+
+use std::path::PathBuf;
+
+/// What can go wrong loading or running the models.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelsError {
+    /// libtorch reported an error.
+    #[error("libtorch: {0}")]
+    Torch(#[from] tch::TchError),
+    /// The encoders refused.
+    #[error(transparent)]
+    Descriptor(#[from] vfnav_descriptor::DescriptorError),
+    /// The policy refused.
+    #[error(transparent)]
+    Policy(#[from] vfnav_policy::PolicyError),
+    /// A models folder lacks files or holds unusable ones.
+    #[error("models folder {}: {reason}", dir.display())]
+    Folder {
+        /// The folder.
+        dir: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A batched call failed (the message of the pass that failed).
+    #[error("batched network call: {0}")]
+    Batch(String),
+}
+
+/// Shorthand for results of this crate.
+pub type Result<T, E = ModelsError> = std::result::Result<T, E>;

@@ -1,0 +1,87 @@
+//! What the navigator knows of a building, built once per floor plan and shared by its episodes.
+
+use std::sync::OnceLock;
+
+use vfnav_descriptor::{MapDescriptors, PeakIndex};
+use vfnav_floorplan::{Building, BuildingParams, FloorPlan};
+use vfnav_topo::{OccupancyGrid, TopoGraph};
+
+use crate::error::Result;
+
+/// Cell size of the grid baselines' plan-only occupancy grid, metres.
+pub const GRID_RES_M: f64 = 0.05;
+/// Robot radius the occupancy grid is inflated by, metres.
+pub const ROBOT_RADIUS_M: f64 = 0.15;
+
+/// A floor plan as the navigator uses it: the building (rooms, doors, passable cells), its
+/// topological graph, the plan-only occupancy grid of the grid baselines and, for the methods
+/// that localize visually, the map descriptors.
+pub struct NavMap {
+    building: Building,
+    topo: TopoGraph,
+    occupancy: OccupancyGrid,
+    descriptors: Option<MapDescriptors>,
+    /// Bounds for finding a score map's best cell without the full map: built on first use
+    /// (only matching needs it).
+    peak: OnceLock<Option<PeakIndex>>,
+}
+
+impl std::fmt::Debug for NavMap {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("NavMap").field("plan", &self.building.plan().name).finish()
+    }
+}
+
+impl NavMap {
+    /// The navigator's view of `plan` (the building with default parameters, as the simulator
+    /// builds it).
+    pub fn new(plan: &FloorPlan) -> Result<Self> {
+        Self::from_building(Building::new(plan.clone(), BuildingParams::default())?)
+    }
+
+    /// The navigator's view of an already built `building`.
+    pub fn from_building(building: Building) -> Result<Self> {
+        let topo = TopoGraph::new(building.clone())?;
+        let occupancy = OccupancyGrid::from_plan(building.plan(), GRID_RES_M, ROBOT_RADIUS_M)?;
+        Ok(Self { building, topo, occupancy, descriptors: None, peak: OnceLock::new() })
+    }
+
+    /// With the plan's map descriptors (from the map branch of the same encoders that describe
+    /// the robot's panoramas).
+    pub fn with_descriptors(mut self, descriptors: MapDescriptors) -> Self {
+        self.descriptors = Some(descriptors);
+        self.peak = OnceLock::new();
+        self
+    }
+
+    /// The building.
+    pub fn building(&self) -> &Building {
+        &self.building
+    }
+
+    /// The topological graph (rooms and doors).
+    pub fn topo(&self) -> &TopoGraph {
+        &self.topo
+    }
+
+    /// The plan-only occupancy grid.
+    pub fn occupancy(&self) -> &OccupancyGrid {
+        &self.occupancy
+    }
+
+    /// The map descriptors, if given.
+    pub fn descriptors(&self) -> Option<&MapDescriptors> {
+        self.descriptors.as_ref()
+    }
+
+    /// The map descriptors' [`PeakIndex`] (built on the first call), if there are descriptors.
+    pub fn peak(&self) -> Option<&PeakIndex> {
+        self.peak.get_or_init(|| self.descriptors.as_ref().map(MapDescriptors::peak_index)).as_ref()
+    }
+
+    /// Cells that may hold the robot (interior floor and open doorways): a localizer's bump
+    /// must be able to cross a door.
+    pub fn mask(&self) -> &[bool] {
+        self.building.passable()
+    }
+}

@@ -1,0 +1,230 @@
+//! The navigator driven with dummy modules (no models, no simulator) through a small plan of two
+//! rooms: the goals it hands the controller, when it clears the controller's memory, its stop,
+//! the watchdog's override, and clear errors for a module set that cannot work.
+#![allow(clippy::unwrap_used)]
+
+use std::sync::{Arc, Mutex};
+
+use vfnav_cann::{LocalizerParams, Mode};
+use vfnav_core::{Action, ControlInput, Controller, Image, ModuleError, Odometry, Point, Pose, wrap_angle};
+use vfnav_floorplan::{Door, FloorPlan, Wall};
+use vfnav_nav::{
+    DirectGoal, Init, MapLocalizer, Modules, NavError, NavMap, NavOptions, Navigator, Observation,
+    TopoPlanner, TruePose,
+};
+
+fn wall(a: Point, b: Point) -> Wall {
+    Wall { a, b, thickness: 0.1 }
+}
+
+/// Two rooms of 4 × 3 m side by side, one door in the wall between them at x = 4.
+fn two_rooms() -> FloorPlan {
+    FloorPlan {
+        name: "two-rooms".into(),
+        walls: vec![
+            wall([0.0, 0.0], [8.0, 0.0]),
+            wall([8.0, 0.0], [8.0, 3.0]),
+            wall([8.0, 3.0], [0.0, 3.0]),
+            wall([0.0, 3.0], [0.0, 0.0]),
+            wall([4.0, 0.0], [4.0, 3.0]),
+        ],
+        doors: vec![Door { a: [4.0, 1.1], b: [4.0, 1.9], open: true }],
+        windows: vec![],
+        rooms: vec![],
+    }
+}
+
+/// What the dummy controller saw: the goal of every call (in the plan) and its resets.
+#[derive(Debug, Default)]
+struct Log {
+    goals: Vec<(f64, f64)>,
+    resets: usize,
+}
+
+/// Turns towards the goal until it is within 10°, then drives; STOP within 0.3 m (if allowed).
+struct Steer {
+    log: Arc<Mutex<Log>>,
+}
+
+impl Controller for Steer {
+    fn reset(&mut self) {
+        self.log.lock().unwrap().resets += 1;
+    }
+
+    fn act(&mut self, input: &ControlInput<'_>) -> Result<Action, ModuleError> {
+        let g = input.goal;
+        self.log.lock().unwrap().goals.push((g.rho_m, g.phi_rad));
+        Ok(if g.rho_m < 0.3 {
+            Action::Stop
+        } else if g.phi_rad > 10f64.to_radians() {
+            Action::Left
+        } else if g.phi_rad < -10f64.to_radians() {
+            Action::Right
+        } else {
+            Action::Forward
+        })
+    }
+}
+
+/// Moves a pose as the robot would, without noise: 0.25 m forward or 10° turns.
+fn drive(a: Action) -> Odometry {
+    match a {
+        Action::Forward => Odometry { d: 0.25, theta: 0.0, alpha: 0.0 },
+        Action::Left => Odometry { d: 0.0, theta: 10f64.to_radians(), alpha: 0.0 },
+        Action::Right => Odometry { d: 0.0, theta: -10f64.to_radians(), alpha: 0.0 },
+        Action::Stop => Odometry::default(),
+    }
+}
+
+/// Runs `nav` from `start` for at most `max` steps with a perfect robot; returns the decisions'
+/// estimates and goals, and the final pose.
+fn run(nav: &mut Navigator<'_>, start: Pose, max: usize) -> (Vec<(Pose, Point, Action)>, Pose) {
+    let image = Image::new(8, 8);
+    let mut pose = start;
+    let mut odometry = Odometry::default();
+    let mut out = Vec::new();
+    for _ in 0..max {
+        let obs = Observation {
+            panorama: None,
+            forward: Some(&image),
+            odometry,
+            collided: false,
+            truth: Some(pose),
+        };
+        let d = nav.step(&obs).unwrap();
+        out.push((d.estimate, d.goal, d.action));
+        if d.action == Action::Stop {
+            break;
+        }
+        odometry = drive(d.action);
+        pose = odometry.apply(pose);
+    }
+    (out, pose)
+}
+
+#[test]
+fn algorithm_1_leads_the_controller_through_the_door_and_stops_at_the_goal() {
+    let map = NavMap::new(&two_rooms()).unwrap();
+    let log = Arc::new(Mutex::new(Log::default()));
+    let opts = NavOptions::default();
+    let modules = Modules {
+        describer: None,
+        pose: Box::new(TruePose),
+        planner: Box::new(TopoPlanner::new(&map, opts.planner)),
+        controller: Box::new(Steer { log: Arc::clone(&log) }),
+    };
+    let start = Pose { x: 1.0, y: 1.5, yaw: 0.0 };
+    let goal = [7.0, 2.0];
+    let mut nav = Navigator::new(modules, goal, start, &opts);
+    let (steps, end) = run(&mut nav, start, 200);
+    // The first goal is the door's centre; the last is the goal itself.
+    assert_eq!(steps[0].1, [4.0, 1.5]);
+    assert_eq!(steps.last().unwrap().1, goal);
+    // In between, while crossing, a point 0.8 m past the door (the crossing stage).
+    assert!(steps.iter().any(|s| (s.1[0] - 4.8).abs() < 1e-9 && (s.1[1] - 1.5).abs() < 1e-9), "{steps:?}");
+    // The navigator's own STOP: within `arrive_m` (0.2 m) of the goal, and the controller was not
+    // asked for the stop (on the last leg it chooses among the moving actions only).
+    assert_eq!(steps.last().unwrap().2, Action::Stop);
+    assert!(vfnav_floorplan::dist([end.x, end.y], goal) <= opts.planner.arrive_m + 1e-9, "{end:?}");
+    let log = log.lock().unwrap();
+    // Reset at the start and at each new short-term goal (door → crossing point → final goal).
+    assert!(log.resets >= 3, "{}", log.resets);
+    assert_eq!(log.goals.len() as u64, nav.policy_calls());
+    // The robot never left the plan's two rooms.
+    assert!(steps.iter().all(|s| (0.0..8.0).contains(&s.0.x) && (0.0..3.0).contains(&s.0.y)));
+}
+
+#[test]
+fn the_watchdog_turns_a_blocked_robot_away() {
+    let log = Arc::new(Mutex::new(Log::default()));
+    let modules = Modules {
+        describer: None,
+        pose: Box::new(TruePose),
+        planner: Box::new(DirectGoal::default()),
+        controller: Box::new(Steer { log: Arc::clone(&log) }),
+    };
+    let start = Pose { x: 1.0, y: 1.5, yaw: 0.0 };
+    let mut nav = Navigator::new(modules, [3.5, 1.5], start, &NavOptions::default());
+    let image = Image::new(8, 8);
+    // The robot is stuck: every forward command moves it nowhere.
+    let mut overridden = Vec::new();
+    let mut obs = Observation {
+        panorama: None,
+        forward: Some(&image),
+        odometry: Odometry::default(),
+        collided: false,
+        truth: Some(start),
+    };
+    for _ in 0..12 {
+        let d = nav.step(&obs).unwrap();
+        overridden.push((d.action, d.overridden));
+        obs.collided = d.action == Action::Forward;
+    }
+    // The controller drives forward six times into the obstacle, then the watchdog turns away.
+    assert!(overridden[..6].iter().all(|&(a, o)| a == Action::Forward && !o), "{overridden:?}");
+    assert!(
+        overridden[6..].iter().all(|&(a, o)| o && matches!(a, Action::Left | Action::Right)),
+        "{overridden:?}"
+    );
+    assert_eq!(nav.escapes(), 1);
+
+    // Without the watchdog, the paper's navigator keeps pressing forward.
+    let mut opts = NavOptions::default();
+    opts.unstick.enabled = false;
+    let modules = Modules {
+        describer: None,
+        pose: Box::new(TruePose),
+        planner: Box::new(DirectGoal::default()),
+        controller: Box::new(Steer { log }),
+    };
+    let mut nav = Navigator::new(modules, [3.5, 1.5], start, &opts);
+    for _ in 0..12 {
+        assert_eq!(nav.step(&obs).unwrap().action, Action::Forward);
+    }
+}
+
+#[test]
+fn dead_reckoning_follows_the_odometry_and_visual_sources_need_their_inputs() {
+    let map = NavMap::new(&two_rooms()).unwrap();
+    let start = Pose { x: 1.0, y: 1.5, yaw: 0.0 };
+    let params = LocalizerParams { mode: Mode::Odometry, ..LocalizerParams::default() };
+    let pose = MapLocalizer::new(&map, &params, Init::Known, start).unwrap();
+    let log = Arc::new(Mutex::new(Log::default()));
+    let modules = Modules {
+        describer: None,
+        pose: Box::new(pose),
+        planner: Box::new(DirectGoal::default()),
+        controller: Box::new(Steer { log: Arc::clone(&log) }),
+    };
+    let mut nav = Navigator::new(modules, [3.0, 1.5], start, &NavOptions::default());
+    let (steps, end) = run(&mut nav, start, 40);
+    // The estimate of the last decision is where the odometry put the robot, to the grid's cell.
+    let last = steps.last().unwrap().0;
+    assert!((last.x - end.x).abs() < 0.06 && (last.y - end.y).abs() < 0.06, "{last:?} vs {end:?}");
+    assert!(wrap_angle(last.yaw - end.yaw).abs() < 0.05);
+
+    // A visual localizer on a map without descriptors is refused, not run blind.
+    let cann = LocalizerParams::default();
+    let e = MapLocalizer::new(&map, &cann, Init::Known, start).unwrap_err();
+    assert!(e.to_string().contains("map descriptors"), "{e}");
+    // Deciding before the first observation is refused.
+    let modules = Modules {
+        describer: None,
+        pose: Box::new(TruePose),
+        planner: Box::new(DirectGoal::default()),
+        controller: Box::new(Steer { log }),
+    };
+    let mut nav = Navigator::new(modules, [3.0, 1.5], start, &NavOptions::default());
+    assert!(matches!(nav.decide(&Image::new(8, 8)), Err(NavError::Usage(_))));
+    // The true-pose source without the true pose is a module error naming the source.
+    let obs = Observation {
+        panorama: None,
+        forward: None,
+        odometry: Odometry::default(),
+        collided: false,
+        truth: None,
+    };
+    nav.begin(&obs).unwrap();
+    let e = nav.observe(&obs).unwrap_err();
+    assert!(e.to_string().contains("pose source"), "{e}");
+}
