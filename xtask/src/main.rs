@@ -12,8 +12,19 @@ use anyhow::{Context, bail};
 /// The PyTorch release tch 0.27 is built against.
 const TORCH_VERSION: &str = "2.15.0";
 /// Crates that must never link libtorch.
-const NO_TORCH_CRATES: &[&str] =
-    &["vfnav-floorplan", "vfnav-sim", "vfnav-descriptor", "vfnav-cann", "vfnav-topo", "vfnav-metrics"];
+const NO_TORCH_CRATES: &[&str] = &[
+    "vfnav-core",
+    "vfnav-floorplan",
+    "vfnav-sim",
+    "vfnav-descriptor",
+    "vfnav-cann",
+    "vfnav-topo",
+    "vfnav-metrics",
+    "vfnav-nav",
+];
+/// Crates that run networks only through the crates that own them: no `tch` among their own
+/// (normal) dependencies.
+const NO_DIRECT_TORCH_CRATES: &[&str] = &["vfnav-app", "vfnav-nav"];
 /// The real plan the demo imports.
 const DEMO_R2V: &str = "fixtures/plans/r2v/plans/03/b1/679c72ca802a4390dc1b2d60f792/0004.txt";
 
@@ -174,6 +185,21 @@ fn test(root: &Path) -> anyhow::Result<()> {
             );
         }
         say(&format!("{krate} does not link libtorch"));
+    }
+    for krate in NO_DIRECT_TORCH_CRATES {
+        let out = cargo()
+            .args(["tree", "-p", krate, "-e", "normal", "--depth", "1", "--prefix", "none"])
+            .output()?;
+        anyhow::ensure!(
+            out.status.success(),
+            "cargo tree -p {krate} failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let text = String::from_utf8_lossy(&out.stdout);
+        if let Some(line) = text.lines().find(|l| l.starts_with("tch ") || l.starts_with("torch-sys ")) {
+            bail!("{krate} depends on libtorch directly ({line}); run networks through vfnav-models");
+        }
+        say(&format!("{krate} does not depend on libtorch directly"));
     }
     say("all checks passed");
     Ok(())

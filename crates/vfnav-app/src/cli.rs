@@ -154,6 +154,66 @@ pub enum Command {
         #[arg(long, value_enum, default_value_t = crate::train_cmds::EncoderPreset::Default)]
         preset: crate::train_cmds::EncoderPreset,
     },
+    /// Where in a floor plan an equirectangular panorama (2:1, JPEG or PNG; column c looks at
+    /// bearing 360°·c/W counter-clockwise from the heading) was taken: the best pose and the next
+    /// ones (docs/LAYOUT.md).
+    Localize {
+        /// The plan.
+        #[arg(long)]
+        plan: PathBuf,
+        /// The panorama.
+        #[arg(long)]
+        image: PathBuf,
+        /// The camera's height above the floor, metres.
+        #[arg(long)]
+        camera_height_m: f64,
+        /// The ceiling's height, metres (default: estimated from the panorama).
+        #[arg(long)]
+        ceiling_m: Option<f64>,
+        /// Next-best distinct poses (at least 0.5 m apart) to list after the best.
+        #[arg(long, default_value_t = 4)]
+        top: usize,
+        /// A picture of the fit over the plan with the poses marked.
+        #[arg(long)]
+        png: Option<PathBuf>,
+        /// One JSON object: x_m, y_m, yaw_deg, score, top.
+        #[arg(long)]
+        json: bool,
+        /// Models folder (layout.pt).
+        #[arg(long, default_value = "fixtures/models")]
+        models: PathBuf,
+    },
+    /// The layout network on real photographs of single rooms and on the simulator's render of
+    /// the same rooms (a folder of NAME.json + photo; docs/LAYOUT.md).
+    RealRooms {
+        /// The folder.
+        dir: PathBuf,
+        /// Per-room results and medians (JSON).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Models folder (layout.pt).
+        #[arg(long, default_value = "fixtures/models")]
+        models: PathBuf,
+    },
+    /// Train the layout network (per-column floor and ceiling boundaries of a panorama, for
+    /// photographs: docs/LAYOUT.md); resumable.
+    TrainLayout {
+        /// The model to write (TorchScript, with its .json sidecar).
+        #[arg(long, default_value = "fixtures/models/layout.pt")]
+        out: PathBuf,
+        /// Optimizer steps in all.
+        #[arg(long)]
+        steps: Option<usize>,
+        /// Stop (and export) after this many minutes of this invocation; run again to go on.
+        #[arg(long)]
+        minutes: Option<f64>,
+        /// Checkpoint folder (default OUT.ckpt).
+        #[arg(long)]
+        ckpt: Option<PathBuf>,
+        /// A tiny run that proves the code path.
+        #[arg(long)]
+        smoke: bool,
+    },
     /// Build the topological graph of a plan (rooms, doors): JSON, and a picture with --png.
     Topo {
         /// The plan.
@@ -182,7 +242,7 @@ pub enum Command {
         #[arg(long)]
         png: Option<PathBuf>,
     },
-    /// Evaluate a navigation method on plans (BRIEF §5): results.json with SR, SPL, SoftSPL, d_G,
+    /// Evaluate a navigation method on plans (docs/PROTOCOL.md): results.json with SR, SPL, SoftSPL, d_G,
     /// localization, and every episode. Resumable; shardable.
     Eval(EvalArgs),
     /// Evaluate a localization method along shortest-path trajectories (Table 3).
@@ -489,6 +549,47 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         ),
         Command::TrainDescriptors { out_dir, steps, seed, ckpt, smoke, preset } => {
             crate::train_cmds::train_descriptors(&out_dir, steps, seed, ckpt, smoke, preset)
+        }
+        Command::Localize { plan, image, camera_height_m, ceiling_m, top, png, json, models } => {
+            crate::photo_cmds::localize(
+                &plan,
+                &image,
+                camera_height_m,
+                ceiling_m,
+                top,
+                png.as_deref(),
+                json,
+                &models,
+            )
+        }
+        Command::RealRooms { dir, out, models } => {
+            let rows = crate::photo_cmds::real_rooms(&dir, &models, out.as_deref())?;
+            println!(
+                "| room | area m² | floor boundary ° | ceiling boundary ° | distance error | photo error m | heading error ° | simulator error m | chance m |"
+            );
+            println!("|---|---|---|---|---|---|---|---|---|");
+            for r in &rows {
+                println!(
+                    "| {} | {:.1} | {:.1} | {:.1} | {:.0} % | {:.2} | {:.0} | {:.2} | {:.2} |",
+                    &r.name[..r.name.len().min(20)],
+                    r.area_m2,
+                    r.floor_boundary_deg,
+                    r.ceiling_boundary_deg,
+                    100.0 * r.floor_distance_rel,
+                    r.photo_error_m,
+                    r.photo_yaw_deg,
+                    r.sim_error_m,
+                    r.chance_m
+                );
+            }
+            println!("{}", crate::photo_cmds::summarize(&rows));
+            if let Some(o) = &out {
+                println!("wrote {}", o.display());
+            }
+            Ok(())
+        }
+        Command::TrainLayout { out, steps, minutes, ckpt, smoke } => {
+            crate::train_cmds::train_layout(&out, steps, minutes, ckpt, smoke)
         }
         Command::Bench(BenchCmd::Render { plan, width, height, seconds, json }) => {
             crate::sim_cmds::bench_render(&plan, (width, height), seconds, json)

@@ -14,6 +14,7 @@ pub mod config;
 pub mod doctor;
 pub mod eval_cmds;
 pub mod navigator;
+pub mod photo_cmds;
 pub mod plan_cmds;
 pub mod plot;
 pub mod report_cmds;

@@ -515,3 +515,63 @@ mod tests {
         );
     }
 }
+
+/// `vfnav train-layout`: trains (or continues) the layout network and exports it to `out`.
+pub fn train_layout(
+    out: &Path,
+    steps: Option<usize>,
+    minutes: Option<f64>,
+    ckpt: Option<PathBuf>,
+    smoke: bool,
+) -> anyhow::Result<()> {
+    use vfnav_layout::net::LayoutConfig;
+    use vfnav_layout::train::{TrainConfig, Trainer};
+    let mut cfg = if smoke {
+        TrainConfig {
+            net: LayoutConfig { channels: vec![8, 8, 8, 8, 8], hidden: 16, ..LayoutConfig::default() },
+            houses: 2,
+            batch: 4,
+            group: 2,
+            steps: 3,
+            ..TrainConfig::default()
+        }
+    } else {
+        TrainConfig::default()
+    };
+    if let Some(s) = steps {
+        cfg.steps = s;
+    }
+    let ckpt = ckpt.unwrap_or_else(|| out.with_extension("pt.ckpt"));
+    let mut t = Trainer::resume_or_new(cfg.clone(), &ckpt)
+        .with_context(|| format!("checkpoint {}", ckpt.display()))?;
+    let bar = ProgressBar::new(cfg.steps as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} steps ({eta} left) {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_position(t.progress.steps as u64);
+    let deadline = minutes.map(|m| std::time::Instant::now() + std::time::Duration::from_secs_f64(m * 60.0));
+    let mut recent = Vec::new();
+    t.run(&ckpt, deadline, &mut |step, loss| {
+        bar.set_position(step as u64);
+        recent.push(loss.to_degrees());
+        if recent.len() >= 50 {
+            let mean = recent.iter().sum::<f64>() / recent.len() as f64;
+            bar.set_message(format!("loss {mean:.2}°"));
+            if bar.is_hidden() {
+                println!("step {step}: mean boundary error {mean:.2}°");
+            }
+            recent.clear();
+        }
+    })?;
+    bar.finish_and_clear();
+    let (f, c) = t.validate();
+    t.export(out, serde_json::json!({ "validation_median_deg": { "floor": f, "ceiling": c } }))?;
+    println!(
+        "{} steps ({:.0} s); validation (8 unseen houses, 128 panoramas): median floor boundary error {f:.2}°, ceiling {c:.2}°; wrote {}",
+        t.progress.steps,
+        t.progress.seconds,
+        out.display()
+    );
+    Ok(())
+}

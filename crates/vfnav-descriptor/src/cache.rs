@@ -9,6 +9,20 @@ use crate::descriptor::MapDescriptors;
 
 const MAGIC: &str = "vfnav-map-descriptors/3";
 
+/// The default cache folder for map descriptors: `$VFNAV_CACHE`, else
+/// `$XDG_CACHE_HOME/vfnav/map-descriptors`, else `$HOME/.cache/vfnav/map-descriptors` (the same
+/// folder whichever folder a command runs from), else `fixtures/cache` under the working folder.
+pub fn default_cache_dir() -> PathBuf {
+    let var = |k: &str| std::env::var_os(k).filter(|v| !v.is_empty()).map(PathBuf::from);
+    if let Some(dir) = var("VFNAV_CACHE") {
+        return dir;
+    }
+    var("XDG_CACHE_HOME")
+        .or_else(|| var("HOME").map(|h| h.join(".cache")))
+        .map(|c| c.join("vfnav").join("map-descriptors"))
+        .unwrap_or_else(|| PathBuf::from("fixtures/cache"))
+}
+
 /// A stable 64-bit FNV-1a hash.
 pub fn hash_bytes(bytes: &[u8]) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;

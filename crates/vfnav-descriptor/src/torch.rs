@@ -3,7 +3,7 @@
 //! segment); triplet training (Eq. 4) on panoramas rendered in furnished training houses; and the
 //! TorchScript models used at run time, with the map-descriptor cache.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 
 use rand::{Rng, SeedableRng};
@@ -936,19 +936,7 @@ pub fn evaluate_matching(
     })
 }
 
-/// The default cache folder for map descriptors: `$VFNAV_CACHE`, else
-/// `$XDG_CACHE_HOME/vfnav/map-descriptors`, else `$HOME/.cache/vfnav/map-descriptors` (the same
-/// folder whichever folder a command runs from), else `fixtures/cache` under the working folder.
-pub fn default_cache_dir() -> PathBuf {
-    let var = |k: &str| std::env::var_os(k).filter(|v| !v.is_empty()).map(PathBuf::from);
-    if let Some(dir) = var("VFNAV_CACHE") {
-        return dir;
-    }
-    var("XDG_CACHE_HOME")
-        .or_else(|| var("HOME").map(|h| h.join(".cache")))
-        .map(|c| c.join("vfnav").join("map-descriptors"))
-        .unwrap_or_else(|| PathBuf::from("fixtures/cache"))
-}
+pub use crate::cache::default_cache_dir;
 
 #[cfg(test)]
 mod tests {

@@ -191,7 +191,7 @@ impl LocAccumulator {
     }
 }
 
-/// The `localization` object of results.json (BRIEF §5).
+/// The `localization` object of results.json (docs/PROTOCOL.md).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LocSummary {
     /// Mean position error, m.
@@ -206,7 +206,7 @@ pub struct LocSummary {
     pub recall_0_25m: f64,
 }
 
-/// results.json (BRIEF §5): the aggregate and every episode.
+/// results.json (docs/PROTOCOL.md): the aggregate and every episode.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct NavResults {
     /// Method name.

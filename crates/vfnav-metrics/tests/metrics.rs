@@ -34,7 +34,7 @@ fn hand_computed_episodes() {
     assert!((r.success_rate - 0.5).abs() < 1e-12);
     assert!((r.spl - (0.8 + 1.0) / 4.0).abs() < 1e-12);
     assert!((r.d_g_m - (0.2 + 4.0 + 7.0 + 0.1) / 4.0).abs() < 1e-12);
-    // The schema of BRIEF §5.
+    // The schema of docs/PROTOCOL.md.
     let v: serde_json::Value = serde_json::from_str(&r.to_json()).unwrap();
     for k in ["method", "episodes", "success_rate", "spl", "soft_spl", "d_g_m", "per_episode"] {
         assert!(v.get(k).is_some(), "{k}");

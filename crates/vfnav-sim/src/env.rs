@@ -344,7 +344,7 @@ pub struct Observation {
 /// The outcome of one step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StepResult {
-    /// Reward (BRIEF §4 Control).
+    /// Reward (docs/POLICY.md).
     pub reward: f64,
     /// Whether the episode is over.
     pub done: bool,

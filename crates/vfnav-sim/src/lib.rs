@@ -22,6 +22,7 @@ mod error;
 mod furnish;
 mod house;
 mod navgrid;
+pub mod photo;
 mod render;
 mod robot;
 mod scene;
@@ -33,7 +34,7 @@ pub use error::{Result, SimError};
 pub use furnish::{FurnishParams, furnish, stable_hash};
 pub use house::{EVAL_SEEDS, HouseParams, TRAIN_SEEDS, generate_house};
 pub use navgrid::{DistanceField, NavGrid, NavParams};
-pub use render::{CameraParams, Image, Photometric, Renderer, save_png};
+pub use render::{CameraParams, FloorPattern, Image, Photometric, Projection, Realism, Renderer, save_png};
 pub use robot::{Action, Motion, Odometry, Pose, RobotParams, step, wrap_angle};
 pub use scene::{
     Furniture, FurnitureKind, Look, Materials, Rgb, SCENE_FORMAT, Scene, Shape, Texture, draw_furniture,

@@ -2,8 +2,13 @@
 //! furniture, painted far to near; floor and ceiling shaded by distance.
 //!
 //! Panorama column `c` of `W` looks at bearing `2π·c/W` counter-clockwise from the heading
-//! (column 0 straight ahead, `W/4` to the left). Rows follow a pinhole vertical projection with a
-//! 90° field of view: row `v` of `H` sees elevation `atan((H/2 − v − 0.5) / (H/2))`.
+//! (column 0 straight ahead, `W/4` to the left). Rows follow [`Projection`]: by default a pinhole
+//! vertical projection with a 90° field of view (row `v` of `H` sees elevation
+//! `atan((H/2 − v − 0.5) / (H/2))`), or equirectangular rows as 360° cameras write them (row `v`
+//! sees elevation `(H/2 − v − 0.5) · vfov / H`).
+//!
+//! [`Realism`] (optional) adds what real homes show and flat colours do not: floor patterns,
+//! ceiling lights, over-exposed windows, sunlight patches and darkened corners.
 
 use std::path::Path;
 
@@ -15,6 +20,41 @@ pub use vfnav_core::Image;
 use crate::error::{Result, SimError};
 use crate::robot::Pose;
 use crate::scene::{Look, Rgb, Scene, Texture};
+
+/// How image rows map to elevation.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum Projection {
+    /// A pinhole camera with a 90° vertical field of view (the navigator's cameras).
+    #[default]
+    Pinhole,
+    /// Equirectangular rows: elevation linear in the row, `vfov_deg` from the top row's upper
+    /// edge to the bottom row's lower edge (180° for a full 2:1 panorama).
+    Equirect {
+        /// Vertical field of view, degrees.
+        vfov_deg: f64,
+    },
+}
+
+impl Projection {
+    /// The tangent of the elevation at the centre of row `v` of `h` (`half` = h/2 − 0.5, `f` the
+    /// pinhole focal length in pixels).
+    fn tan_of_row(self, v: f64, half: f64, f: f64, h: usize) -> f64 {
+        match self {
+            Projection::Pinhole => (half - v) / f,
+            Projection::Equirect { vfov_deg } => ((half - v) * vfov_deg.to_radians() / h as f64).tan(),
+        }
+    }
+
+    /// The (fractional) row that sees a point `dz` above the camera at horizontal `depth`.
+    fn row_of(self, dz: f64, depth: f64, half: f64, f: f64, h: usize) -> f64 {
+        match self {
+            Projection::Pinhole => half - f * dz / depth,
+            Projection::Equirect { vfov_deg } => {
+                half - (dz / depth).atan() * h as f64 / vfov_deg.to_radians()
+            }
+        }
+    }
+}
 
 /// Camera and building heights.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -29,6 +69,8 @@ pub struct CameraParams {
     pub window_m: [f64; 2],
     /// Nothing farther than this is drawn, metres.
     pub max_range_m: f64,
+    /// How the panorama's rows map to elevation (the forward camera is always a pinhole).
+    pub projection: Projection,
 }
 
 impl Default for CameraParams {
@@ -39,6 +81,7 @@ impl Default for CameraParams {
             door_height_m: 2.1,
             window_m: [0.9, 2.1],
             max_range_m: 60.0,
+            projection: Projection::Pinhole,
         }
     }
 }
@@ -123,6 +166,98 @@ pub struct Renderer {
     window: Rgb,
     door: Rgb,
     cam: CameraParams,
+    realism: Option<Realism>,
+}
+
+/// The floor's pattern under [`Realism`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FloorPattern {
+    /// Wooden planks along x, `plank_m` wide, boards 1.6 m long, each a little lighter or darker.
+    Wood {
+        /// Plank width, metres.
+        plank_m: f64,
+    },
+    /// Square tiles of `period_m` with grout lines.
+    Tiles {
+        /// Tile size, metres.
+        period_m: f64,
+    },
+    /// Carpet: fine noise.
+    Carpet,
+    /// Polished concrete: large soft blotches.
+    Concrete,
+}
+
+/// Photo-like appearance (see the module docs): what the renderer adds over the scene's flat
+/// materials. Made by [`crate::photo::realism`] from a seed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Realism {
+    /// The floor's pattern.
+    pub floor: FloorPattern,
+    /// Pattern contrast in [0, 1].
+    pub floor_contrast: f32,
+    /// Ceiling lights: centre and radius, metres.
+    pub lights: Vec<(Point, f64)>,
+    /// Window brightness (over 1: over-exposed).
+    pub window_gain: f32,
+    /// Sunlit floor patches: centre and half extents (axis-aligned), metres.
+    pub sun: Vec<(Point, [f64; 2])>,
+    /// Darkening of walls near the floor and the ceiling (ambient occlusion), in [0, 1].
+    pub corner_shade: f32,
+}
+
+/// A hash of a lattice cell to [0, 1).
+fn hash2(i: i64, j: i64, salt: u64) -> f32 {
+    let mut h = (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ (j as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F)
+        ^ salt;
+    h ^= h >> 31;
+    h = h.wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    h ^= h >> 29;
+    (h >> 40) as f32 / (1u64 << 24) as f32
+}
+
+impl Realism {
+    /// The floor's brightness factor at (x, y).
+    fn floor_factor(&self, p: Point) -> f32 {
+        let c = self.floor_contrast;
+        let k = match self.floor {
+            FloorPattern::Wood { plank_m } => {
+                let row = (p[1] / plank_m).floor() as i64;
+                let off = hash2(row, 0, 1) as f64 * 2.0;
+                let board = ((p[0] + off) / 1.6).floor() as i64;
+                let seam =
+                    (p[1] / plank_m).rem_euclid(1.0) < 0.04 || ((p[0] + off) / 1.6).rem_euclid(1.0) < 0.01;
+                let grain = ((p[0] * 9.0 + row as f64).sin() * 0.5 + 0.5) as f32 * 0.3;
+                if seam { 1.0 - c } else { 1.0 - c * (0.5 * hash2(row, board, 2) + grain) }
+            }
+            FloorPattern::Tiles { period_m } => {
+                let (u, v) = ((p[0] / period_m).rem_euclid(1.0), (p[1] / period_m).rem_euclid(1.0));
+                let cell = hash2((p[0] / period_m).floor() as i64, (p[1] / period_m).floor() as i64, 3);
+                if u < 0.03 || v < 0.03 { 1.0 - c } else { 1.0 - 0.3 * c * cell }
+            }
+            FloorPattern::Carpet => 1.0 - c * hash2((p[0] * 60.0) as i64, (p[1] * 60.0) as i64, 4),
+            FloorPattern::Concrete => {
+                1.0 - 0.5 * c * hash2((p[0] * 1.5).floor() as i64, (p[1] * 1.5).floor() as i64, 5)
+            }
+        };
+        let sunny = self.sun.iter().any(|(q, h)| (p[0] - q[0]).abs() < h[0] && (p[1] - q[1]).abs() < h[1]);
+        if sunny { k * 1.6 } else { k }
+    }
+
+    /// Whether a ceiling point is lit by a light.
+    fn lit(&self, p: Point) -> bool {
+        self.lights.iter().any(|(q, r)| vfnav_floorplan::dist(p, *q) < *r)
+    }
+}
+
+/// `base` times `k`, saturating.
+fn scaled(base: Rgb, k: f32) -> Rgb {
+    [
+        (base[0] as f32 * k).min(255.0) as u8,
+        (base[1] as f32 * k).min(255.0) as u8,
+        (base[2] as f32 * k).min(255.0) as u8,
+    ]
 }
 
 fn unit(a: Point, b: Point) -> (Point, Point) {
@@ -136,6 +271,11 @@ impl Renderer {
     /// Builds the renderer for `scene`.
     pub fn new(scene: &Scene, cam: CameraParams) -> Result<Self> {
         let building = Building::new(scene.plan.clone(), BuildingParams::default())?;
+        Ok(Self::for_building(scene, &building, cam))
+    }
+
+    /// Builds the renderer for `scene`, whose plan's building (default parameters) is `building`.
+    pub fn for_building(scene: &Scene, building: &Building, cam: CameraParams) -> Self {
         let mats = &scene.materials;
         let look_at = |p: Point| -> Look {
             building.room_near(p, 0.15).and_then(|r| mats.rooms.get(r).copied()).unwrap_or(mats.other)
@@ -209,7 +349,7 @@ impl Renderer {
                 });
             }
         }
-        Ok(Self {
+        Self {
             index: SegmentIndex::new(&segments, 0.5),
             segs,
             floor: mats.floor,
@@ -217,7 +357,14 @@ impl Renderer {
             window: mats.window,
             door: mats.door,
             cam,
-        })
+            realism: None,
+        }
+    }
+
+    /// The same renderer with photo-like appearance.
+    pub fn with_realism(mut self, realism: Realism) -> Self {
+        self.realism = Some(realism);
+        self
     }
 
     /// The camera parameters.
@@ -225,12 +372,15 @@ impl Renderer {
         &self.cam
     }
 
-    fn background(&self, h: usize, f: f64) -> Vec<Rgb> {
+    fn background(&self, h: usize, f: f64, proj: Projection) -> Vec<Rgb> {
         let ch = self.cam.height_m;
         let up = self.cam.wall_height_m - ch;
         (0..h)
             .map(|v| {
-                let tan = (h as f64 * 0.5 - v as f64 - 0.5) / f;
+                let tan = match proj {
+                    Projection::Pinhole => (h as f64 * 0.5 - v as f64 - 0.5) / f,
+                    p => p.tan_of_row(v as f64, h as f64 * 0.5 - 0.5, f, h),
+                };
                 let (base, d) =
                     if tan < 0.0 { (self.floor, ch / -tan) } else { (self.ceiling, up / tan.max(1e-6)) };
                 let s = 1.0 / (1.0 + 0.06 * d);
@@ -249,12 +399,30 @@ impl Renderer {
         depth_scale: f64,
         f: f64,
         h: usize,
+        proj: Projection,
         bg: &[Rgb],
         hits: &mut Vec<(f64, u32)>,
         col: &mut [Rgb],
     ) {
         col.copy_from_slice(bg);
         let dir = [bearing.cos(), bearing.sin()];
+        if let Some(real) = &self.realism {
+            // Floor and ceiling points of this column: patterns, lights and sun.
+            let (ch, up) = (self.cam.height_m, self.cam.wall_height_m - self.cam.height_m);
+            let half = h as f64 * 0.5 - 0.5;
+            for (v, px) in col.iter_mut().enumerate() {
+                let tan = proj.tan_of_row(v as f64, half, f, h) / depth_scale;
+                if tan < 0.0 {
+                    let d = ch / -tan;
+                    *px = scaled(*px, real.floor_factor([origin[0] + d * dir[0], origin[1] + d * dir[1]]));
+                } else if tan > 1e-6 {
+                    let d = up / tan;
+                    if real.lit([origin[0] + d * dir[0], origin[1] + d * dir[1]]) {
+                        *px = [255, 250, 235];
+                    }
+                }
+            }
+        }
         hits.clear();
         self.index.raycast(origin, dir, self.cam.max_range_m, |s, t| {
             hits.push((t, s as u32));
@@ -272,8 +440,8 @@ impl Renderer {
         for &(t, s) in hits.iter() {
             let seg = &self.segs[s as usize];
             let depth = (t * depth_scale).max(1e-3);
-            let top = half - f * (seg.z[1] as f64 - ch) / depth;
-            let bottom = half - f * (seg.z[0] as f64 - ch) / depth;
+            let top = proj.row_of(seg.z[1] as f64 - ch, depth, half, f, h);
+            let bottom = proj.row_of(seg.z[0] as f64 - ch, depth, half, f, h);
             let v0 = top.ceil().max(0.0) as usize;
             let v1 = bottom.floor().min(h as f64 - 1.0);
             if v1 < 0.0 || v0 as f64 > v1 {
@@ -284,17 +452,25 @@ impl Renderer {
             let u = vfnav_floorplan::dot(vfnav_floorplan::sub(p, seg.origin), seg.dir);
             let cos_inc = vfnav_floorplan::dot(dir, seg.normal).abs();
             let shade = ((0.45 + 0.55 * cos_inc) / (1.0 + 0.06 * t)) as f32;
+            let corner = self.realism.as_ref().map_or(0.0, |r| r.corner_shade);
+            let glow = self.realism.as_ref().map_or(1.0, |r| r.window_gain);
             for v in v0..=v1 {
-                let z = ch + (half - v as f64) / f * depth;
+                let z = ch + proj.tan_of_row(v as f64, half, f, h) * depth;
                 let (base, tex) = match seg.surface {
                     Surface::Window if z >= self.cam.window_m[0] && z < self.cam.window_m[1] => {
-                        (self.window, 1.0)
+                        // Glass is lit from outside: under realism as bright as `glow`, whatever
+                        // the distance and angle.
+                        (self.window, if glow == 1.0 { 1.0 } else { glow / shade.max(1e-3) })
                     }
                     Surface::Door if z < self.cam.door_height_m => (self.door, 1.0),
                     Surface::Furniture => (seg.color, if (seg.z[1] as f64 - z) < 0.04 { 0.7 } else { 1.0 }),
                     _ => (seg.color, texture(&seg.look, u, z)),
                 };
-                let k = shade * tex;
+                let mut k = shade * tex;
+                if corner > 0.0 && seg.surface != Surface::Furniture {
+                    let near = (z.min(self.cam.wall_height_m - z) / 0.3).clamp(0.0, 1.0) as f32;
+                    k *= 1.0 - corner * (1.0 - near);
+                }
                 col[v] = [
                     (base[0] as f32 * k).min(255.0) as u8,
                     (base[1] as f32 * k).min(255.0) as u8,
@@ -322,7 +498,8 @@ impl Renderer {
             return;
         }
         let f = height as f64 * 0.5;
-        let bg = self.background(height, f);
+        let proj = if panoramic { self.cam.projection } else { Projection::Pinhole };
+        let bg = self.background(height, f, proj);
         let mut hits = Vec::with_capacity(16);
         let mut col = vec![[0u8; 3]; height];
         let origin = [pose.x, pose.y];
@@ -334,7 +511,7 @@ impl Renderer {
                 let off = ((half_w - c as f64 - 0.5) / half_w).atan();
                 (pose.yaw + off, off.cos())
             };
-            self.column(origin, bearing, depth_scale, f, height, &bg, &mut hits, &mut col);
+            self.column(origin, bearing, depth_scale, f, height, proj, &bg, &mut hits, &mut col);
             for (v, px) in col.iter().enumerate() {
                 let k = (v * width + c) * 3;
                 out.data[k..k + 3].copy_from_slice(px);
@@ -428,6 +605,39 @@ mod tests {
         let f = h as f64 / 2.0;
         let expected = f * (2.6 - 1.0) / d + f * 1.0 / d;
         assert!((wall_rows as f64 - expected).abs() <= 2.0, "{wall_rows} rows, expected {expected:.1}");
+    }
+
+    #[test]
+    fn equirect_rows_put_the_floor_and_ceiling_boundaries_where_the_layout_says() {
+        // Red walls, grey floor, white ceiling; a camera at 1.4 m under a 2.5 m ceiling.
+        let scene = plain_scene(6.0, 4.0);
+        let cam = CameraParams {
+            height_m: 1.4,
+            wall_height_m: 2.5,
+            projection: Projection::Equirect { vfov_deg: 180.0 },
+            ..CameraParams::default()
+        };
+        let r = Renderer::new(&scene, cam).unwrap();
+        let (w, h) = (256, 128);
+        let mut img = Image::new(w, h);
+        let origin = [2.0, 1.5];
+        r.panorama(Pose { x: origin[0], y: origin[1], yaw: 0.3 }, w, h, &mut img);
+        let caster = vfnav_floorplan::RayCaster::new(&scene.plan);
+        let lay = crate::photo::column_layout(&caster, origin, 0.3, w, 30.0, &mut Vec::new());
+        let row = |e: f64| h as f64 * 0.5 - e.to_degrees() * h as f64 / 180.0;
+        let red = |c: usize, v: usize| {
+            let p = img.pixel(c, v);
+            p[0] as i32 > p[2] as i32 + 40
+        };
+        for (c, l) in lay.iter().enumerate() {
+            // The wall's rows in this column, bottom and top.
+            let wall: Vec<usize> = (0..h).filter(|&v| red(c, v)).collect();
+            let (top, bottom) = (wall[0] as f64, *wall.last().unwrap() as f64);
+            let f = row(-(1.4 / l.floor_m).atan());
+            let u = row(((2.5 - 1.4) / l.ceiling_m).atan());
+            assert!((bottom - f).abs() <= 1.5, "column {c}: wall ends at row {bottom}, layout says {f:.1}");
+            assert!((top - u).abs() <= 1.5, "column {c}: wall starts at row {top}, layout says {u:.1}");
+        }
     }
 
     #[test]

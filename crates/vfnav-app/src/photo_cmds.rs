@@ -1,0 +1,308 @@
+//! `vfnav localize` (where in a plan a panorama was taken) and `vfnav real-rooms` (the layout
+//! network on real photographs of single rooms, beside the simulator's render of the same rooms).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, bail};
+use serde::{Deserialize, Serialize};
+use vfnav_descriptor::cache::default_cache_dir;
+use vfnav_floorplan::{Building, BuildingParams, Door, FloorPlan, Point, Wall, draw_building, palette};
+use vfnav_layout::{
+    Camera, LayoutModel, PhotoFix, PhotoLocalizer, PoseHypothesis, read_panorama, true_boundaries,
+};
+
+/// The layout model of a models folder.
+pub fn layout_model(models: &Path) -> anyhow::Result<LayoutModel> {
+    let path = models.join("layout.pt");
+    Ok(LayoutModel::load(&path)?)
+}
+
+/// The camera of a `localize` call: the user's height, and the ceiling from the user, else the
+/// plan (none yet carries one), else estimated.
+fn camera(height_m: f64, ceiling_m: Option<f64>) -> anyhow::Result<Camera> {
+    let c = Camera { height_m, ceiling_m };
+    c.validate()?;
+    Ok(c)
+}
+
+/// `vfnav localize`'s JSON: the best pose's fields and `top`, the next-best ones.
+#[derive(Debug, Serialize)]
+struct LocalizeJson {
+    x_m: f64,
+    y_m: f64,
+    yaw_deg: f64,
+    score: f64,
+    top: Vec<PoseHypothesis>,
+}
+
+/// `vfnav localize`.
+#[allow(clippy::too_many_arguments)]
+pub fn localize(
+    plan_path: &Path,
+    image_path: &Path,
+    height_m: f64,
+    ceiling_m: Option<f64>,
+    top: usize,
+    png: Option<&Path>,
+    json: bool,
+    models: &Path,
+) -> anyhow::Result<()> {
+    let cam = camera(height_m, ceiling_m)?;
+    let plan = crate::plan_cmds::read_plan(plan_path)?;
+    let image = read_panorama(image_path)?;
+    if let Some(p) = png {
+        crate::cli::ensure_parent(p)?;
+    }
+    vfnav_models::set_threads(1);
+    let loc = PhotoLocalizer::new(layout_model(models)?, Some(default_cache_dir()));
+    let fix = loc
+        .localize_detailed(&plan, &image, &cam, top + 1)
+        .with_context(|| format!("localizing {}", image_path.display()))?;
+    let Some(best) = fix.poses.first().copied() else { bail!("plan {} has no place to stand", plan.name) };
+    if let Some(p) = png {
+        heat_picture(&plan, &fix)?.save(p).with_context(|| format!("writing {}", p.display()))?;
+    }
+    let rest: Vec<PoseHypothesis> = fix.poses[1..].to_vec();
+    if json {
+        let out = LocalizeJson {
+            x_m: best.x_m,
+            y_m: best.y_m,
+            yaw_deg: best.yaw_deg,
+            score: best.score,
+            top: rest,
+        };
+        println!("{}", serde_json::to_string(&out)?);
+    } else {
+        let line = |h: &PoseHypothesis| {
+            format!("x_m {:.2}  y_m {:.2}  yaw_deg {:.1}  score {:.3}", h.x_m, h.y_m, h.yaw_deg, h.score)
+        };
+        println!("best: {}", line(&best));
+        for (k, h) in rest.iter().enumerate() {
+            println!("{:>4}: {}", k + 2, line(h));
+        }
+        println!(
+            "ceiling {:.2} m ({})",
+            fix.distances.ceiling_height_m,
+            if cam.ceiling_m.is_some() { "given" } else { "estimated" }
+        );
+        if let Some(p) = png {
+            println!("wrote {}", p.display());
+        }
+    }
+    Ok(())
+}
+
+/// The score map's maximum over headings on the plan, the best pose (red, with its heading) and
+/// the next ones (orange), a legend and a scale bar.
+fn heat_picture(plan: &FloorPlan, fix: &PhotoFix) -> anyhow::Result<image::RgbImage> {
+    let building = Building::new(plan.clone(), BuildingParams::default())?;
+    let mut c = draw_building(&building, 40.0);
+    let spec = *building.spec();
+    let mut values = vec![0.0f32; spec.len()];
+    for (p, s) in fix.rays.points.iter().zip(&fix.scores) {
+        if let Some((i, j)) = spec.locate(*p) {
+            values[spec.index(i, j)] = *s as f32;
+        }
+    }
+    c.heatmap(&spec, &values, 0.7);
+    for (k, h) in fix.poses.iter().enumerate().rev() {
+        let col = if k == 0 { palette::ESTIMATE } else { palette::DOOR };
+        let p = [h.x_m, h.y_m];
+        c.disc(p, if k == 0 { 7.0 } else { 5.0 }, col);
+        let yaw = h.yaw_deg.to_radians();
+        c.line(p, [p[0] + 0.6 * yaw.cos(), p[1] + 0.6 * yaw.sin()], 2.0, col);
+    }
+    let legend = [
+        ("fit of the layout, best heading (dark: poor, yellow: best)".to_string(), [230, 160, 0]),
+        ("best pose and its heading".to_string(), palette::ESTIMATE),
+        ("next-best poses".to_string(), palette::DOOR),
+    ];
+    Ok(crate::plot::with_legend(c.image(), &legend))
+}
+
+/// One photo of a real-rooms folder (its JSON).
+#[derive(Clone, Debug, Deserialize)]
+struct RealRoom {
+    image: String,
+    camera_height_m: f64,
+    room_height_m: f64,
+    floor_polygon_m: Vec<[f64; 2]>,
+    camera_m: [f64; 2],
+}
+
+/// A one-room plan whose wall faces are the outline `poly` (walls of 0.1 m outside it).
+pub fn room_plan(name: &str, poly: &[Point]) -> anyhow::Result<FloorPlan> {
+    if poly.len() < 3 {
+        bail!("a room outline needs at least 3 corners, got {}", poly.len());
+    }
+    let area: f64 = (0..poly.len())
+        .map(|i| {
+            let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+            a[0] * b[1] - b[0] * a[1]
+        })
+        .sum::<f64>()
+        / 2.0;
+    let t = 0.1;
+    // Offset each edge outwards by half the thickness; corners where neighbouring offset lines meet.
+    let n = poly.len();
+    let outward = |i: usize| {
+        let (a, b) = (poly[i], poly[(i + 1) % n]);
+        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+        let l = dx.hypot(dy).max(1e-9);
+        let s = if area > 0.0 { 1.0 } else { -1.0 };
+        [s * dy / l * t / 2.0, -s * dx / l * t / 2.0]
+    };
+    let corner = |i: usize| -> Point {
+        // Corner i joins edge i−1 and edge i.
+        let (pa, pb) = ((i + n - 1) % n, i);
+        let (oa, ob) = (outward(pa), outward(pb));
+        let a0 = [poly[pa][0] + oa[0], poly[pa][1] + oa[1]];
+        let da = [poly[i][0] - poly[pa][0], poly[i][1] - poly[pa][1]];
+        let b0 = [poly[i][0] + ob[0], poly[i][1] + ob[1]];
+        let db = [poly[(i + 1) % n][0] - poly[i][0], poly[(i + 1) % n][1] - poly[i][1]];
+        let den = da[0] * db[1] - da[1] * db[0];
+        if den.abs() < 1e-9 {
+            return b0;
+        }
+        let s = ((b0[0] - a0[0]) * db[1] - (b0[1] - a0[1]) * db[0]) / den;
+        [a0[0] + s * da[0], a0[1] + s * da[1]]
+    };
+    let corners: Vec<Point> = (0..n).map(corner).collect();
+    let walls = (0..n).map(|i| Wall { a: corners[i], b: corners[(i + 1) % n], thickness: t }).collect();
+    let plan =
+        FloorPlan { name: name.into(), walls, doors: Vec::<Door>::new(), windows: vec![], rooms: vec![] };
+    plan.validate().with_context(|| format!("room outline {name}"))?;
+    Ok(plan)
+}
+
+/// One row of `vfnav real-rooms`.
+#[derive(Clone, Debug, Serialize)]
+pub struct RealRoomResult {
+    /// The photo's name.
+    pub name: String,
+    /// Room floor area, m².
+    pub area_m2: f64,
+    /// Median absolute error of the floor boundary over the columns, degrees.
+    pub floor_boundary_deg: f64,
+    /// Median absolute error of the ceiling boundary, degrees.
+    pub ceiling_boundary_deg: f64,
+    /// Median relative error of the distance from the floor boundary (|predicted / true − 1|).
+    pub floor_distance_rel: f64,
+    /// Position error of `localize` on the photo inside its room, metres.
+    pub photo_error_m: f64,
+    /// Heading error on the photo, degrees.
+    pub photo_yaw_deg: f64,
+    /// Position error on the simulator's render of the room from the same camera, metres.
+    pub sim_error_m: f64,
+    /// The median distance from the camera of a random point of the room (chance), metres.
+    pub chance_m: f64,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() { f64::NAN } else { v[v.len() / 2] }
+}
+
+/// `vfnav real-rooms DIR`: every `NAME.json` with its photo, as documented in docs/LAYOUT.md.
+pub fn real_rooms(dir: &Path, models: &Path, out: Option<&Path>) -> anyhow::Result<Vec<RealRoomResult>> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .with_context(|| format!("reading {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "json"))
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        bail!("{} holds no NAME.json room files", dir.display());
+    }
+    if let Some(o) = out {
+        crate::cli::ensure_parent(o)?;
+    }
+    vfnav_models::set_threads(1);
+    let loc = PhotoLocalizer::new(layout_model(models)?, None);
+    let mut rows = Vec::new();
+    for f in &files {
+        let name = f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let text = std::fs::read_to_string(f).with_context(|| format!("reading {}", f.display()))?;
+        let room: RealRoom =
+            serde_json::from_str(&text).with_context(|| format!("{}: not a room file", f.display()))?;
+        let plan = room_plan(&name, &room.floor_polygon_m)?;
+        let building = Building::new(plan.clone(), BuildingParams::default())?;
+        let cam = Camera { height_m: room.camera_height_m, ceiling_m: Some(room.room_height_m) };
+        cam.validate().with_context(|| format!("{}", f.display()))?;
+        let photo = read_panorama(&dir.join(&room.image))?;
+        // The photos look along +90° at column 0 (docs/LAYOUT.md).
+        let yaw = std::f64::consts::FRAC_PI_2;
+        let truth = true_boundaries(&building, room.camera_m, yaw, &cam, room.room_height_m);
+        let fix = loc.localize_detailed(&plan, &photo, &cam, 1)?;
+        let err = |pred: &[f32], tru: &[f32]| {
+            median(pred.iter().zip(tru).map(|(p, t)| ((p - t) as f64).abs().to_degrees()).collect())
+        };
+        let true_d = truth.distances(&cam);
+        let rel = median(
+            fix.distances.floor_m.iter().zip(&true_d.floor_m).map(|(p, t)| (p / t - 1.0).abs()).collect(),
+        );
+        let pos_err = |h: &PoseHypothesis| (h.x_m - room.camera_m[0]).hypot(h.y_m - room.camera_m[1]);
+        let yaw_err = |h: &PoseHypothesis| ((h.yaw_deg - 90.0 + 540.0).rem_euclid(360.0) - 180.0).abs();
+        let best = fix.poses[0];
+        // The simulator's render of the room (photo-like look) from the same camera.
+        let scene =
+            vfnav_sim::furnish(&plan, &vfnav_sim::FurnishParams { density: 0.0, ..Default::default() }, 0)?;
+        let scene = vfnav_sim::photo::realistic_scene(&scene, 0);
+        let cam_sim = vfnav_sim::CameraParams {
+            height_m: room.camera_height_m,
+            wall_height_m: room.room_height_m,
+            door_height_m: (room.room_height_m - 0.1).min(2.1),
+            projection: vfnav_sim::Projection::Equirect { vfov_deg: 180.0 },
+            ..vfnav_sim::CameraParams::default()
+        };
+        let r = vfnav_sim::Renderer::for_building(&scene, &building, cam_sim)
+            .with_realism(vfnav_sim::photo::realism(&building, 0));
+        let mut sim = vfnav_core::Image::new(512, 256);
+        r.panorama(vfnav_sim::Pose { x: room.camera_m[0], y: room.camera_m[1], yaw }, 512, 256, &mut sim);
+        let sim_fix = loc.localize_detailed(&plan, &sim, &cam, 1)?;
+        let chance = median(
+            fix.rays
+                .points
+                .iter()
+                .map(|p| (p[0] - room.camera_m[0]).hypot(p[1] - room.camera_m[1]))
+                .collect(),
+        );
+        rows.push(RealRoomResult {
+            name,
+            area_m2: building.interior_area_m2(),
+            floor_boundary_deg: err(&fix.boundaries.floor_rad, &truth.floor_rad),
+            ceiling_boundary_deg: err(&fix.boundaries.ceiling_rad, &truth.ceiling_rad),
+            floor_distance_rel: rel,
+            photo_error_m: pos_err(&best),
+            photo_yaw_deg: yaw_err(&best),
+            sim_error_m: pos_err(&sim_fix.poses[0]),
+            chance_m: chance,
+        });
+    }
+    if let Some(o) = out {
+        let summary = summarize(&rows);
+        let doc = serde_json::json!({ "rooms": rows, "median": summary });
+        crate::eval_cmds::write_atomic(o, &(serde_json::to_string_pretty(&doc)? + "\n"))?;
+    }
+    Ok(rows)
+}
+
+/// Medians over the rooms of every column of [`RealRoomResult`] and the share of photos within
+/// 0.5 and 1 m.
+pub fn summarize(rows: &[RealRoomResult]) -> serde_json::Value {
+    let m = |f: &dyn Fn(&RealRoomResult) -> f64| median(rows.iter().map(f).collect());
+    let within =
+        |d: f64| rows.iter().filter(|r| r.photo_error_m <= d).count() as f64 / rows.len().max(1) as f64;
+    serde_json::json!({
+        "rooms": rows.len(),
+        "floor_boundary_deg": m(&|r| r.floor_boundary_deg),
+        "ceiling_boundary_deg": m(&|r| r.ceiling_boundary_deg),
+        "floor_distance_rel": m(&|r| r.floor_distance_rel),
+        "photo_error_m": m(&|r| r.photo_error_m),
+        "photo_yaw_deg": m(&|r| r.photo_yaw_deg),
+        "photo_within_0_5m": within(0.5),
+        "photo_within_1m": within(1.0),
+        "sim_error_m": m(&|r| r.sim_error_m),
+        "chance_m": m(&|r| r.chance_m),
+    })
+}

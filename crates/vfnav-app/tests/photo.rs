@@ -1,0 +1,123 @@
+//! `vfnav localize` and `vfnav real-rooms` end to end on a synthetic stand-in for the real
+//! photographs (the simulator's render of a room, written as a PNG with a room file in the
+//! real-rooms format), with a smoke layout model trained here; and the refusals of bad input.
+#![allow(clippy::unwrap_used)]
+
+use std::path::{Path, PathBuf};
+
+use vfnav_app::photo_cmds::{real_rooms, room_plan};
+use vfnav_floorplan::{Building, BuildingParams};
+
+/// A models folder with a smoke layout model, trained once.
+fn models() -> PathBuf {
+    static M: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    M.get_or_init(|| {
+        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("photo-models");
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        vfnav_app::train_cmds::train_layout(&dir.join("layout.pt"), None, None, Some(dir.join("ckpt")), true)
+            .unwrap();
+        dir
+    })
+    .clone()
+}
+
+/// An L-shaped room of 5 × 4 m and its photo-like render from (1.0, 1.2) at heading 90°.
+fn stand_in(dir: &Path) -> PathBuf {
+    let poly = [[-1.0, -1.0], [4.0, -1.0], [4.0, 1.0], [2.0, 1.0], [2.0, 3.0], [-1.0, 3.0]];
+    let plan = room_plan("l-room", &poly).unwrap();
+    let building = Building::new(plan.clone(), BuildingParams::default()).unwrap();
+    assert_eq!(building.rooms().len(), 1, "the outline is one room");
+    let scene =
+        vfnav_sim::furnish(&plan, &vfnav_sim::FurnishParams { density: 0.0, ..Default::default() }, 1)
+            .unwrap();
+    let scene = vfnav_sim::photo::realistic_scene(&scene, 1);
+    let cam = vfnav_sim::CameraParams {
+        height_m: 1.6,
+        wall_height_m: 2.6,
+        projection: vfnav_sim::Projection::Equirect { vfov_deg: 180.0 },
+        ..Default::default()
+    };
+    let r = vfnav_sim::Renderer::for_building(&scene, &building, cam);
+    let mut img = vfnav_core::Image::new(512, 256);
+    // Camera at the outline's origin, as the real-rooms files have it.
+    r.panorama(vfnav_sim::Pose { x: 0.0, y: 0.0, yaw: std::f64::consts::FRAC_PI_2 }, 512, 256, &mut img);
+    let rooms = dir.join("rooms");
+    std::fs::create_dir_all(&rooms).unwrap();
+    vfnav_sim::save_png(&img, rooms.join("l-room.png")).unwrap();
+    let json = serde_json::json!({
+        "image": "l-room.png", "camera_height_m": 1.6, "room_height_m": 2.6,
+        "floor_polygon_m": poly, "camera_m": [0.0, 0.0], "source": "synthetic"
+    });
+    std::fs::write(rooms.join("l-room.json"), json.to_string()).unwrap();
+    plan.write(dir.join("l-room-plan.json")).unwrap();
+    rooms
+}
+
+#[test]
+fn real_rooms_measures_photo_and_render_side_by_side() {
+    let dir = tempfile::tempdir().unwrap();
+    let rooms = stand_in(dir.path());
+    let out = dir.path().join("real.json");
+    let rows = real_rooms(&rooms, &models(), Some(&out)).unwrap();
+    assert_eq!(rows.len(), 1);
+    let r = &rows[0];
+    assert!((r.area_m2 - 14.0).abs() < 0.6, "{}", r.area_m2);
+    for x in [r.floor_boundary_deg, r.ceiling_boundary_deg, r.photo_error_m, r.sim_error_m, r.chance_m] {
+        assert!(x.is_finite() && x >= 0.0, "{r:?}");
+    }
+    // Every answer lies in the room: no error exceeds its diagonal.
+    assert!(r.photo_error_m < 6.5 && r.sim_error_m < 6.5, "{r:?}");
+    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(doc["median"]["rooms"], 1);
+}
+
+#[test]
+fn localize_prints_json_with_the_documented_keys_and_refuses_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let rooms = stand_in(dir.path());
+    let bin = env!("CARGO_BIN_EXE_vfnav");
+    let plan = dir.path().join("l-room-plan.json");
+    let image = rooms.join("l-room.png");
+    let run = |args: &[&str]| std::process::Command::new(bin).args(args).output().unwrap();
+    let m = models();
+    let base = [
+        "localize",
+        "--plan",
+        plan.to_str().unwrap(),
+        "--image",
+        image.to_str().unwrap(),
+        "--models",
+        m.to_str().unwrap(),
+    ];
+    let png = dir.path().join("heat.png");
+    let mut args = base.to_vec();
+    args.extend(["--camera-height-m", "1.6", "--json", "--top", "2", "--png", png.to_str().unwrap()]);
+    let o = run(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
+    assert_eq!(keys, ["score", "top", "x_m", "y_m", "yaw_deg"]);
+    assert_eq!(v["top"].as_array().unwrap().len(), 2);
+    assert!(png.is_file());
+    // A camera below the floor, one above the given ceiling, a picture that is not 2:1.
+    for (flag, value, want) in
+        [("--camera-height-m", "0", "camera height"), ("--camera-height-m", "2.0", "ceiling")]
+    {
+        let mut a = base.to_vec();
+        a.extend([flag, value]);
+        if want == "ceiling" {
+            a.extend(["--ceiling-m", "1.8"]);
+        }
+        let o = run(&a);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains(want) && err.lines().count() == 1, "{err}");
+    }
+    let square = dir.path().join("square.png");
+    vfnav_sim::save_png(&vfnav_core::Image::new(64, 64), &square).unwrap();
+    let mut a = vec!["localize", "--plan", plan.to_str().unwrap(), "--image", square.to_str().unwrap()];
+    a.extend(["--camera-height-m", "1.5", "--models", m.to_str().unwrap()]);
+    let o = run(&a);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("2:1") && err.lines().count() == 1, "{err}");
+}

@@ -1,0 +1,287 @@
+//! From per-column boundary elevations to distances, the plan's rays at every place a camera can
+//! stand, and localization by matching the two.
+
+use vfnav_floorplan::{Building, HitKind, Point, RayCaster};
+
+use crate::error::{LayoutError, Result};
+
+/// Columns of the network's output (one every 5.625° of bearing).
+pub const COLUMNS: usize = 64;
+/// Plan rays per place (one every 2.8125°): the heading is searched in these steps.
+pub const RAYS: usize = 128;
+/// Distances are capped here, metres.
+pub const MAX_RANGE_M: f64 = 15.0;
+
+/// The camera of a panorama: its height above the floor and, if known, the ceiling's.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Camera {
+    /// Camera height above the floor, metres.
+    pub height_m: f64,
+    /// Ceiling height above the floor, metres; `None`: estimated from the panorama.
+    pub ceiling_m: Option<f64>,
+}
+
+impl Camera {
+    /// Refuses a camera at or below the floor, or at or above the ceiling.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.height_m.is_finite() && self.height_m > 0.0 && self.height_m < 10.0) {
+            return Err(LayoutError::Input {
+                what: "camera height",
+                reason: format!(
+                    "{} m (must be above the floor: more than 0 m and less than 10 m)",
+                    self.height_m
+                ),
+            });
+        }
+        if let Some(c) = self.ceiling_m
+            && !(c.is_finite() && c > self.height_m && c < 20.0)
+        {
+            return Err(LayoutError::Input {
+                what: "ceiling height",
+                reason: format!("{c} m is not above the camera's {} m", self.height_m),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The network's prediction for one panorama: per column (column `c` looks at bearing
+/// `2π·c/COLUMNS` from the heading), the elevation (radians, up positive) at which the floor
+/// meets the wall and at which the ceiling does.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Boundaries {
+    /// Floor boundary per column (negative: below the horizon).
+    pub floor_rad: Vec<f32>,
+    /// Ceiling boundary per column (positive).
+    pub ceiling_rad: Vec<f32>,
+}
+
+/// Per-column distances to the walls seen from a camera, metres.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ColumnDistances {
+    /// From the floor boundary.
+    pub floor_m: Vec<f64>,
+    /// From the ceiling boundary (empty when the ceiling height is unknown and could not be
+    /// estimated).
+    pub ceiling_m: Vec<f64>,
+    /// The ceiling height used, metres.
+    pub ceiling_height_m: f64,
+}
+
+impl Boundaries {
+    /// The distances these boundaries mean for `camera`; an unknown ceiling is estimated from
+    /// the columns where both boundaries are seen (floor and ceiling meet the same wall there).
+    pub fn distances(&self, camera: &Camera) -> ColumnDistances {
+        let h = camera.height_m;
+        let floor_m: Vec<f64> = self
+            .floor_rad
+            .iter()
+            .map(|&e| if e < -0.01 { (h / (-e as f64).tan()).min(MAX_RANGE_M) } else { MAX_RANGE_M })
+            .collect();
+        let ceiling_height_m = camera.ceiling_m.unwrap_or_else(|| {
+            let mut ratios: Vec<f64> = self
+                .floor_rad
+                .iter()
+                .zip(&self.ceiling_rad)
+                .filter(|(f, c)| **f < -0.05 && **c > 0.05)
+                .map(|(f, c)| (*c as f64).tan() / (-*f as f64).tan())
+                .collect();
+            ratios.sort_by(f64::total_cmp);
+            let r = ratios.get(ratios.len() / 2).copied().unwrap_or(1.0);
+            (h * (1.0 + r)).clamp(h + 0.3, 4.5)
+        });
+        let up = ceiling_height_m - h;
+        let ceiling_m = self
+            .ceiling_rad
+            .iter()
+            .map(|&e| if e > 0.01 { (up / (e as f64).tan()).min(MAX_RANGE_M) } else { MAX_RANGE_M })
+            .collect();
+        ColumnDistances { floor_m, ceiling_m, ceiling_height_m }
+    }
+}
+
+/// The plan's rays at every place a camera can stand (the building's interior cells, 0.1 m): per
+/// place and ray, the log distance to the floor's boundary (through open doorways) and to the
+/// ceiling's (a doorway's lintel counts).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PlanRays {
+    /// Place centres, metres.
+    pub points: Vec<Point>,
+    /// `points.len() × RAYS` log distances to the floor boundary.
+    pub floor: Vec<f32>,
+    /// `points.len() × RAYS` log distances to the ceiling boundary.
+    pub ceiling: Vec<f32>,
+}
+
+const CACHE_MAGIC: &str = "vfnav-layout-rays/1";
+
+#[derive(serde::Serialize, serde::Deserialize)]
+struct CacheEntry {
+    magic: String,
+    plan_hash: u64,
+    checksum: u64,
+    rays: PlanRays,
+}
+
+fn checksum(r: &PlanRays) -> u64 {
+    let mut bytes = Vec::with_capacity(8 * (r.points.len() * 2 + r.floor.len() + r.ceiling.len()));
+    for p in &r.points {
+        bytes.extend_from_slice(&p[0].to_le_bytes());
+        bytes.extend_from_slice(&p[1].to_le_bytes());
+    }
+    for x in r.floor.iter().chain(&r.ceiling) {
+        bytes.extend_from_slice(&x.to_le_bytes());
+    }
+    vfnav_descriptor::cache::hash_bytes(&bytes)
+}
+
+impl PlanRays {
+    /// [`PlanRays::new`], read from `cache_dir` when a valid entry for this plan is there, else
+    /// computed and stored (a failed store only costs the next call the computation).
+    pub fn cached(building: &Building, cache_dir: Option<&std::path::Path>) -> Self {
+        let Some(dir) = cache_dir else { return Self::new(building) };
+        let plan_hash = vfnav_descriptor::cache::hash_bytes(building.plan().to_json().as_bytes());
+        let path = dir.join(format!("layout-rays-{plan_hash:016x}.bin"));
+        let cfg = bincode::config::standard();
+        if let Ok(bytes) = std::fs::read(&path)
+            && let Ok((e, _)) = bincode::serde::decode_from_slice::<CacheEntry, _>(&bytes, cfg)
+            && e.magic == CACHE_MAGIC
+            && e.plan_hash == plan_hash
+            && e.checksum == checksum(&e.rays)
+        {
+            return e.rays;
+        }
+        let rays = Self::new(building);
+        let entry = CacheEntry { magic: CACHE_MAGIC.into(), plan_hash, checksum: checksum(&rays), rays };
+        if let Ok(bytes) = bincode::serde::encode_to_vec(&entry, cfg) {
+            let tmp = path.with_extension("tmp");
+            if std::fs::create_dir_all(dir).is_ok() && std::fs::write(&tmp, bytes).is_ok() {
+                let _ = std::fs::rename(&tmp, &path);
+            }
+        }
+        entry.rays
+    }
+
+    /// Casts the rays of every interior cell of `building`.
+    pub fn new(building: &Building) -> Self {
+        let spec = building.spec();
+        let caster = RayCaster::new(building.plan());
+        let mut points = Vec::new();
+        for (k, _) in building.interior().iter().enumerate().filter(|(_, inside)| **inside) {
+            points.push(spec.center(k % spec.nx, k / spec.nx));
+        }
+        let mut floor = vec![0.0f32; points.len() * RAYS];
+        let mut ceiling = vec![0.0f32; points.len() * RAYS];
+        let mut hits = Vec::new();
+        for (k, p) in points.iter().enumerate() {
+            for r in 0..RAYS {
+                let bearing = std::f64::consts::TAU * r as f64 / RAYS as f64;
+                caster.cast(*p, bearing, MAX_RANGE_M, &mut hits);
+                let f = hits.iter().find(|h| h.kind != HitKind::OpenDoor).map_or(MAX_RANGE_M, |h| h.dist_m);
+                let c = hits.first().map_or(MAX_RANGE_M, |h| h.dist_m);
+                floor[k * RAYS + r] = f.max(0.05).ln() as f32;
+                ceiling[k * RAYS + r] = c.max(0.05).ln() as f32;
+            }
+        }
+        Self { points, floor, ceiling }
+    }
+}
+
+/// A pose the panorama may have been taken at.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PoseHypothesis {
+    /// x, metres.
+    pub x_m: f64,
+    /// y, metres.
+    pub y_m: f64,
+    /// Heading of the panorama's column 0, degrees counter-clockwise from +x.
+    pub yaw_deg: f64,
+    /// How well the layout fits there, in (0, 1]: exp(−mean robust log-distance error / 0.25).
+    pub score: f64,
+}
+
+/// Log-distance errors above this count as this much (an occluded or mispredicted column).
+const ROBUST: f32 = 0.6;
+
+/// Scores every place and heading of `rays` against `dist`: per place, the best heading and its
+/// score; the `top` best places at least `min_sep_m` apart, best first.
+pub fn match_layout(
+    rays: &PlanRays,
+    dist: &ColumnDistances,
+    top: usize,
+    min_sep_m: f64,
+) -> (Vec<f64>, Vec<PoseHypothesis>) {
+    let step = RAYS / COLUMNS;
+    let lf: Vec<f32> = dist.floor_m.iter().map(|d| d.max(0.05).ln() as f32).collect();
+    let lc: Vec<f32> = dist.ceiling_m.iter().map(|d| d.max(0.05).ln() as f32).collect();
+    let use_ceiling = lc.len() == COLUMNS;
+    let n = rays.points.len();
+    let mut best = vec![(f32::INFINITY, 0usize); n];
+    let mut fbuf = vec![0.0f32; 2 * RAYS];
+    let mut cbuf = vec![0.0f32; 2 * RAYS];
+    for (k, b) in best.iter_mut().enumerate() {
+        fbuf[..RAYS].copy_from_slice(&rays.floor[k * RAYS..(k + 1) * RAYS]);
+        fbuf.copy_within(0..RAYS, RAYS);
+        cbuf[..RAYS].copy_from_slice(&rays.ceiling[k * RAYS..(k + 1) * RAYS]);
+        cbuf.copy_within(0..RAYS, RAYS);
+        for s in 0..RAYS {
+            let mut cost = 0.0f32;
+            for c in 0..COLUMNS {
+                cost += (lf[c] - fbuf[s + step * c]).abs().min(ROBUST);
+            }
+            if use_ceiling {
+                for c in 0..COLUMNS {
+                    cost += (lc[c] - cbuf[s + step * c]).abs().min(ROBUST);
+                }
+            }
+            if cost < b.0 {
+                *b = (cost, s);
+            }
+        }
+    }
+    let terms = if use_ceiling { 2 * COLUMNS } else { COLUMNS } as f64;
+    let score = |cost: f32| (-(cost as f64 / terms) / 0.25).exp();
+    let scores: Vec<f64> = best.iter().map(|b| score(b.0)).collect();
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| best[a].0.total_cmp(&best[b].0).then(a.cmp(&b)));
+    let mut out: Vec<PoseHypothesis> = Vec::new();
+    for k in order {
+        if out.len() >= top {
+            break;
+        }
+        let p = rays.points[k];
+        if out.iter().any(|h| (h.x_m - p[0]).hypot(h.y_m - p[1]) < min_sep_m) {
+            continue;
+        }
+        out.push(PoseHypothesis {
+            x_m: p[0],
+            y_m: p[1],
+            yaw_deg: 360.0 * best[k].1 as f64 / RAYS as f64,
+            score: scores[k],
+        });
+    }
+    (scores, out)
+}
+
+/// The per-column boundaries a camera at `pose` would see in `building` (for tests and for the
+/// simulator's side of the real-photo check): the exact layout, no network.
+pub fn true_boundaries(
+    building: &Building,
+    origin: Point,
+    yaw_rad: f64,
+    camera: &Camera,
+    ceiling_m: f64,
+) -> Boundaries {
+    let caster = RayCaster::new(building.plan());
+    let mut hits = Vec::new();
+    let (mut floor_rad, mut ceiling_rad) = (Vec::with_capacity(COLUMNS), Vec::with_capacity(COLUMNS));
+    for c in 0..COLUMNS {
+        let bearing = yaw_rad + std::f64::consts::TAU * c as f64 / COLUMNS as f64;
+        caster.cast(origin, bearing, MAX_RANGE_M, &mut hits);
+        let f = hits.iter().find(|h| h.kind != HitKind::OpenDoor).map_or(MAX_RANGE_M, |h| h.dist_m);
+        let u = hits.first().map_or(MAX_RANGE_M, |h| h.dist_m);
+        floor_rad.push(-(camera.height_m / f).atan() as f32);
+        ceiling_rad.push(((ceiling_m - camera.height_m) / u).atan() as f32);
+    }
+    Boundaries { floor_rad, ceiling_rad }
+}

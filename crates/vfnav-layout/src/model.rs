@@ -1,0 +1,148 @@
+//! The trained layout network at run time (TorchScript).
+
+use std::path::{Path, PathBuf};
+
+use tch::{CModule, Device, Kind, Tensor};
+use vfnav_core::Image;
+
+use crate::error::{LayoutError, Result};
+use crate::geometry::{Boundaries, COLUMNS};
+use crate::net::LayoutConfig;
+use crate::panorama::network_input;
+
+/// The sidecar of a layout model: `layout.pt` → `layout.json`.
+pub fn sidecar(model: &Path) -> PathBuf {
+    model.with_extension("json")
+}
+
+/// A layout network exported by the trainer.
+#[derive(Debug)]
+pub struct LayoutModel {
+    module: CModule,
+    cfg: LayoutConfig,
+}
+
+impl LayoutModel {
+    /// Loads `model` and its sidecar and runs it once on a blank panorama; errors name the file.
+    pub fn load(model: &Path) -> Result<Self> {
+        let bad = |path: &Path, reason: String| LayoutError::Model { path: path.to_path_buf(), reason };
+        if !model.is_file() {
+            return Err(bad(model, "not found (train it with `vfnav train-layout`)".into()));
+        }
+        let side = sidecar(model);
+        let text = std::fs::read_to_string(&side).map_err(|e| bad(&side, format!("cannot read: {e}")))?;
+        let doc: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| bad(&side, format!("not JSON: {e}")))?;
+        let cfg: LayoutConfig = serde_json::from_value(doc.get("config").cloned().unwrap_or_default())
+            .map_err(|e| bad(&side, format!("no layout config: {e}")))?;
+        let module = CModule::load_on_device(model, Device::Cpu)
+            .map_err(|e| bad(model, format!("not a TorchScript module: {}", first_line(&e.to_string()))))?;
+        let m = Self { module, cfg };
+        let probe = Image::new(m.cfg.width as usize, m.cfg.height as usize);
+        let b = m.predict(&probe).map_err(|e| bad(model, format!("does not run: {e}")))?;
+        if b.floor_rad.len() != COLUMNS {
+            return Err(bad(model, format!("gives {} columns, expected {COLUMNS}", b.floor_rad.len())));
+        }
+        Ok(m)
+    }
+
+    /// Its sizes.
+    pub fn config(&self) -> &LayoutConfig {
+        &self.cfg
+    }
+
+    /// The boundaries of an equirectangular panorama (any size; resampled).
+    pub fn predict(&self, pano: &Image) -> Result<Boundaries> {
+        let (w, h) = (self.cfg.width, self.cfg.height);
+        let x = Tensor::from_slice(&network_input(pano, w as usize, h as usize))
+            .view([1, 3, h, w])
+            .to_kind(Kind::Float);
+        let out = tch::no_grad(|| self.module.forward_ts(&[x]))?;
+        let v: Vec<f32> = Vec::<f32>::try_from(out.flatten(0, -1))?;
+        if v.len() != 2 * COLUMNS {
+            return Err(LayoutError::Input {
+                what: "network output",
+                reason: format!("{} values, expected {}", v.len(), 2 * COLUMNS),
+            });
+        }
+        Ok(Boundaries { floor_rad: v[..COLUMNS].to_vec(), ceiling_rad: v[COLUMNS..].to_vec() })
+    }
+}
+
+/// The first line of a libtorch message (its backtrace follows).
+pub fn first_line(s: &str) -> &str {
+    s.lines().next().unwrap_or(s)
+}
+
+/// What [`PhotoLocalizer::localize_detailed`] finds.
+#[derive(Clone, Debug)]
+pub struct PhotoFix {
+    /// The best poses, at least 0.5 m apart, best first.
+    pub poses: Vec<crate::geometry::PoseHypothesis>,
+    /// Per interior cell of the plan (in [`crate::PlanRays::points`]' order), the best score over
+    /// headings.
+    pub scores: Vec<f64>,
+    /// The places scored.
+    pub rays: crate::geometry::PlanRays,
+    /// The network's boundaries.
+    pub boundaries: crate::geometry::Boundaries,
+    /// The distances they mean for the camera (with the ceiling height used).
+    pub distances: crate::geometry::ColumnDistances,
+}
+
+/// Localizes panoramas in floor plans with a layout network (see the crate docs).
+#[derive(Debug)]
+pub struct PhotoLocalizer {
+    model: LayoutModel,
+    cache_dir: Option<PathBuf>,
+}
+
+impl PhotoLocalizer {
+    /// With `model`, caching the plans' rays in `cache_dir`.
+    pub fn new(model: LayoutModel, cache_dir: Option<PathBuf>) -> Self {
+        Self { model, cache_dir }
+    }
+
+    /// The network.
+    pub fn model(&self) -> &LayoutModel {
+        &self.model
+    }
+
+    /// The `top` most likely poses of `image` in `plan` (camera height given; the ceiling from
+    /// `camera`, else the plan's, else estimated from the panorama).
+    pub fn localize(
+        &self,
+        plan: &vfnav_floorplan::FloorPlan,
+        image: &Image,
+        camera: &crate::geometry::Camera,
+        top: usize,
+    ) -> Result<Vec<crate::geometry::PoseHypothesis>> {
+        Ok(self.localize_detailed(plan, image, camera, top)?.poses)
+    }
+
+    /// [`PhotoLocalizer::localize`] with the score of every place and the network's view.
+    pub fn localize_detailed(
+        &self,
+        plan: &vfnav_floorplan::FloorPlan,
+        image: &Image,
+        camera: &crate::geometry::Camera,
+        top: usize,
+    ) -> Result<PhotoFix> {
+        camera.validate()?;
+        crate::panorama::check_aspect(image.width, image.height)
+            .map_err(|reason| LayoutError::Input { what: "panorama", reason })?;
+        let building =
+            vfnav_floorplan::Building::new(plan.clone(), vfnav_floorplan::BuildingParams::default())?;
+        let rays = crate::geometry::PlanRays::cached(&building, self.cache_dir.as_deref());
+        if rays.points.is_empty() {
+            return Err(LayoutError::Input {
+                what: "plan",
+                reason: format!("{} has no interior floor", plan.name),
+            });
+        }
+        let boundaries = self.model.predict(image)?;
+        let distances = boundaries.distances(camera);
+        let (scores, poses) = crate::geometry::match_layout(&rays, &distances, top.max(1), 0.5);
+        Ok(PhotoFix { poses, scores, rays, boundaries, distances })
+    }
+}

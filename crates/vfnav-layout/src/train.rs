@@ -1,0 +1,319 @@
+//! Training the layout network in the simulator: photo-like renders of furnished training houses
+//! with random cameras, materials, lights and camera effects, labelled with the exact per-column
+//! layout; L1 loss on the two boundary elevations; resumable checkpoints; validation on unseen
+//! houses; TorchScript export.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use tch::{CModule, Device, Kind, Tensor, nn, nn::OptimizerConfig};
+use vfnav_core::Image;
+use vfnav_floorplan::{Building, BuildingParams, Point, RayCaster};
+use vfnav_sim::photo::{CameraEffects, column_layout, random_camera, realism, realistic_scene};
+use vfnav_sim::{EVAL_SEEDS, HouseParams, Pose, Renderer, TRAIN_SEEDS, World, generate_house};
+
+use crate::error::{LayoutError, Result};
+use crate::geometry::COLUMNS;
+use crate::model::sidecar;
+use crate::net::{LayoutConfig, LayoutNet};
+use crate::panorama::network_input;
+
+/// The first of the validation houses (unseen in training; report figures elsewhere).
+pub const VALIDATION_HOUSES: u64 = EVAL_SEEDS.start + 600_000;
+
+/// Training knobs.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainConfig {
+    /// Network sizes.
+    pub net: LayoutConfig,
+    /// Training houses (from the start of the training seed range).
+    pub houses: usize,
+    /// Panoramas per step.
+    pub batch: usize,
+    /// Panoramas per (house, camera, look): a group shares one renderer.
+    pub group: usize,
+    /// Steps in all.
+    pub steps: usize,
+    /// Adam's rate.
+    pub lr: f64,
+    /// Share of panoramas in the scene's own flat look (no realism).
+    pub flat_share: f64,
+    /// Camera roll and pitch up to this, degrees.
+    pub tilt_deg: f32,
+    /// Seed.
+    pub seed: u64,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self {
+            net: LayoutConfig::default(),
+            houses: 48,
+            batch: 24,
+            group: 4,
+            steps: 6000,
+            lr: 1e-3,
+            flat_share: 0.15,
+            tilt_deg: 3.0,
+            seed: 0,
+        }
+    }
+}
+
+/// Progress of a run (restored on resume).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Progress {
+    /// Steps done.
+    pub steps: usize,
+    /// Seconds of training.
+    pub seconds: f64,
+    /// (step, mean loss over the last 50 steps), radians.
+    pub loss: Vec<(usize, f64)>,
+    /// (step, validation median floor error, median ceiling error), degrees.
+    pub validation: Vec<(usize, f64, f64)>,
+}
+
+struct House {
+    world: Arc<World>,
+    building: Building,
+    caster: RayCaster,
+    free: Vec<Point>,
+}
+
+/// One labelled panorama: the network input and per column (floor, ceiling) elevations.
+struct Sample {
+    input: Vec<f32>,
+    label: Vec<f32>,
+}
+
+fn houses(first: u64, count: usize) -> Result<Vec<House>> {
+    let mut out = Vec::new();
+    for s in first..first + count as u64 {
+        let plan = generate_house(&HouseParams::default(), s)?;
+        let world = Arc::new(World::furnished(&plan, s)?);
+        let building = Building::new(plan.clone(), BuildingParams::default())?;
+        let caster = RayCaster::new(&plan);
+        let nav = world.nav();
+        let spec = building.spec();
+        let free: Vec<Point> = (0..spec.nx * spec.ny)
+            .filter(|&k| building.interior()[k])
+            .map(|k| spec.center(k % spec.nx, k / spec.nx))
+            .filter(|&p| nav.is_free(p))
+            .collect();
+        if !free.is_empty() {
+            out.push(House { world, building, caster, free });
+        }
+    }
+    Ok(out)
+}
+
+/// `group` labelled panoramas from one house under one random camera and look.
+fn render_group(h: &House, cfg: &TrainConfig, rng: &mut ChaCha8Rng, out: &mut Vec<Sample>) {
+    let (w, ht) = (cfg.net.width as usize, cfg.net.height as usize);
+    let cam = random_camera(rng, 180.0);
+    let look: u64 = rng.random();
+    let flat = rng.random_bool(cfg.flat_share);
+    let scene = if flat { h.world.scene().clone() } else { realistic_scene(h.world.scene(), look) };
+    let mut r = Renderer::for_building(&scene, &h.building, cam);
+    if !flat {
+        r = r.with_realism(realism(&h.building, look));
+    }
+    let mut img = Image::new(w, ht);
+    let mut hits = Vec::new();
+    for _ in 0..cfg.group {
+        let p = h.free[rng.random_range(0..h.free.len())];
+        let yaw = rng.random_range(0.0..std::f64::consts::TAU);
+        r.panorama(Pose { x: p[0], y: p[1], yaw }, w, ht, &mut img);
+        let fx = CameraEffects::random(rng, w, cfg.tilt_deg);
+        fx.apply(&mut img, 180.0);
+        let lay = column_layout(&h.caster, p, yaw, COLUMNS, 60.0, &mut hits);
+        let mut label = vec![0.0f32; 2 * COLUMNS];
+        for (c, l) in lay.iter().enumerate() {
+            // The tilt moved column 4c's content up by its offset.
+            let t = fx.tilt_at(c * w / COLUMNS, w);
+            label[c] = (-(cam.height_m / l.floor_m).atan() + t) as f32;
+            label[COLUMNS + c] = (((cam.wall_height_m - cam.height_m) / l.ceiling_m).atan() + t) as f32;
+        }
+        out.push(Sample { input: network_input(&img, w, ht), label });
+    }
+}
+
+fn to_tensors(samples: &[Sample], cfg: &LayoutConfig) -> (Tensor, Tensor) {
+    let n = samples.len() as i64;
+    let x: Vec<f32> = samples.iter().flat_map(|s| s.input.iter().copied()).collect();
+    let y: Vec<f32> = samples.iter().flat_map(|s| s.label.iter().copied()).collect();
+    (
+        Tensor::from_slice(&x).view([n, 3, cfg.height, cfg.width]),
+        Tensor::from_slice(&y).view([n, 2, COLUMNS as i64]),
+    )
+}
+
+/// The trainer (see the module docs).
+pub struct Trainer {
+    cfg: TrainConfig,
+    vs: nn::VarStore,
+    net: LayoutNet,
+    train: Vec<House>,
+    val: Vec<Sample>,
+    rng: ChaCha8Rng,
+    /// Progress (restored on resume).
+    pub progress: Progress,
+}
+
+impl std::fmt::Debug for Trainer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Trainer").field("progress", &self.progress.steps).finish()
+    }
+}
+
+impl Trainer {
+    /// A fresh trainer, or one resumed from `ckpt` when it holds a checkpoint of the same network
+    /// sizes (another configuration is refused, never overwritten).
+    pub fn resume_or_new(cfg: TrainConfig, ckpt: &Path) -> Result<Self> {
+        tch::manual_seed(cfg.seed as i64);
+        let vs = nn::VarStore::new(Device::cuda_if_available());
+        let net = LayoutNet::new(&(vs.root() / "layout"), &cfg.net);
+        let train = houses(TRAIN_SEEDS.start, cfg.houses)?;
+        let val_houses = houses(VALIDATION_HOUSES, 8)?;
+        let mut vrng = ChaCha8Rng::seed_from_u64(0x7a1);
+        let mut val = Vec::new();
+        for h in &val_houses {
+            for _ in 0..4 {
+                render_group(h, &TrainConfig { group: 4, ..cfg.clone() }, &mut vrng, &mut val);
+            }
+        }
+        let mut t = Self {
+            rng: ChaCha8Rng::seed_from_u64(cfg.seed),
+            cfg,
+            vs,
+            net,
+            train,
+            val,
+            progress: Progress::default(),
+        };
+        let path = ckpt.join("progress.json");
+        if let Ok(text) = std::fs::read_to_string(&path) {
+            let bad = |reason: String| LayoutError::Model { path: path.clone(), reason };
+            let doc: serde_json::Value =
+                serde_json::from_str(&text).map_err(|e| bad(format!("corrupt checkpoint: {e}")))?;
+            let stored: Option<LayoutConfig> = serde_json::from_value(doc["config"]["net"].clone()).ok();
+            if stored.as_ref() != Some(&t.cfg.net) {
+                return Err(bad("this checkpoint holds a network of other sizes; pass another checkpoint folder or delete this one".into()));
+            }
+            t.progress = serde_json::from_value(doc["progress"].clone())
+                .map_err(|e| bad(format!("corrupt checkpoint: {e}")))?;
+            t.vs.load(ckpt.join("layout.ot"))?;
+            t.rng =
+                ChaCha8Rng::seed_from_u64(t.cfg.seed ^ (t.progress.steps as u64).wrapping_mul(0x9e37_79b9));
+        }
+        Ok(t)
+    }
+
+    /// The validation figures now: median absolute floor and ceiling errors, degrees.
+    pub fn validate(&self) -> (f64, f64) {
+        let (x, y) = to_tensors(&self.val, &self.cfg.net);
+        let dev = self.vs.device();
+        let p = tch::no_grad(|| self.net.forward(&x.to_device(dev))).to_device(Device::Cpu);
+        let err = (p - y).abs().to_kind(Kind::Double) * (180.0 / std::f64::consts::PI);
+        let med = |t: Tensor| -> f64 {
+            let mut v: Vec<f64> = Vec::<f64>::try_from(t.flatten(0, -1)).unwrap_or_default();
+            v.sort_by(f64::total_cmp);
+            v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+        };
+        (med(err.select(1, 0)), med(err.select(1, 1)))
+    }
+
+    /// Trains to `cfg.steps` (or until `deadline`), checkpointing into `ckpt` every 50 steps;
+    /// `on_step(step, loss)`.
+    pub fn run(
+        &mut self,
+        ckpt: &Path,
+        deadline: Option<std::time::Instant>,
+        on_step: &mut dyn FnMut(usize, f64),
+    ) -> Result<()> {
+        let mut opt = nn::Adam::default().build(&self.vs, self.cfg.lr)?;
+        let start = std::time::Instant::now();
+        let base = self.progress.seconds;
+        let mut window = Vec::new();
+        while self.progress.steps < self.cfg.steps && deadline.is_none_or(|d| std::time::Instant::now() < d) {
+            // Cosine decay of the rate over the run.
+            let frac = self.progress.steps as f64 / self.cfg.steps.max(1) as f64;
+            opt.set_lr(self.cfg.lr * (0.05 + 0.95 * 0.5 * (1.0 + (std::f64::consts::PI * frac).cos())));
+            let mut samples = Vec::with_capacity(self.cfg.batch);
+            while samples.len() < self.cfg.batch {
+                let h = self.rng.random_range(0..self.train.len());
+                render_group(&self.train[h], &self.cfg, &mut self.rng, &mut samples);
+            }
+            samples.truncate(self.cfg.batch);
+            let (x, y) = to_tensors(&samples, &self.cfg.net);
+            let dev = self.vs.device();
+            let p = self.net.forward(&x.to_device(dev));
+            let loss = (p - y.to_device(dev)).abs().mean(Kind::Float);
+            opt.zero_grad();
+            loss.backward();
+            opt.clip_grad_norm(5.0);
+            opt.step();
+            let l = loss.double_value(&[]);
+            window.push(l);
+            self.progress.steps += 1;
+            on_step(self.progress.steps, l);
+            if window.len() >= 50 {
+                self.progress
+                    .loss
+                    .push((self.progress.steps, window.iter().sum::<f64>() / window.len() as f64));
+                window.clear();
+            }
+            if self.progress.steps.is_multiple_of(250) {
+                let (f, c) = self.validate();
+                self.progress.validation.push((self.progress.steps, f, c));
+            }
+            if self.progress.steps.is_multiple_of(50) || self.progress.steps == self.cfg.steps {
+                self.progress.seconds = base + start.elapsed().as_secs_f64();
+                self.save_checkpoint(ckpt)?;
+            }
+        }
+        self.progress.seconds = base + start.elapsed().as_secs_f64();
+        self.save_checkpoint(ckpt)
+    }
+
+    fn save_checkpoint(&self, dir: &Path) -> Result<()> {
+        std::fs::create_dir_all(dir).map_err(|source| LayoutError::Io { path: dir.to_path_buf(), source })?;
+        let tmp = dir.join("layout.ot.tmp");
+        self.vs.save(&tmp)?;
+        std::fs::rename(&tmp, dir.join("layout.ot"))
+            .map_err(|source| LayoutError::Io { path: dir.join("layout.ot"), source })?;
+        let doc = serde_json::json!({ "config": self.cfg, "progress": self.progress });
+        let path = dir.join("progress.json");
+        std::fs::write(&path, doc.to_string()).map_err(|source| LayoutError::Io { path, source })
+    }
+
+    /// Traces the network (a frozen copy) into `model` (TorchScript) with its sidecar: the
+    /// configuration, the progress and `extra`.
+    pub fn export(&mut self, model: &Path, extra: serde_json::Value) -> Result<()> {
+        self.vs.freeze();
+        let x = Tensor::zeros([1, 3, self.cfg.net.height, self.cfg.net.width], (Kind::Float, Device::Cpu));
+        let net = &self.net;
+        let mut f = |inputs: &[Tensor]| vec![net.forward(&inputs[0])];
+        let traced = CModule::create_by_tracing("LayoutNet", "forward", std::slice::from_ref(&x), &mut f)?;
+        if let Some(dir) = model.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir)
+                .map_err(|source| LayoutError::Io { path: dir.to_path_buf(), source })?;
+        }
+        traced.save(model)?;
+        self.vs.unfreeze();
+        let doc = serde_json::json!({
+            "config": self.cfg.net,
+            "train": self.cfg,
+            "steps": self.progress.steps,
+            "train_seconds": self.progress.seconds,
+            "validation": self.progress.validation,
+            "extra": extra,
+        });
+        let side = sidecar(model);
+        std::fs::write(&side, serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n")
+            .map_err(|source| LayoutError::Io { path: side, source })
+    }
+}

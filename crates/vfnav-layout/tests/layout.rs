@@ -1,0 +1,74 @@
+//! The layout geometry without a network: exact boundaries localize, an unknown ceiling is
+//! estimated from the two boundaries, the rays' cache survives a round trip and rejects a
+//! corrupt file.
+#![allow(clippy::unwrap_used)]
+
+use vfnav_floorplan::{Building, BuildingParams, Door, FloorPlan, Wall};
+use vfnav_layout::{Camera, PlanRays, match_layout, true_boundaries};
+
+/// Two rooms (5 × 4 and 3 × 4 m) joined by a door, so that distances through the doorway
+/// matter.
+fn plan() -> FloorPlan {
+    let w = |a: [f64; 2], b: [f64; 2]| Wall { a, b, thickness: 0.1 };
+    FloorPlan {
+        name: "two".into(),
+        walls: vec![
+            w([0.0, 0.0], [8.0, 0.0]),
+            w([8.0, 0.0], [8.0, 4.0]),
+            w([8.0, 4.0], [0.0, 4.0]),
+            w([0.0, 4.0], [0.0, 0.0]),
+            w([5.0, 0.0], [5.0, 4.0]),
+        ],
+        doors: vec![Door { a: [5.0, 1.5], b: [5.0, 2.4], open: true }],
+        windows: vec![],
+        rooms: vec![],
+    }
+}
+
+#[test]
+fn exact_boundaries_find_the_pose_with_a_known_or_an_estimated_ceiling() {
+    let building = Building::new(plan(), BuildingParams::default()).unwrap();
+    let rays = PlanRays::new(&building);
+    for (p, yaw_deg) in [([1.3, 2.9], 200.0), ([6.5, 1.1], 45.0), ([4.2, 2.0], 300.0)] {
+        let cam = Camera { height_m: 1.45, ceiling_m: Some(2.7) };
+        let seen = true_boundaries(&building, p, f64::to_radians(yaw_deg), &cam, 2.7);
+        let (scores, best) = match_layout(&rays, &seen.distances(&cam), 3, 0.5);
+        assert_eq!(scores.len(), rays.points.len());
+        let b = best[0];
+        assert!((b.x_m - p[0]).hypot(b.y_m - p[1]) < 0.15, "{p:?}: {b:?}");
+        let dyaw = ((b.yaw_deg - yaw_deg + 540.0).rem_euclid(360.0) - 180.0).abs();
+        assert!(dyaw < 4.0, "{yaw_deg} vs {}", b.yaw_deg);
+        assert!(best.windows(2).all(|w| w[0].score >= w[1].score));
+        // Not told the ceiling, the distances estimate it from the two boundaries.
+        let unknown = Camera { ceiling_m: None, ..cam };
+        let d = seen.distances(&unknown);
+        assert!((d.ceiling_height_m - 2.7).abs() < 0.05, "{}", d.ceiling_height_m);
+        let (_, best) = match_layout(&rays, &d, 1, 0.5);
+        assert!((best[0].x_m - p[0]).hypot(best[0].y_m - p[1]) < 0.15);
+    }
+}
+
+#[test]
+fn cameras_outside_the_room_height_are_refused() {
+    assert!(Camera { height_m: 0.0, ceiling_m: None }.validate().is_err());
+    assert!(Camera { height_m: f64::NAN, ceiling_m: None }.validate().is_err());
+    assert!(Camera { height_m: 1.5, ceiling_m: Some(1.4) }.validate().is_err());
+    assert!(Camera { height_m: 1.5, ceiling_m: Some(2.4) }.validate().is_ok());
+}
+
+#[test]
+fn the_rays_cache_round_trips_and_rebuilds_a_corrupt_file() {
+    let building = Building::new(plan(), BuildingParams::default()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let fresh = PlanRays::cached(&building, Some(dir.path()));
+    let files: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().path()).collect();
+    assert_eq!(files.len(), 1);
+    assert_eq!(PlanRays::cached(&building, Some(dir.path())), fresh);
+    // A flipped byte: detected, rebuilt, rewritten.
+    let mut bytes = std::fs::read(&files[0]).unwrap();
+    let k = bytes.len() / 2;
+    bytes[k] ^= 0x5a;
+    std::fs::write(&files[0], &bytes).unwrap();
+    assert_eq!(PlanRays::cached(&building, Some(dir.path())), fresh);
+    assert_eq!(PlanRays::cached(&building, None), fresh);
+}
