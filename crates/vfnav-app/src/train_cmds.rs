@@ -481,41 +481,6 @@ fn collect_txt(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::lr_schedule;
-    use vfnav_policy::train::LogPoint;
-
-    fn ppo(step: u64, lr: Option<f64>) -> LogPoint {
-        LogPoint { phase: "ppo".into(), env_steps: 100 + step, lr, ..LogPoint::default() }
-    }
-
-    #[test]
-    fn the_learning_rate_is_told_as_the_curve_recorded_it() {
-        let bc = LogPoint { phase: "bc".into(), env_steps: 100, ..LogPoint::default() };
-        let flat = [bc.clone(), ppo(10, None), ppo(20, Some(2e-4))];
-        assert_eq!(lr_schedule(&flat, 100, 2e-4), None);
-        // Constant, a fall to near 0, then a continuation that restarted the fall from half.
-        let log = [
-            bc,
-            ppo(10, None),
-            ppo(20, None),
-            ppo(30, Some(2e-4)),
-            ppo(40, Some(1e-4)),
-            ppo(50, Some(1e-8)),
-            ppo(60, Some(1e-4)),
-            ppo(70, Some(1e-8)),
-        ];
-        let text = lr_schedule(&log, 100, 2e-4).unwrap();
-        assert_eq!(
-            text,
-            "the learning rate (each update's is on the learning curve): 2.00e-4 from PPO step 10 to 30, \
-             then falling linearly from 2.00e-4 at PPO step 30 to 1.00e-8 at 50, then falling linearly \
-             from 1.00e-4 at PPO step 60 to 1.00e-8 at 70"
-        );
-    }
-}
-
 /// `vfnav train-layout`: trains (or continues) the layout network and exports it to `out`.
 pub fn train_layout(
     out: &Path,
@@ -574,4 +539,39 @@ pub fn train_layout(
         out.display()
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::lr_schedule;
+    use vfnav_policy::train::LogPoint;
+
+    fn ppo(step: u64, lr: Option<f64>) -> LogPoint {
+        LogPoint { phase: "ppo".into(), env_steps: 100 + step, lr, ..LogPoint::default() }
+    }
+
+    #[test]
+    fn the_learning_rate_is_told_as_the_curve_recorded_it() {
+        let bc = LogPoint { phase: "bc".into(), env_steps: 100, ..LogPoint::default() };
+        let flat = [bc.clone(), ppo(10, None), ppo(20, Some(2e-4))];
+        assert_eq!(lr_schedule(&flat, 100, 2e-4), None);
+        // Constant, a fall to near 0, then a continuation that restarted the fall from half.
+        let log = [
+            bc,
+            ppo(10, None),
+            ppo(20, None),
+            ppo(30, Some(2e-4)),
+            ppo(40, Some(1e-4)),
+            ppo(50, Some(1e-8)),
+            ppo(60, Some(1e-4)),
+            ppo(70, Some(1e-8)),
+        ];
+        let text = lr_schedule(&log, 100, 2e-4).unwrap();
+        assert_eq!(
+            text,
+            "the learning rate (each update's is on the learning curve): 2.00e-4 from PPO step 10 to 30, \
+             then falling linearly from 2.00e-4 at PPO step 30 to 1.00e-8 at 50, then falling linearly \
+             from 1.00e-4 at PPO step 60 to 1.00e-8 at 70"
+        );
+    }
 }

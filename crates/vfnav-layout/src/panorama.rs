@@ -21,7 +21,7 @@ pub fn read_panorama(path: &Path) -> Result<Image> {
         .with_guessed_format()
         .map_err(|e| bad(format!("cannot read: {e}")))?;
     let (w, h) = img.into_dimensions().map_err(|e| bad(format!("not an image: {e}")))?;
-    check_aspect(w as usize, h as usize).map_err(|r| bad(r))?;
+    check_aspect(w as usize, h as usize).map_err(&bad)?;
     if (w as u64) * (h as u64) > 64_000_000 {
         return Err(bad(format!("{w} × {h} pixels is more than 64 megapixels")));
     }
