@@ -1,11 +1,3 @@
-//! Puts an rpath to libtorch on every binary of this package, so that `vfnav` and the tests run
-//! without LD_LIBRARY_PATH. `LIBTORCH` comes from `.cargo/config.toml` (made by `cargo xtask
-//! setup`); the path is resolved so that libtorch finds the CUDA libraries beside it.
-fn main() {
-    println!("cargo:rerun-if-env-changed=LIBTORCH");
-    if let Ok(dir) = std::env::var("LIBTORCH") {
-        let lib = std::path::Path::new(&dir).join("lib");
-        let lib = lib.canonicalize().unwrap_or(lib);
-        println!("cargo:rustc-link-arg=-Wl,-rpath,{}", lib.display());
-    }
-}
+//! Puts an rpath to libtorch on every binary of this package (the shared script in
+//! `crates/vfnav-policy/rpath.rs`).
+include!("../vfnav-policy/rpath.rs");

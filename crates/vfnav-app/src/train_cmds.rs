@@ -321,6 +321,17 @@ pub fn train_policy(
 
 /// Trains both descriptor encoders (resumable from `ckpt`, default `OUT_DIR/descriptor.ckpt`),
 /// exports them into `out_dir`, evaluates single-panorama matching in unseen houses and on R2V
+/// A progress bar over `total` training steps, `done` of them already.
+fn steps_bar(total: usize, done: usize) -> ProgressBar {
+    let bar = ProgressBar::new(total as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} steps ({eta} left) {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_position(done as u64);
+    bar
+}
+
 /// plans, and writes `descriptor_report.json` and `descriptor_curve.png`.
 pub fn train_descriptors(
     out_dir: &Path,
@@ -354,12 +365,7 @@ pub fn train_descriptors(
     let ckpt = ckpt.unwrap_or_else(|| out_dir.join("descriptor.ckpt"));
     let mut t = DescTrainer::resume_or_new(cfg.clone(), &ckpt)
         .with_context(|| format!("checkpoint {}", ckpt.display()))?;
-    let bar = ProgressBar::new(cfg.steps as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} steps ({eta} left) {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    bar.set_position(t.progress.steps as u64);
+    let bar = steps_bar(cfg.steps, t.progress.steps);
     let mut recent = Vec::new();
     t.run(&ckpt, &mut |step, loss| {
         bar.set_position(step as u64);
@@ -509,12 +515,7 @@ pub fn train_layout(
     let ckpt = ckpt.unwrap_or_else(|| out.with_extension("pt.ckpt"));
     let mut t = Trainer::resume_or_new(cfg.clone(), &ckpt)
         .with_context(|| format!("checkpoint {}", ckpt.display()))?;
-    let bar = ProgressBar::new(cfg.steps as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} steps ({eta} left) {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    bar.set_position(t.progress.steps as u64);
+    let bar = steps_bar(cfg.steps, t.progress.steps);
     let deadline = minutes.map(|m| std::time::Instant::now() + std::time::Duration::from_secs_f64(m * 60.0));
     let mut recent = Vec::new();
     t.run(&ckpt, deadline, &mut |step, loss| {
