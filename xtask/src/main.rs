@@ -341,7 +341,7 @@ fn eval(root: &Path, quick: bool, ablations: bool) -> anyhow::Result<()> {
     if ablations {
         // The full method again without each of the navigator's three additions to the paper.
         let t0 = std::time::Instant::now();
-        // Each switch is a config file beside the benchmark's plans (fixtures/configs/).
+        // Each switch is a config file of fixtures/configs/.
         for name in ["unstick-off", "cross-off", "replan-off"] {
             let config = root.join("fixtures/configs").join(format!("{name}.toml"));
             nav(&out.join(name), "vfnav", &["--config".as_ref(), config.as_os_str()])?;
@@ -383,6 +383,10 @@ const MODELS: &[&str] = &[
     "fixtures/models/policy_report.json",
     "fixtures/models/policy.pt.ckpt/policy.ot",
     "fixtures/models/policy.pt.ckpt/progress.json",
+    "fixtures/models/layout.pt",
+    "fixtures/models/layout.json",
+    "fixtures/models/layout.pt.ckpt/layout.ot",
+    "fixtures/models/layout.pt.ckpt/progress.json",
 ];
 
 fn fixtures(root: &Path, check: bool) -> anyhow::Result<()> {
@@ -399,6 +403,7 @@ fn fixtures(root: &Path, check: bool) -> anyhow::Result<()> {
     let vfnav = root.join("target/release/vfnav");
     run(Command::new(&vfnav).args(["train-descriptors", "--out-dir", "fixtures/models"]))?;
     run(Command::new(&vfnav).args(["train-policy", "--out", "fixtures/models/policy.pt"]))?;
+    run(Command::new(&vfnav).args(["train-layout", "--out", "fixtures/models/layout.pt"]))?;
     say("models written to fixtures/models/: commit them");
     Ok(())
 }

@@ -42,19 +42,29 @@ fn bad_input_exits_non_zero_with_one_line() {
     let out = vfnav().args(["import", "r2v", "/nonexistent/plan.txt", "--out", "x.json"]).output().unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/plan.txt"));
-    // A sampling temperature that is not a positive number is refused before anything runs.
+    // A configuration with a sampling temperature that is not a positive number, an unknown key
+    // or a value of the wrong type is refused before anything runs, naming what is wrong.
     let res = dir.path().join("r.json");
-    for t in ["0", "-1", "warm"] {
+    for (text, want) in [
+        ("temperature = 0.0", "temperature"),
+        ("temperature = -1.0", "temperature"),
+        ("temperature = \"warm\"", "wrong type"),
+        ("[navigator.planner]\ncros_m = 0.0", "navigator.planner.cros_m"),
+    ] {
+        let config = dir.path().join("config.toml");
+        std::fs::write(&config, text).unwrap();
         let out = vfnav()
             .args(["eval", "--plans"])
             .arg(&bad)
-            .args(["--method", "vfnav", &format!("--temperature={t}"), "--out"])
+            .args(["--method", "vfnav", "--config"])
+            .arg(&config)
+            .arg("--out")
             .arg(&res)
             .output()
             .unwrap();
         assert!(!out.status.success());
         let err = String::from_utf8_lossy(&out.stderr);
-        assert!(err.contains("--temperature") && err.contains(t), "{err}");
+        assert!(err.contains(want) && err.contains("config.toml") && err.lines().count() == 1, "{err}");
         assert!(!res.exists(), "no output on failure");
     }
 }

@@ -22,7 +22,8 @@ fn models() -> PathBuf {
     .clone()
 }
 
-/// An L-shaped room of 5 × 4 m and its photo-like render from (1.0, 1.2) at heading 90°.
+/// An L-shaped room of 16 m² (5 × 4 m less a 2 × 2 m corner) and its photo-like render from
+/// the outline's origin at heading 90°.
 fn stand_in(dir: &Path) -> PathBuf {
     let poly = [[-1.0, -1.0], [4.0, -1.0], [4.0, 1.0], [2.0, 1.0], [2.0, 3.0], [-1.0, 3.0]];
     let plan = room_plan("l-room", &poly).unwrap();
@@ -62,7 +63,7 @@ fn real_rooms_measures_photo_and_render_side_by_side() {
     let rows = real_rooms(&rooms, &models(), Some(&out)).unwrap();
     assert_eq!(rows.len(), 1);
     let r = &rows[0];
-    assert!((r.area_m2 - 14.0).abs() < 0.6, "{}", r.area_m2);
+    assert!((r.area_m2 - 16.0).abs() < 0.8, "{}", r.area_m2);
     for x in [r.floor_boundary_deg, r.ceiling_boundary_deg, r.photo_error_m, r.sim_error_m, r.chance_m] {
         assert!(x.is_finite() && x >= 0.0, "{r:?}");
     }
