@@ -25,7 +25,7 @@ pub enum TrainPreset {
 pub enum EncoderPreset {
     /// The committed models' sizes (a slim ResNet, widths 16, 32, 64, over 256 × 64 panoramas): trains on a CPU.
     Default,
-    /// The fourth to fourteenth sessions' committed sizes: the same ResNet at twice the widths, better alone, twice the cost.
+    /// The same ResNet at twice the default's widths: better alone, twice the cost per panorama.
     Small,
     /// The first committed models' plain strided CNN (no residual blocks), same sizes.
     Plain,

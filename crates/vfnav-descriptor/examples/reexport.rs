@@ -1,5 +1,5 @@
 //! Re-exports committed encoders from their weights, for a change of the traced forward that
-//! leaves the function unchanged (an exact rewrite of an op, as the eleventh session's
+//! leaves the function unchanged (an exact rewrite of an op, such as the
 //! channels-last max-pool). The TorchScript files keep the weights as constants, not named
 //! variables, so this recovers them in two steps with `reexport.py` beside this file:
 //!

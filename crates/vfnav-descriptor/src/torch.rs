@@ -78,7 +78,7 @@ impl ResNetConfig {
         Self { stem: 16, blocks: vec![1, 1, 1], widths: vec![32, 64, 128], bottleneck: false }
     }
 
-    /// The committed default since the fifteenth session: [`ResNetConfig::small`] at half its
+    /// The committed default: [`ResNetConfig::small`] at half its
     /// stage widths (16, 32, 64; the same 16-channel stem; 79,312 parameters in the trunk, the
     /// first stage without a skip projection). About half the small ResNet's time per panorama.
     pub fn slim() -> Self {
@@ -114,8 +114,7 @@ impl EncoderConfig {
         Self { width: 128, height: 32, image_channels: vec![32, 64, 128], ..Self::plain() }
     }
 
-    /// The committed image branch of the fourth to fourteenth sessions: [`ResNetConfig::small`]
-    /// (twice the default's stage widths) over the same 256 × 64 panoramas: better
+    /// [`ResNetConfig::slim`] at twice its stage widths over the same 256 × 64 panoramas: better
     /// single-panorama matching, about twice the time per panorama (docs/BENCHMARKS.md).
     pub fn small() -> Self {
         Self { image_resnet: Some(ResNetConfig::small()), ..Self::default() }

@@ -1,6 +1,6 @@
 //! Exports a training checkpoint (`policy.ot` + `progress.json` in a folder) to TorchScript with
 //! the current export code, keeping the training figures of an existing sidecar: for a change of
-//! the traced forward that leaves the function unchanged (the eleventh session's LSTM cell), or a
+//! the traced forward that leaves the function unchanged (a rewritten LSTM cell, say), or a
 //! checkpoint whose run was stopped before its own export.
 //!
 //! `cargo run --release -p vfnav-policy --example export_ckpt -- CKPT_DIR OUT.pt [SIDECAR.json]`
