@@ -24,7 +24,20 @@ const NO_TORCH_CRATES: &[&str] = &[
 ];
 /// Crates that run networks only through the crates that own them: no `tch` among their own
 /// (normal) dependencies.
-const NO_DIRECT_TORCH_CRATES: &[&str] = &["vfnav-app", "vfnav-nav"];
+const NO_DIRECT_TORCH_CRATES: &[&str] = &["vfnav-app", "vfnav-eval", "vfnav-nav"];
+/// Crates a robot program runs (with their default features) that must not pull in the simulator.
+const NO_SIM_CRATES: &[&str] = &[
+    "vfnav-core",
+    "vfnav-floorplan",
+    "vfnav-descriptor",
+    "vfnav-layout",
+    "vfnav-cann",
+    "vfnav-topo",
+    "vfnav-metrics",
+    "vfnav-nav",
+    "vfnav-models",
+    "vfnav-policy",
+];
 /// The real plan the demo imports.
 const DEMO_R2V: &str = "fixtures/plans/r2v/plans/03/b1/679c72ca802a4390dc1b2d60f792/0004.txt";
 
@@ -200,6 +213,16 @@ fn test(root: &Path) -> anyhow::Result<()> {
             bail!("{krate} depends on libtorch directly ({line}); run networks through vfnav-models");
         }
         say(&format!("{krate} does not depend on libtorch directly"));
+    }
+    for krate in NO_SIM_CRATES {
+        let out = cargo().args(["tree", "-p", krate, "-e", "normal", "-i", "vfnav-sim"]).output()?;
+        let text = String::from_utf8_lossy(&out.stdout);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        let absent = stderr.contains("did not match any packages") || stderr.contains("nothing to print");
+        if !absent || !text.trim().is_empty() {
+            bail!("{krate} depends on vfnav-sim (or cargo tree failed): {text}{stderr}");
+        }
+        say(&format!("{krate} does not depend on the simulator"));
     }
     say("all checks passed");
     Ok(())

@@ -10,13 +10,10 @@
 #![allow(clippy::print_stdout)]
 
 pub mod cli;
-pub mod config;
+pub mod demo_cmds;
 pub mod doctor;
-pub mod eval_cmds;
-pub mod navigator;
 pub mod photo_cmds;
 pub mod plan_cmds;
-pub mod plot;
 pub mod report_cmds;
 pub mod sim_cmds;
 pub mod topo_cmds;

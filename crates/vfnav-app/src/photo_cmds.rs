@@ -48,10 +48,10 @@ pub fn localize(
     models: &Path,
 ) -> anyhow::Result<()> {
     let cam = camera(height_m, ceiling_m)?;
-    let plan = crate::plan_cmds::read_plan(plan_path)?;
+    let plan = vfnav_eval::read_plan(plan_path)?;
     let image = read_panorama(image_path)?;
     if let Some(p) = png {
-        crate::cli::ensure_parent(p)?;
+        vfnav_eval::ensure_parent(p)?;
     }
     vfnav_models::set_threads(1);
     let loc = PhotoLocalizer::new(layout_model(models)?, Some(default_cache_dir()));
@@ -117,7 +117,7 @@ fn heat_picture(plan: &FloorPlan, fix: &PhotoFix) -> anyhow::Result<image::RgbIm
         ("best pose and its heading".to_string(), palette::ESTIMATE),
         ("next-best poses".to_string(), palette::DOOR),
     ];
-    Ok(crate::plot::with_legend(c.image(), &legend))
+    Ok(vfnav_eval::plot::with_legend(c.image(), &legend))
 }
 
 /// One photo of a real-rooms folder (its JSON).
@@ -215,7 +215,7 @@ pub fn real_rooms(dir: &Path, models: &Path, out: Option<&Path>) -> anyhow::Resu
         bail!("{} holds no NAME.json room files", dir.display());
     }
     if let Some(o) = out {
-        crate::cli::ensure_parent(o)?;
+        vfnav_eval::ensure_parent(o)?;
     }
     vfnav_models::set_threads(1);
     let loc = PhotoLocalizer::new(layout_model(models)?, None);
@@ -282,7 +282,7 @@ pub fn real_rooms(dir: &Path, models: &Path, out: Option<&Path>) -> anyhow::Resu
     if let Some(o) = out {
         let summary = summarize(&rows);
         let doc = serde_json::json!({ "rooms": rows, "median": summary });
-        crate::eval_cmds::write_atomic(o, &(serde_json::to_string_pretty(&doc)? + "\n"))?;
+        vfnav_eval::write_atomic(o, &(serde_json::to_string_pretty(&doc)? + "\n"))?;
     }
     Ok(rows)
 }

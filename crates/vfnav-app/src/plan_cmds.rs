@@ -3,7 +3,7 @@
 use std::path::Path;
 
 use anyhow::{Context, bail};
-use vfnav_floorplan::{Building, BuildingParams, FloorPlan, R2vParams, draw_building};
+use vfnav_floorplan::{Building, BuildingParams, R2vParams, draw_building};
 
 /// Imports an R2V annotation file and writes the plan; prints a one-line summary.
 pub fn import_r2v(
@@ -17,7 +17,7 @@ pub fn import_r2v(
     let imp = vfnav_floorplan::import_r2v(&text, &R2vParams { m_per_px, name })
         .with_context(|| format!("importing {}", input.display()))?;
     let building = Building::new(imp.plan.clone(), BuildingParams::default())?;
-    crate::cli::ensure_parent(out)?;
+    vfnav_eval::ensure_parent(out)?;
     imp.plan.write(out)?;
     println!(
         "{}: {} walls, {} doors, {} labels; {:.4} m/px ({}); interior {:.1} m², {} rooms",
@@ -31,15 +31,6 @@ pub fn import_r2v(
         building.rooms().len()
     );
     Ok(())
-}
-
-/// Reads a plan (with a message naming the file on error).
-pub fn read_plan(path: &Path) -> anyhow::Result<FloorPlan> {
-    FloorPlan::read(path).map_err(|e| match e {
-        // An I/O error names the file itself.
-        vfnav_floorplan::FloorPlanError::Io { .. } => anyhow::Error::new(e).context("reading plan"),
-        other => anyhow::Error::new(other).context(format!("reading plan {}", path.display())),
-    })
 }
 
 /// Draws a plan, or a scene's plan and furniture, to PNG.
@@ -58,7 +49,7 @@ pub fn render_plan(
     };
     let plan = match (&scene, plan) {
         (Some(s), _) => s.plan.clone(),
-        (None, Some(p)) => read_plan(p)?,
+        (None, Some(p)) => vfnav_eval::read_plan(p)?,
         (None, None) => bail!("give PLAN.json or --scene SCENE.json"),
     };
     let building = Building::new(plan, BuildingParams::default())?;
@@ -66,7 +57,7 @@ pub fn render_plan(
     if let Some(s) = &scene {
         vfnav_sim::draw_furniture(&mut canvas, s);
     }
-    crate::cli::ensure_parent(out)?;
+    vfnav_eval::ensure_parent(out)?;
     canvas.save(out)?;
     println!(
         "{}: {} × {} px, {} rooms",

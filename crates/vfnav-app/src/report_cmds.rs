@@ -9,9 +9,9 @@ use vfnav_floorplan::{Point, draw_building, palette};
 use vfnav_metrics::{LocSummary, NavResults, loc_table, nav_table};
 use vfnav_sim::{EpisodeParams, sample_episode};
 
-use crate::eval_cmds::LocResults;
-use crate::navigator::{EpisodeOptions, PlanContext, draw_episode, run_episode};
-use crate::plot::with_legend;
+use vfnav_eval::LocResults;
+use vfnav_eval::episode::{EpisodeOptions, PlanContext, draw_episode, run_episode};
+use vfnav_eval::plot::with_legend;
 use vfnav_models::ModelPaths;
 use vfnav_nav::Method;
 
@@ -139,7 +139,7 @@ fn method_color(m: Method) -> [u8; 3] {
 /// `vfnav` run's ground truth, estimate and odometry. Each run is the one `vfnav eval` makes of
 /// that episode (same seeds).
 pub fn figures(plan: &Path, models: &Path, episode: u64, seed: u64, out_dir: &Path) -> anyhow::Result<()> {
-    let plan = crate::plan_cmds::read_plan(plan)?;
+    let plan = vfnav_eval::read_plan(plan)?;
     let models = ModelPaths::new(models)?;
     vfnav_models::set_threads(1);
     let enc = models.encoders()?;
@@ -154,7 +154,7 @@ pub fn figures(plan: &Path, models: &Path, episode: u64, seed: u64, out_dir: &Pa
     let opts = EpisodeOptions { record_trajectory: true, ..EpisodeOptions::default() };
     let mut legend = Vec::new();
     let mut fig7 = None;
-    let env_seed = crate::eval_cmds::episode_env_seed(&plan.name, seed, episode);
+    let env_seed = vfnav_eval::episode_env_seed(&plan.name, seed, episode);
     for m in Method::ALL {
         let log = run_episode(&ctx, Some(&enc), &mut ctl, ep.clone(), m, &opts, env_seed)?;
         let pts: Vec<Point> = log.trajectory.iter().map(|p| [p.truth[0], p.truth[1]]).collect();

@@ -9,7 +9,7 @@ use vfnav_sim::{
     generate_house,
 };
 
-use crate::plan_cmds::read_plan;
+use vfnav_eval::read_plan;
 
 /// Parses `X,Y,YAW_DEG` into a pose (yaw converted to radians).
 pub fn parse_pose(s: &str) -> anyhow::Result<Pose> {
@@ -50,7 +50,7 @@ pub fn generate_houses(count: usize, seed: u64, out: &Path) -> anyhow::Result<()
 pub fn furnish_cmd(plan: &Path, seed: u64, density: f64, out: &Path) -> anyhow::Result<()> {
     let plan = read_plan(plan)?;
     let scene = furnish(&plan, &FurnishParams { density, ..FurnishParams::default() }, seed)?;
-    crate::cli::ensure_parent(out)?;
+    vfnav_eval::ensure_parent(out)?;
     scene.write(out)?;
     println!(
         "{}: {} pieces of furniture in {} rooms",

@@ -7,7 +7,7 @@ use anyhow::{Context, bail};
 use vfnav_floorplan::Point;
 use vfnav_topo::{DStarLite, OccupancyGrid, TopoGraph, astar, draw_graph, draw_points_path, draw_topo_path};
 
-use crate::plan_cmds::read_plan;
+use vfnav_eval::read_plan;
 
 /// Occupancy grid resolution of the grid baselines, m.
 pub const GRID_RES_M: f64 = 0.05;
@@ -40,10 +40,10 @@ pub fn parse_point(flag: &str, s: &str) -> anyhow::Result<Point> {
 pub fn topo(plan: &Path, out: &Path, png: Option<&Path>) -> anyhow::Result<()> {
     let g =
         TopoGraph::from_plan(read_plan(plan)?).with_context(|| format!("analysing {}", plan.display()))?;
-    crate::cli::ensure_parent(out)?;
+    vfnav_eval::ensure_parent(out)?;
     g.write_json(out)?;
     if let Some(p) = png {
-        crate::cli::ensure_parent(p)?;
+        vfnav_eval::ensure_parent(p)?;
         draw_graph(&g).save(p)?;
     }
     let comps = g.components();
@@ -77,7 +77,7 @@ pub fn plan_path(
         PathMethod::Topo => {
             let p = g.door_path(from, to)?;
             if let Some(f) = png {
-                crate::cli::ensure_parent(f)?;
+                vfnav_eval::ensure_parent(f)?;
                 draw_topo_path(&g, from, to, &p).save(f)?;
             }
             println!(
@@ -104,7 +104,7 @@ pub fn plan_path(
             let p = astar(&grid, s, t).ok_or(vfnav_topo::TopoError::NoGridPath { from, to })?;
             let pts: Vec<Point> = p.cells.iter().map(|&c| grid.center(c)).collect();
             if let Some(f) = png {
-                crate::cli::ensure_parent(f)?;
+                vfnav_eval::ensure_parent(f)?;
                 draw_points_path(&g, &pts).save(f)?;
             }
             println!(

@@ -9,7 +9,7 @@ use vfnav_policy::export::export_policy;
 use vfnav_policy::train::{EvalSpec, checkpoint_dir};
 use vfnav_policy::{TrainConfig, Trainer};
 
-use crate::plot::{Series, line_chart};
+use vfnav_eval::plot::{Series, line_chart};
 
 /// Which training configuration.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::descriptor::MapDescriptors;
+use crate::map::MapDescriptors;
 
 const MAGIC: &str = "vfnav-map-descriptors/3";
 

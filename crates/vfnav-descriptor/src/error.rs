@@ -43,7 +43,7 @@ pub enum DescriptorError {
     #[error("libtorch: {0}")]
     Torch(#[from] tch::TchError),
     /// The simulator reported an error.
-    #[cfg(feature = "torch")]
+    #[cfg(feature = "train")]
     #[error(transparent)]
     Sim(#[from] vfnav_sim::SimError),
     /// Reading or writing a file failed.

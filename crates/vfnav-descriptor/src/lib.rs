@@ -23,14 +23,13 @@
 pub mod cache;
 mod descriptor;
 mod error;
+mod map;
 mod rays;
 mod simd;
 #[cfg(feature = "torch")]
 pub mod torch;
 
-pub use descriptor::{
-    BestCell, D, Descriptor, MapDescriptors, PeakIndex, ScoreMap, V, normalize_segments, sample_cells,
-    similarity, spectrum_rows,
-};
+pub use descriptor::{D, Descriptor, ScoreMap, V, normalize_segments, similarity};
 pub use error::{DescriptorError, Result};
+pub use map::{BestCell, MapDescriptors, PeakIndex, sample_cells, spectrum_rows};
 pub use rays::{MAX_RANGE_M, RAY_FEATURES, RAYS, ray_features};

@@ -6,9 +6,10 @@ use image::{Rgb, RgbImage};
 
 use crate::building::Building;
 use crate::error::{FloorPlanError, Result};
-use crate::geom::{self, Point, SlabKind};
+use crate::geom::{self, Point};
 use crate::model::FloorPlan;
 use crate::raster::GridSpec;
+use crate::slab::SlabKind;
 
 /// An RGB colour.
 pub type Color = [u8; 3];
@@ -222,7 +223,7 @@ impl Canvas {
 
     /// Draws walls, windows and doors (open doors as a thin line on the opening).
     pub fn plan(&mut self, plan: &FloorPlan) {
-        for slab in geom::slabs(plan) {
+        for slab in crate::slab::slabs(plan) {
             let width = (2.0 * slab.half_thickness * self.px_per_m).max(1.5);
             match slab.kind {
                 SlabKind::Wall => self.line(slab.a, slab.b, width, palette::WALL),

@@ -34,13 +34,14 @@ mod props;
 mod r2v;
 mod raster;
 mod ray;
+mod slab;
 #[cfg(any(test, feature = "proptest"))]
 pub mod strategies;
 
 pub use building::{Building, BuildingParams, DoorLink, Room, Side};
 pub use draw::{Canvas, Color, draw_building, palette};
 pub use error::{FloorPlanError, Result};
-pub use geom::{Point, Slab, SlabKind, add_scaled, cross, dist, dist_to_segment, dot, midpoint, slabs, sub};
+pub use geom::{Point, add_scaled, cross, dist, dist_to_segment, dot, midpoint, sub};
 pub use model::{DEFAULT_WALL_THICKNESS_M, Door, FORMAT, FloorPlan, MAX_EXTENT_M, RoomLabel, Wall, Window};
 pub use r2v::{
     ASSUMED_DOOR_WIDTH_M, FALLBACK_M_PER_PX, R2vImport, R2vParams, ROOM_CATEGORIES, estimate_m_per_px,
@@ -48,3 +49,4 @@ pub use r2v::{
 };
 pub use raster::{CellKind, GridSpec, Raster};
 pub use ray::{Hit, HitKind, RayCaster, SegmentIndex};
+pub use slab::{Slab, SlabKind, slabs};

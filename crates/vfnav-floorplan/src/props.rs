@@ -11,8 +11,8 @@ use crate::strategies::{floor_plan, lattice_plan};
 fn brute_first_hit(plan: &FloorPlan, o: [f64; 2], yaw: f64, max: f64) -> Option<f64> {
     let dir = [yaw.cos(), yaw.sin()];
     let mut best: Option<f64> = None;
-    for slab in crate::geom::slabs(plan) {
-        if slab.kind == crate::geom::SlabKind::Door && plan.doors[slab.index].open {
+    for slab in crate::slab::slabs(plan) {
+        if slab.kind == crate::slab::SlabKind::Door && plan.doors[slab.index].open {
             continue;
         }
         let c = slab.corners();

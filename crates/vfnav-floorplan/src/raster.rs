@@ -1,8 +1,9 @@
 //! Rasterization of a plan into free / wall / window / door cells at any resolution.
 
 use crate::error::{FloorPlanError, Result};
-use crate::geom::{Point, SlabKind, slabs};
+use crate::geom::Point;
 use crate::model::FloorPlan;
+use crate::slab::{SlabKind, slabs};
 
 /// A regular grid over the plane: cell (i, j) covers x in [x0 + i·res, x0 + (i+1)·res) and
 /// y in [y0 + j·res, y0 + (j+1)·res). Cells are stored row by row: index = j·nx + i.

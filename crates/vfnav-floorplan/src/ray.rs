@@ -1,8 +1,9 @@
 //! 2D ray casting: a bucket grid over segments ([`SegmentIndex`], reusable for any set of
 //! segments, as the simulator's furniture), and the plan's ray caster ([`RayCaster`]).
 
-use crate::geom::{self, Point, SlabKind};
+use crate::geom::{self, Point};
 use crate::model::FloorPlan;
+use crate::slab::SlabKind;
 
 /// Segments in a uniform grid of buckets, for fast ray queries.
 #[derive(Clone, Debug)]
@@ -262,7 +263,7 @@ impl RayCaster {
     pub fn new(plan: &FloorPlan) -> Self {
         let mut segments = Vec::new();
         let mut tags = Vec::new();
-        for slab in geom::slabs(plan) {
+        for slab in crate::slab::slabs(plan) {
             let kind = match slab.kind {
                 SlabKind::Wall => HitKind::Wall,
                 SlabKind::Window => HitKind::Window,

@@ -50,7 +50,7 @@ pub enum MetricsError {
 pub type Result<T> = std::result::Result<T, MetricsError>;
 
 /// The raw figures of one finished episode.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct EpisodeOutcome {
     /// STOP called within the success radius of the goal.
     pub success: bool,

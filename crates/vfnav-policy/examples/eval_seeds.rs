@@ -17,26 +17,26 @@ use tch::{Device, nn};
 use vfnav_policy::actions::check_temperature;
 use vfnav_policy::net::PolicyNet;
 use vfnav_policy::train::{
-    EpisodeOutcome, EvalSpec, NEAR_GOAL_M, TEST_HOUSES, TrainConfig, VALIDATION_HOUSES, evaluate_net_spec,
+    EvalEpisode, EvalSpec, NEAR_GOAL_M, TEST_HOUSES, TrainConfig, VALIDATION_HOUSES, evaluate_net_spec,
 };
 
 /// Where the SPL goes: the share lost to failures (by kind) and to longer paths, and how much
 /// longer the successful paths are.
-fn breakdown(label: &str, eps: &[EpisodeOutcome]) {
+fn breakdown(label: &str, eps: &[EvalEpisode]) {
     let n = eps.len().max(1) as f64;
-    let ok: Vec<&EpisodeOutcome> = eps.iter().filter(|e| e.success).collect();
-    let wrong_stop = eps.iter().filter(|e| !e.success && e.stopped).count();
+    let ok: Vec<&EvalEpisode> = eps.iter().filter(|e| e.outcome.success).collect();
+    let wrong_stop = eps.iter().filter(|e| !e.outcome.success && e.stopped).count();
     let timeout = eps.iter().filter(|e| !e.stopped).count();
     let lost_fail = (eps.len() - ok.len()) as f64 / n;
-    let lost_path = ok.iter().map(|e| 1.0 - e.spl()).sum::<f64>() / n;
-    let mut ratio: Vec<f64> = ok.iter().map(|e| e.path_m / e.geodesic_m.max(1e-9)).collect();
+    let lost_path = ok.iter().map(|e| 1.0 - e.outcome.spl()).sum::<f64>() / n;
+    let mut ratio: Vec<f64> = ok.iter().map(|e| e.outcome.path_m / e.outcome.geodesic_m.max(1e-9)).collect();
     ratio.sort_by(f64::total_cmp);
     let q =
         |p: f64| ratio.get(((ratio.len() as f64 - 1.0) * p).round() as usize).copied().unwrap_or(f64::NAN);
     let (mut short, mut long) = ((0.0, 0usize), (0.0, 0usize));
     for e in &ok {
-        let b = if e.geodesic_m < 3.0 { &mut short } else { &mut long };
-        b.0 += e.spl();
+        let b = if e.outcome.geodesic_m < 3.0 { &mut short } else { &mut long };
+        b.0 += e.outcome.spl();
         b.1 += 1;
     }
     println!(
@@ -62,24 +62,29 @@ fn breakdown(label: &str, eps: &[EpisodeOutcome]) {
 /// and the successes' extra metres before first coming within `NEAR_GOAL_M` of the goal (over the
 /// geodesic less that radius) and after it (the end game, over the radius less the success
 /// radius a direct approach would need).
-fn path_excess(label: &str, eps: &[EpisodeOutcome]) {
+fn path_excess(label: &str, eps: &[EvalEpisode]) {
     let n = eps.len().max(1) as f64;
     let lost = |cross: bool| {
-        let of: Vec<&EpisodeOutcome> = eps.iter().filter(|e| e.cross_room == cross).collect();
-        let path = of.iter().filter(|e| e.success).map(|e| 1.0 - e.spl()).sum::<f64>();
-        let fail = of.iter().filter(|e| !e.success).count() as f64;
-        (of.len(), path / n, fail / n, of.iter().map(|e| e.spl()).sum::<f64>() / of.len().max(1) as f64)
+        let of: Vec<&EvalEpisode> = eps.iter().filter(|e| e.cross_room == cross).collect();
+        let path = of.iter().filter(|e| e.outcome.success).map(|e| 1.0 - e.outcome.spl()).sum::<f64>();
+        let fail = of.iter().filter(|e| !e.outcome.success).count() as f64;
+        (
+            of.len(),
+            path / n,
+            fail / n,
+            of.iter().map(|e| e.outcome.spl()).sum::<f64>() / of.len().max(1) as f64,
+        )
     };
     let (same, cross) = (lost(false), lost(true));
-    let ok: Vec<&EpisodeOutcome> = eps.iter().filter(|e| e.success).collect();
+    let ok: Vec<&EvalEpisode> = eps.iter().filter(|e| e.outcome.success).collect();
     let k = ok.len().max(1) as f64;
     let before = ok
         .iter()
-        .filter_map(|e| e.path_near_m.map(|p| p - (e.geodesic_m - NEAR_GOAL_M).max(0.0)))
+        .filter_map(|e| e.path_near_m.map(|p| p - (e.outcome.geodesic_m - NEAR_GOAL_M).max(0.0)))
         .sum::<f64>()
         / k;
-    let after = ok.iter().filter_map(|e| e.path_near_m.map(|p| e.path_m - p)).sum::<f64>() / k;
-    let geo = ok.iter().map(|e| e.geodesic_m).sum::<f64>() / k;
+    let after = ok.iter().filter_map(|e| e.path_near_m.map(|p| e.outcome.path_m - p)).sum::<f64>() / k;
+    let geo = ok.iter().map(|e| e.outcome.geodesic_m).sum::<f64>() / k;
     println!(
         "{label}: same room {} episodes (SPL {:.3}; lost to longer paths {:.3}, to failures {:.3}), through a door {} \
          (SPL {:.3}; lost {:.3}, {:.3}) of the whole; successes: mean geodesic {geo:.2} m, extra metres before \
@@ -98,12 +103,12 @@ fn mean_sd(rows: &[(f64, f64)], f: &dyn Fn(&(f64, f64)) -> f64) -> (f64, f64) {
 /// How much of the figure is the choice of houses: success and SPL per house (episode `i` is in
 /// house `i % houses`; seeds pooled), their spread over the houses, and the standard error of the
 /// mean that spread gives (the episodes of one house are not independent draws).
-fn by_house(label: &str, eps: &[EpisodeOutcome], houses: usize) {
+fn by_house(label: &str, eps: &[EvalEpisode], houses: usize) {
     let mut sums = vec![(0.0f64, 0.0f64, 0usize); houses];
     for e in eps {
         let h = &mut sums[e.index % houses];
-        h.0 += f64::from(u8::from(e.success));
-        h.1 += e.spl();
+        h.0 += f64::from(u8::from(e.outcome.success));
+        h.1 += e.outcome.spl();
         h.2 += 1;
     }
     let per: Vec<(f64, f64)> =

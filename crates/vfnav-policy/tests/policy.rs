@@ -622,12 +622,12 @@ fn the_evaluation_records_the_end_game_and_whether_the_goal_is_through_a_door() 
         let ep = vfnav_sim::sample_episode(world, 99, o.index as u64, &spec.params).unwrap();
         assert_eq!(o.cross_room, ep.start_room != ep.goal_room, "episode {}", o.index);
         kinds[usize::from(o.cross_room)] += 1;
-        if o.final_distance_m <= NEAR_GOAL_M {
+        if o.outcome.d_end_m <= NEAR_GOAL_M {
             assert!(o.path_near_m.is_some(), "episode {} ends near the goal: {o:?}", o.index);
         }
         if let Some(p) = o.path_near_m {
             near += 1;
-            assert!(p > 0.0 && p <= o.path_m + 1e-9, "episode {}: {o:?}", o.index);
+            assert!(p > 0.0 && p <= o.outcome.path_m + 1e-9, "episode {}: {o:?}", o.index);
         }
     }
     println!("{near} of {} came near; same room / through a door: {kinds:?}", r.outcomes.len());

@@ -20,9 +20,7 @@ use vfnav_policy::TorchController;
 use vfnav_sim::{Action, Env, EnvConfig, Episode, Pose, World};
 
 /// How the policy's action is chosen each step.
-#[derive(
-    Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize,
-)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Actions {
     /// Drawn from the policy's distribution (as PPO trained it, and as habitat-baselines

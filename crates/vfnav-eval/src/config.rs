@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use vfnav_nav::NavOptions;
 
-use crate::navigator::Actions;
+use crate::episode::Actions;
 
 /// What `--config` sets (docs/PROTOCOL.md lists the keys and the commands that use them).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

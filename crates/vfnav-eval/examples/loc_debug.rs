@@ -10,7 +10,7 @@ fn main() {
     let plan = vfnav_floorplan::FloorPlan::read(std::env::args().nth(1).unwrap()).unwrap();
     let enc = Encoders::load(std::path::Path::new("fixtures/models")).unwrap();
     let ctx =
-        vfnav_app::navigator::PlanContext::new(&plan, 5, Some(&enc), Some(&default_cache_dir())).unwrap();
+        vfnav_eval::episode::PlanContext::new(&plan, 5, Some(&enc), Some(&default_cache_dir())).unwrap();
     let map = ctx.map.descriptors().unwrap();
     let g = map.spec();
     let grid = Grid { x0: g.x0, y0: g.y0, res_m: g.res, nx: g.nx, ny: g.ny };

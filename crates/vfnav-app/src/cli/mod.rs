@@ -2,8 +2,10 @@
 
 use std::path::PathBuf;
 
-use anyhow::Context;
 use clap::{Parser, Subcommand};
+
+mod args;
+pub use args::{BenchCmd, BenchPlanArgs, EvalArgs, ImportCmd, LocEvalArgs};
 
 /// vfnav: visual floor-plan-based point-goal navigation.
 #[derive(Debug, Parser)]
@@ -308,181 +310,6 @@ pub enum Command {
     Doctor,
 }
 
-/// `vfnav import …`.
-#[derive(Debug, Subcommand)]
-pub enum ImportCmd {
-    /// An R2V annotation file (`x1 y1 x2 y2 category d1 d2` per line, pixels).
-    R2v {
-        /// The annotation file.
-        input: PathBuf,
-        /// The plan to write.
-        #[arg(long)]
-        out: PathBuf,
-        /// Metres per pixel (default: estimated from the plan's door widths).
-        #[arg(long)]
-        m_per_px: Option<f64>,
-        /// The plan's name (default: the input's relative path without extension).
-        #[arg(long)]
-        name: Option<String>,
-    },
-}
-
-/// `vfnav bench …`.
-#[derive(Debug, Subcommand)]
-pub enum BenchCmd {
-    /// Panorama and forward-view rendering speed on one core.
-    Render {
-        /// The plan.
-        #[arg(long)]
-        plan: PathBuf,
-        /// Panorama width.
-        #[arg(long, default_value_t = 256)]
-        width: usize,
-        /// Panorama height.
-        #[arg(long, default_value_t = 64)]
-        height: usize,
-        /// Seconds per measurement.
-        #[arg(long, default_value_t = 2.0)]
-        seconds: f64,
-        /// Print one JSON line.
-        #[arg(long)]
-        json: bool,
-    },
-    /// A* from scratch against D* Lite repair after a blocked path, on a plan's grid.
-    Plan(BenchPlanArgs),
-    /// The full score map against the bounded search for its best cell (what matching reads),
-    /// one thread, on panoramas from evaluation start poses.
-    Score {
-        /// The plan.
-        #[arg(long)]
-        plan: PathBuf,
-        /// Models folder.
-        #[arg(long, default_value = "fixtures/models")]
-        models: PathBuf,
-        /// Panoramas.
-        #[arg(long, default_value_t = 50)]
-        views: u64,
-        /// Print one JSON line.
-        #[arg(long)]
-        json: bool,
-    },
-    /// The whole navigation step of `vfnav` and its parts, one thread.
-    Step {
-        /// The plan.
-        #[arg(long)]
-        plan: PathBuf,
-        /// Models folder.
-        #[arg(long, default_value = "fixtures/models")]
-        models: PathBuf,
-        /// At least this many steps.
-        #[arg(long, default_value_t = 300)]
-        steps: u64,
-        /// Print one JSON line.
-        #[arg(long)]
-        json: bool,
-    },
-}
-
-/// `vfnav eval`.
-#[derive(Debug, clap::Args)]
-pub struct EvalArgs {
-    /// Plans: `vfnav-floorplan/1` files or folders of them.
-    #[arg(long, num_args = 1.., required = true)]
-    pub plans: Vec<PathBuf>,
-    /// Method.
-    #[arg(long, value_enum)]
-    pub method: vfnav_nav::Method,
-    /// Episodes per plan.
-    #[arg(long, default_value_t = 10)]
-    pub episodes_per_plan: u64,
-    /// Seed (furnishing and episodes).
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// results.json to write.
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Localization start.
-    #[arg(long, value_enum, default_value_t = vfnav_nav::Init::Known)]
-    pub init: vfnav_nav::Init,
-    /// Models folder.
-    #[arg(long, default_value = "fixtures/models")]
-    pub models: PathBuf,
-    /// Write a trajectory picture and a per-step CSV (true pose, estimate, odometry) per episode
-    /// into this folder, and METHOD-episodes.jsonl (each episode's record and its own
-    /// localization figures).
-    #[arg(long)]
-    pub plots: Option<PathBuf>,
-    /// Run only shard I of N (episodes whose global index is I mod N); merge with `vfnav merge`.
-    #[arg(long)]
-    pub shard: Option<String>,
-    /// Step limit of an episode (docs/PROTOCOL.md: 500).
-    #[arg(long, default_value_t = 500)]
-    pub max_steps: usize,
-    /// A TOML file of the navigator's options and the ablation switches (docs/PROTOCOL.md,
-    /// fixtures/configs/); every key left out keeps the benchmark's default.
-    #[arg(long)]
-    pub config: Option<PathBuf>,
-    /// Episodes run side by side per core, their image-encoder and policy calls in batches of
-    /// this size (faster; the results depend on it, not on timing or sharding); 1 = one episode
-    /// per core, every call on its own.
-    #[arg(long, default_value_t = crate::eval_cmds::DEFAULT_BATCH)]
-    pub batch: usize,
-}
-
-/// `vfnav loc-eval`.
-#[derive(Debug, clap::Args)]
-pub struct LocEvalArgs {
-    /// Plans: files or folders.
-    #[arg(long, num_args = 1.., required = true)]
-    pub plans: Vec<PathBuf>,
-    /// Method; several, comma-separated (`cann,matching,odometry`), watch the same trajectories
-    /// in one pass with one image descriptor per step, each with the figures of its own run
-    #[arg(long, value_enum, value_delimiter = ',', required = true)]
-    pub method: Vec<crate::eval_cmds::LocMethod>,
-    /// Trajectories per plan.
-    #[arg(long, default_value_t = 10)]
-    pub trajectories_per_plan: u64,
-    /// Seed.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Output JSON; with several methods it must contain `{method}` (e.g. `loc-{method}.json`).
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Models folder (the encoders).
-    #[arg(long, default_value = "fixtures/models")]
-    pub models: PathBuf,
-    /// Localization start.
-    #[arg(long, value_enum, default_value_t = vfnav_nav::Init::Known)]
-    pub init: vfnav_nav::Init,
-    /// Override the distance unit of Eq. 13, m.
-    #[arg(long)]
-    pub q_unit_m: Option<f32>,
-    /// Override the head-direction input gain.
-    #[arg(long)]
-    pub hd_gain: Option<f32>,
-    /// Override the head-direction input window, degrees either side of the ring's peak (180 =
-    /// the whole ring, as the paper).
-    #[arg(long)]
-    pub hd_window_deg: Option<f32>,
-    /// Override the score floor of Eq. 14.
-    #[arg(long)]
-    pub score_floor: Option<f32>,
-}
-
-/// `vfnav bench plan`.
-#[derive(Debug, clap::Args)]
-pub struct BenchPlanArgs {
-    /// The plan.
-    #[arg(long)]
-    pub plan: PathBuf,
-    /// Seconds per measurement.
-    #[arg(long, default_value_t = 1.0)]
-    pub seconds: f64,
-    /// Print one JSON line.
-    #[arg(long)]
-    pub json: bool,
-}
-
 /// One line for an error and its causes, `outer: cause: root cause`, leaving out a cause whose
 /// text its outer message already shows (our error types print their I/O cause themselves).
 pub fn error_line(e: &anyhow::Error) -> String {
@@ -498,14 +325,6 @@ pub fn error_line(e: &anyhow::Error) -> String {
         line.push_str(&text);
     }
     line
-}
-
-/// Creates the folder a file is to be written to, if missing.
-pub fn ensure_parent(path: &std::path::Path) -> anyhow::Result<()> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating folder {}", dir.display()))?;
-    }
-    Ok(())
 }
 
 /// Runs one parsed command.
@@ -602,7 +421,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Bench(BenchCmd::Plan(a)) => crate::topo_cmds::bench_plan(&a.plan, a.seconds, a.json),
         Command::Eval(a) => {
-            let job = crate::eval_cmds::EvalJob {
+            let job = vfnav_eval::EvalJob {
                 plans: a.plans,
                 method: a.method,
                 episodes_per_plan: a.episodes_per_plan,
@@ -611,16 +430,16 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 init: a.init,
                 models: a.models,
                 plots: a.plots,
-                shard: a.shard.as_deref().map(crate::eval_cmds::parse_shard).transpose()?,
+                shard: a.shard.as_deref().map(vfnav_eval::parse_shard).transpose()?,
                 config: match &a.config {
-                    Some(path) => crate::config::RunConfig::read(path)?,
-                    None => crate::config::RunConfig::default(),
+                    Some(path) => vfnav_eval::config::RunConfig::read(path)?,
+                    None => vfnav_eval::config::RunConfig::default(),
                 },
                 max_steps: a.max_steps,
                 batch: a.batch,
             };
-            let r = crate::eval_cmds::eval(&job)?;
-            println!("{}", crate::eval_cmds::summary_line(&r));
+            let r = vfnav_eval::eval(&job)?;
+            println!("{}", vfnav_eval::summary_line(&r));
             println!("wrote {}", job.out.display());
             Ok(())
         }
@@ -638,7 +457,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             if let Some(f) = a.score_floor {
                 params.grid.score_floor = f;
             }
-            let job = crate::eval_cmds::LocJob {
+            let job = vfnav_eval::LocJob {
                 plans: a.plans,
                 methods: a.method,
                 per_plan: a.trajectories_per_plan,
@@ -648,7 +467,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 params,
                 init: a.init,
             };
-            for (r, &m) in crate::eval_cmds::loc_eval(&job)?.iter().zip(&job.methods) {
+            for (r, &m) in vfnav_eval::loc_eval(&job)?.iter().zip(&job.methods) {
                 if let Some(l) = &r.localization {
                     println!(
                         "{}: {} trajectories, {:.2} km, {} steps: t_error {:.3} m, r_error {:.2}°, recall@1/0.5/0.25 m {:.3} / {:.3} / {:.3}",
@@ -663,28 +482,28 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                         l.recall_0_25m
                     );
                 }
-                println!("wrote {}", crate::eval_cmds::loc_out(&job, m).display());
+                println!("wrote {}", vfnav_eval::loc_out(&job, m).display());
             }
             Ok(())
         }
         Command::Merge { inputs, out } => {
-            let r = crate::eval_cmds::merge(&inputs, &out)?;
-            println!("{}", crate::eval_cmds::summary_line(&r));
+            let r = vfnav_eval::merge(&inputs, &out)?;
+            println!("{}", vfnav_eval::summary_line(&r));
             Ok(())
         }
         Command::Demo { plan, models, out, seed, method } => {
-            crate::eval_cmds::demo(plan.as_deref(), &models, &out, seed, method).map(|_| ())
+            crate::demo_cmds::demo(plan.as_deref(), &models, &out, seed, method).map(|_| ())
         }
         Command::Bench(BenchCmd::Score { plan, models, views, json }) => {
-            crate::eval_cmds::bench_score(&plan, &models, views, json)
+            crate::demo_cmds::bench_score(&plan, &models, views, json)
         }
         Command::Bench(BenchCmd::Step { plan, models, steps, json }) => {
-            crate::eval_cmds::bench_step(&plan, &models, steps, json)
+            crate::demo_cmds::bench_step(&plan, &models, steps, json)
         }
         Command::Tables { dir, out } => {
             let md = crate::report_cmds::tables(&dir)?;
             match out {
-                Some(o) => crate::eval_cmds::write_atomic(&o, &md)?,
+                Some(o) => vfnav_eval::write_atomic(&o, &md)?,
                 None => print!("{md}"),
             }
             Ok(())
@@ -709,15 +528,5 @@ mod tests {
         assert_eq!(error_line(&e), "writing the plan: out/x.json: No such file or directory");
         let plain = anyhow::anyhow!("root").context("middle").context("top");
         assert_eq!(error_line(&plain), "top: middle: root");
-    }
-
-    #[test]
-    fn ensure_parent_creates_missing_folders() {
-        let dir = std::env::temp_dir().join(format!("vfnav-ensure-{}", std::process::id()));
-        let file = dir.join("a/b/c.json");
-        ensure_parent(&file).unwrap();
-        assert!(dir.join("a/b").is_dir());
-        ensure_parent(std::path::Path::new("bare.json")).unwrap();
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

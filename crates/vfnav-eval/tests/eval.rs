@@ -6,13 +6,13 @@
 use std::path::{Path, PathBuf};
 
 use tch::Tensor;
-use vfnav_app::config::RunConfig;
-use vfnav_app::eval_cmds::{EvalJob, EvalSettings, eval, merge};
-use vfnav_app::navigator::{EpisodeOptions, Nets, PlanContext, run_episode, run_episode_with};
-use vfnav_app::train_cmds::{Overrides, TrainPreset, train_policy};
+use vfnav_eval::config::RunConfig;
+use vfnav_eval::episode::{EpisodeOptions, Nets, PlanContext, run_episode, run_episode_with};
+use vfnav_eval::{EvalJob, EvalSettings, eval, merge};
 use vfnav_floorplan::{FloorPlan, R2vParams, Wall, import_r2v};
 use vfnav_models::{Batcher, ModelPaths, Net};
 use vfnav_nav::{Init, Method};
+use vfnav_policy::export::export_policy;
 
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -30,9 +30,13 @@ fn models() -> PathBuf {
                 std::fs::copy(repo().join("fixtures/models").join(f), m.join(f)).unwrap();
             }
             let _ = std::fs::remove_dir_all(root.join("ckpt"));
-            let over = Overrides { lr_final: Some(1e-4), ..Overrides::default() };
-            train_policy(&m.join("policy.pt"), TrainPreset::Smoke, over, 0, Some(root.join("ckpt")), None)
-                .unwrap();
+            let ckpt = root.join("ckpt");
+            let cfg =
+                vfnav_policy::TrainConfig { lr_final: Some(1e-4), ..vfnav_policy::TrainConfig::smoke() };
+            let mut t = vfnav_policy::Trainer::resume_or_new(cfg.clone(), &ckpt).unwrap();
+            t.run(&ckpt, 10, &mut |_, _| {}).unwrap();
+            let policy = m.join("policy.pt");
+            export_policy(t.var_store(), &cfg.policy, &policy, serde_json::json!({})).unwrap();
             m
         })
         .clone()
@@ -127,11 +131,11 @@ fn eval_writes_results_shards_merge_and_resume() {
     let ctx = PlanContext::new(&p, 3, Some(&enc), None).unwrap();
     let ep = vfnav_sim::sample_episode(&ctx.world, 3, 1, &vfnav_sim::EpisodeParams::evaluation()).unwrap();
     let opts = EpisodeOptions { record_trajectory: true, ..EpisodeOptions::default() };
-    let env_seed = vfnav_app::eval_cmds::episode_env_seed(&p.name, 3, 1);
+    let env_seed = vfnav_eval::episode_env_seed(&p.name, 3, 1);
     let log = run_episode(&ctx, Some(&enc), &mut ctl, ep, Method::Vfnav, &opts, env_seed).unwrap();
     assert_eq!(log.record, all.per_episode[1]);
     // The caption over its picture: outcome first, then the localization of a localizing method.
-    let caption = vfnav_app::eval_cmds::episode_caption(&log);
+    let caption = vfnav_eval::episode_caption(&log);
     assert!(caption[0].starts_with(if log.record.success { "success" } else { "fail" }), "{caption:?}");
     assert!(caption[0].contains(&format!("{} steps", log.record.steps)), "{caption:?}");
     assert!(caption.len() == 2 && caption[1].starts_with("pose error"), "{caption:?}");
@@ -229,7 +233,7 @@ fn batched_episodes_do_not_depend_on_their_companions() {
     let ctx = PlanContext::new(&p, 3, Some(&enc), None).unwrap();
     let ep = vfnav_sim::sample_episode(&ctx.world, 3, 4, &vfnav_sim::EpisodeParams::evaluation()).unwrap();
     let opts = EpisodeOptions::default();
-    let env_seed = vfnav_app::eval_cmds::episode_env_seed(&p.name, 3, 4);
+    let env_seed = vfnav_eval::episode_env_seed(&p.name, 3, 4);
     let mut ctl = master.fresh();
     let member = batcher.join();
     let nets = Nets { encoders: Some(&enc), batch: Some(member.batcher()) };
@@ -292,7 +296,7 @@ fn bad_input_gives_clear_errors() {
 
 #[test]
 fn localization_methods_in_one_pass_equal_their_own_runs() {
-    use vfnav_app::eval_cmds::{LocJob, LocMethod, loc_eval};
+    use vfnav_eval::{LocJob, LocMethod, loc_eval};
     let dir = tempfile::tempdir().unwrap();
     let plans = plan(dir.path());
     let loc_job = |methods: Vec<LocMethod>, out: PathBuf| LocJob {
@@ -343,7 +347,7 @@ fn grid_planners_run_the_policy_once_per_step() {
         for k in 0..3 {
             let ep =
                 vfnav_sim::sample_episode(&ctx.world, 3, k, &vfnav_sim::EpisodeParams::evaluation()).unwrap();
-            let env_seed = vfnav_app::eval_cmds::episode_env_seed(&p.name, 3, k);
+            let env_seed = vfnav_eval::episode_env_seed(&p.name, 3, k);
             let mut ctl = paths.controller().unwrap();
             let log = run_episode(&ctx, Some(&enc), &mut ctl, ep, method, &opts, env_seed).unwrap();
             // The smoke policy stops often; at a look-ahead point that used to cost a second
@@ -358,25 +362,4 @@ fn grid_planners_run_the_policy_once_per_step() {
         }
     }
     assert!(passes > 0);
-}
-
-/// `train-policy`'s report measures the target on many houses too (a smoke run: two).
-#[test]
-fn the_policy_report_holds_the_evaluation_on_many_houses() {
-    let m = models();
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(m.join("policy_report.json")).unwrap()).unwrap();
-    let broad = &report["broad_eval"];
-    assert_eq!(broad["houses"], 2, "{broad}");
-    assert_eq!(broad["first_house_seed"], vfnav_policy::train::BROAD_HOUSES);
-    for kind in ["greedy", "sampled"] {
-        let e = &broad[kind];
-        assert!(e["episodes"].as_u64().unwrap() > 0, "{kind}: {e}");
-        for k in ["success", "spl"] {
-            let v = e[k].as_f64().unwrap();
-            assert!((0.0..=1.0).contains(&v), "{kind} {k} {v}");
-        }
-    }
-    // The 8 test houses' figures stay where they were.
-    assert!(report["final_eval"]["episodes"].as_u64().unwrap() > 0);
 }

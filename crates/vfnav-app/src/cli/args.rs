@@ -1,0 +1,180 @@
+//! The arguments of the subcommands that have their own struct or subcommands.
+
+use std::path::PathBuf;
+
+use clap::Subcommand;
+
+/// `vfnav import …`.
+#[derive(Debug, Subcommand)]
+pub enum ImportCmd {
+    /// An R2V annotation file (`x1 y1 x2 y2 category d1 d2` per line, pixels).
+    R2v {
+        /// The annotation file.
+        input: PathBuf,
+        /// The plan to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// Metres per pixel (default: estimated from the plan's door widths).
+        #[arg(long)]
+        m_per_px: Option<f64>,
+        /// The plan's name (default: the input's relative path without extension).
+        #[arg(long)]
+        name: Option<String>,
+    },
+}
+
+/// `vfnav bench …`.
+#[derive(Debug, Subcommand)]
+pub enum BenchCmd {
+    /// Panorama and forward-view rendering speed on one core.
+    Render {
+        /// The plan.
+        #[arg(long)]
+        plan: PathBuf,
+        /// Panorama width.
+        #[arg(long, default_value_t = 256)]
+        width: usize,
+        /// Panorama height.
+        #[arg(long, default_value_t = 64)]
+        height: usize,
+        /// Seconds per measurement.
+        #[arg(long, default_value_t = 2.0)]
+        seconds: f64,
+        /// Print one JSON line.
+        #[arg(long)]
+        json: bool,
+    },
+    /// A* from scratch against D* Lite repair after a blocked path, on a plan's grid.
+    Plan(BenchPlanArgs),
+    /// The full score map against the bounded search for its best cell (what matching reads),
+    /// one thread, on panoramas from evaluation start poses.
+    Score {
+        /// The plan.
+        #[arg(long)]
+        plan: PathBuf,
+        /// Models folder.
+        #[arg(long, default_value = "fixtures/models")]
+        models: PathBuf,
+        /// Panoramas.
+        #[arg(long, default_value_t = 50)]
+        views: u64,
+        /// Print one JSON line.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The whole navigation step of `vfnav` and its parts, one thread.
+    Step {
+        /// The plan.
+        #[arg(long)]
+        plan: PathBuf,
+        /// Models folder.
+        #[arg(long, default_value = "fixtures/models")]
+        models: PathBuf,
+        /// At least this many steps.
+        #[arg(long, default_value_t = 300)]
+        steps: u64,
+        /// Print one JSON line.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// `vfnav eval`.
+#[derive(Debug, clap::Args)]
+pub struct EvalArgs {
+    /// Plans: `vfnav-floorplan/1` files or folders of them.
+    #[arg(long, num_args = 1.., required = true)]
+    pub plans: Vec<PathBuf>,
+    /// Method.
+    #[arg(long, value_enum)]
+    pub method: vfnav_nav::Method,
+    /// Episodes per plan.
+    #[arg(long, default_value_t = 10)]
+    pub episodes_per_plan: u64,
+    /// Seed (furnishing and episodes).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// results.json to write.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Localization start.
+    #[arg(long, value_enum, default_value_t = vfnav_nav::Init::Known)]
+    pub init: vfnav_nav::Init,
+    /// Models folder.
+    #[arg(long, default_value = "fixtures/models")]
+    pub models: PathBuf,
+    /// Write a trajectory picture and a per-step CSV (true pose, estimate, odometry) per episode
+    /// into this folder, and METHOD-episodes.jsonl (each episode's record and its own
+    /// localization figures).
+    #[arg(long)]
+    pub plots: Option<PathBuf>,
+    /// Run only shard I of N (episodes whose global index is I mod N); merge with `vfnav merge`.
+    #[arg(long)]
+    pub shard: Option<String>,
+    /// Step limit of an episode (docs/PROTOCOL.md: 500).
+    #[arg(long, default_value_t = 500)]
+    pub max_steps: usize,
+    /// A TOML file of the navigator's options and the ablation switches (docs/PROTOCOL.md,
+    /// fixtures/configs/); every key left out keeps the benchmark's default.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Episodes run side by side per core, their image-encoder and policy calls in batches of
+    /// this size (faster; the results depend on it, not on timing or sharding); 1 = one episode
+    /// per core, every call on its own.
+    #[arg(long, default_value_t = vfnav_eval::DEFAULT_BATCH)]
+    pub batch: usize,
+}
+
+/// `vfnav loc-eval`.
+#[derive(Debug, clap::Args)]
+pub struct LocEvalArgs {
+    /// Plans: files or folders.
+    #[arg(long, num_args = 1.., required = true)]
+    pub plans: Vec<PathBuf>,
+    /// Method; several, comma-separated (`cann,matching,odometry`), watch the same trajectories
+    /// in one pass with one image descriptor per step, each with the figures of its own run
+    #[arg(long, value_enum, value_delimiter = ',', required = true)]
+    pub method: Vec<vfnav_eval::LocMethod>,
+    /// Trajectories per plan.
+    #[arg(long, default_value_t = 10)]
+    pub trajectories_per_plan: u64,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Output JSON; with several methods it must contain `{method}` (e.g. `loc-{method}.json`).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Models folder (the encoders).
+    #[arg(long, default_value = "fixtures/models")]
+    pub models: PathBuf,
+    /// Localization start.
+    #[arg(long, value_enum, default_value_t = vfnav_nav::Init::Known)]
+    pub init: vfnav_nav::Init,
+    /// Override the distance unit of Eq. 13, m.
+    #[arg(long)]
+    pub q_unit_m: Option<f32>,
+    /// Override the head-direction input gain.
+    #[arg(long)]
+    pub hd_gain: Option<f32>,
+    /// Override the head-direction input window, degrees either side of the ring's peak (180 =
+    /// the whole ring, as the paper).
+    #[arg(long)]
+    pub hd_window_deg: Option<f32>,
+    /// Override the score floor of Eq. 14.
+    #[arg(long)]
+    pub score_floor: Option<f32>,
+}
+
+/// `vfnav bench plan`.
+#[derive(Debug, clap::Args)]
+pub struct BenchPlanArgs {
+    /// The plan.
+    #[arg(long)]
+    pub plan: PathBuf,
+    /// Seconds per measurement.
+    #[arg(long, default_value_t = 1.0)]
+    pub seconds: f64,
+    /// Print one JSON line.
+    #[arg(long)]
+    pub json: bool,
+}

@@ -1,0 +1,94 @@
+//! Files: plans read with the file named in every error, folders created for outputs, results
+//! written whole or not at all.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, bail};
+use vfnav_floorplan::FloorPlan;
+
+/// Reads a plan (with a message naming the file on error).
+pub fn read_plan(path: &Path) -> anyhow::Result<FloorPlan> {
+    FloorPlan::read(path).map_err(|e| match e {
+        // An I/O error names the file itself.
+        vfnav_floorplan::FloorPlanError::Io { .. } => anyhow::Error::new(e).context("reading plan"),
+        other => anyhow::Error::new(other).context(format!("reading plan {}", path.display())),
+    })
+}
+
+/// Creates the folder a file is to be written to, if missing.
+pub fn ensure_parent(path: &Path) -> anyhow::Result<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating folder {}", dir.display()))?;
+    }
+    Ok(())
+}
+
+/// Writes through a temporary file in the same folder, then renames.
+pub fn write_atomic(path: &Path, text: &str) -> anyhow::Result<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    let tmp = PathBuf::from(tmp);
+    std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))
+}
+
+/// Reads plans from files and folders (recursively, `*.json`), sorted by name; plan names must
+/// be unique.
+pub fn collect_plans(paths: &[PathBuf]) -> anyhow::Result<Vec<FloorPlan>> {
+    fn walk(p: &Path, out: &mut Vec<PathBuf>) -> anyhow::Result<()> {
+        if p.is_dir() {
+            let mut entries: Vec<PathBuf> = std::fs::read_dir(p)
+                .with_context(|| format!("reading folder {}", p.display()))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .collect();
+            entries.sort();
+            for e in entries {
+                if e.is_dir() || e.extension().is_some_and(|x| x == "json") {
+                    walk(&e, out)?;
+                }
+            }
+        } else if p.is_file() {
+            out.push(p.to_path_buf());
+        } else {
+            bail!("{}: no such plan file or folder", p.display());
+        }
+        Ok(())
+    }
+    let mut files = Vec::new();
+    for p in paths {
+        walk(p, &mut files)?;
+    }
+    if files.is_empty() {
+        bail!("no plans found in {:?}", paths);
+    }
+    let mut plans = Vec::new();
+    let mut names = HashMap::new();
+    for f in files {
+        let plan = read_plan(&f)?;
+        if let Some(other) = names.insert(plan.name.clone(), f.clone()) {
+            bail!("plan name {:?} is used by both {} and {}", plan.name, other.display(), f.display());
+        }
+        plans.push(plan);
+    }
+    plans.sort_by(|a, b| a.name.cmp(&b.name));
+    Ok(plans)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ensure_parent_creates_missing_folders() {
+        let dir = std::env::temp_dir().join(format!("vfnav-ensure-{}", std::process::id()));
+        let file = dir.join("a/b/c.json");
+        ensure_parent(&file).unwrap();
+        assert!(dir.join("a/b").is_dir());
+        ensure_parent(Path::new("bare.json")).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

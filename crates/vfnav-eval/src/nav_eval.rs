@@ -1,0 +1,367 @@
+//! `vfnav eval` and `vfnav merge`: the navigation benchmark over plans, sharded, resumable, with
+//! per-episode pictures and trajectories.
+
+use std::collections::BTreeSet;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+use anyhow::{Context, bail};
+use serde::{Deserialize, Serialize};
+use vfnav_descriptor::torch::{Encoders, default_cache_dir};
+use vfnav_metrics::{EpisodeRecord, LocAccumulator, NavResults};
+use vfnav_sim::{EpisodeParams, sample_episode, stable_hash};
+
+use crate::config::RunConfig;
+use crate::episode::{EpisodeOptions, Nets, PlanContext, draw_episode, run_episode_with};
+use crate::files::{collect_plans, write_atomic};
+use crate::work::{bar, work_queue};
+use vfnav_models::Batcher;
+use vfnav_models::ModelPaths;
+use vfnav_nav::{Init, Method};
+use vfnav_policy::TorchController;
+
+/// Settings of an evaluation: what a partial run must match to be resumed.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EvalSettings {
+    /// Method name.
+    pub method: String,
+    /// Plan names, in order.
+    pub plans: Vec<String>,
+    /// Episodes per plan.
+    pub episodes_per_plan: u64,
+    /// Seed (furnishing and episodes).
+    pub seed: u64,
+    /// `known` or `global`.
+    pub init: String,
+    /// `I/N` or empty.
+    pub shard: String,
+    /// Episodes side by side per core with batched network calls.
+    pub batch: usize,
+    /// Step limit.
+    pub max_steps: usize,
+    /// The navigator's options and the research knobs.
+    pub config: RunConfig,
+}
+
+/// Parses `I/N`.
+pub fn parse_shard(s: &str) -> anyhow::Result<(u64, u64)> {
+    let (a, b) = s.split_once('/').with_context(|| format!("--shard `{s}`: expected I/N, e.g. 0/4"))?;
+    let (i, n): (u64, u64) = (
+        a.trim().parse().with_context(|| format!("--shard `{s}`: I is not a number"))?,
+        b.trim().parse().with_context(|| format!("--shard `{s}`: N is not a number"))?,
+    );
+    if n == 0 || i >= n {
+        bail!("--shard `{s}`: need 0 <= I < N");
+    }
+    Ok((i, n))
+}
+
+/// One line of the partial file.
+#[derive(Serialize, Deserialize)]
+struct PartialLine {
+    record: EpisodeRecord,
+    loc: Option<LocAccumulator>,
+}
+
+/// What `vfnav eval` is asked to do.
+#[derive(Clone, Debug)]
+pub struct EvalJob {
+    /// Plan files or folders.
+    pub plans: Vec<PathBuf>,
+    /// The method.
+    pub method: Method,
+    /// Episodes per plan.
+    pub episodes_per_plan: u64,
+    /// Seed.
+    pub seed: u64,
+    /// results.json to write.
+    pub out: PathBuf,
+    /// Localization start.
+    pub init: Init,
+    /// Models folder.
+    pub models: PathBuf,
+    /// Per-episode trajectory pictures and per-step CSVs (true pose, estimate, odometry), and
+    /// `METHOD-episodes.jsonl` with each episode's record and localization figures.
+    pub plots: Option<PathBuf>,
+    /// `(I, N)`: only episodes with global index ≡ I (mod N).
+    pub shard: Option<(u64, u64)>,
+    /// The navigator's options and the research knobs (`--config`).
+    pub config: RunConfig,
+    /// Step limit of an episode.
+    pub max_steps: usize,
+    /// Episodes run side by side per core, their image-encoder and policy calls batched (1: one
+    /// episode per core, every call on its own; see `crate::batch`). Results depend on it.
+    pub batch: usize,
+}
+
+/// The default of `vfnav eval --batch`.
+pub const DEFAULT_BATCH: usize = 1;
+
+/// The legend above an episode's picture: outcome, steps and collisions; for a localizing
+/// method, the mean position error and the share of steps within 1 m.
+pub fn episode_caption(log: &crate::episode::EpisodeLog) -> Vec<String> {
+    let r = &log.record;
+    let mut lines = vec![format!(
+        "{} SPL {:.2}, {} steps, {} collisions",
+        if r.success { "success" } else { "fail" },
+        r.spl,
+        r.steps,
+        r.collisions
+    )];
+    if let Some(l) = log.loc.as_ref().and_then(LocAccumulator::summary) {
+        lines.push(format!("pose error {:.2} m, {:.0}% of steps < 1 m", l.t_error_m, 100.0 * l.recall_1m));
+    }
+    lines
+}
+
+/// The simulator's (and the action sampler's) seed of navigation episode `episode` of `plan`
+/// under `seed`: what `vfnav eval` runs, so `vfnav figure` can replay the same episode.
+pub fn episode_env_seed(plan: &str, seed: u64, episode: u64) -> u64 {
+    stable_hash(format!("{plan}/{seed}/{episode}").as_bytes())
+}
+
+/// Runs an evaluation, resumable: finished episodes go to `OUT.partial.jsonl` as they finish, and
+/// a rerun with the same settings skips them. results.json is written only when every episode is
+/// done (through a temporary file, so a reader never sees half of it).
+pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
+    let plans = collect_plans(&job.plans)?;
+    if job.episodes_per_plan == 0 {
+        bail!("--episodes-per-plan must be at least 1");
+    }
+    let settings = EvalSettings {
+        method: job.method.name().into(),
+        plans: plans.iter().map(|p| p.name.clone()).collect(),
+        episodes_per_plan: job.episodes_per_plan,
+        seed: job.seed,
+        init: format!("{:?}", job.init).to_lowercase(),
+        shard: job.shard.map(|(i, n)| format!("{i}/{n}")).unwrap_or_default(),
+        batch: job.batch,
+        max_steps: job.max_steps,
+        config: job.config.clone(),
+    };
+    anyhow::ensure!(job.batch >= 1, "--batch must be at least 1");
+    let models = ModelPaths::new(&job.models)?;
+    let partial = partial_path(&job.out);
+    let mut done: Vec<PartialLine> = Vec::new();
+    if partial.is_file() {
+        let text =
+            std::fs::read_to_string(&partial).with_context(|| format!("reading {}", partial.display()))?;
+        let mut lines = text.lines();
+        let head: EvalSettings =
+            lines.next().and_then(|l| serde_json::from_str(l).ok()).with_context(|| {
+                format!("{}: not a partial results file (delete it to start over)", partial.display())
+            })?;
+        if head != settings {
+            bail!(
+                "{} holds a partial run with other settings ({:?}); delete it or rerun with the same settings",
+                partial.display(),
+                head
+            );
+        }
+        // A line cut off by an interruption is dropped; its episode runs again.
+        done.extend(lines.filter_map(|l| serde_json::from_str::<PartialLine>(l).ok()));
+    } else {
+        if let Some(dir) = partial.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        }
+        std::fs::write(&partial, serde_json::to_string(&settings)? + "\n")
+            .with_context(|| format!("writing {}", partial.display()))?;
+    }
+    let finished: BTreeSet<(String, u64)> =
+        done.iter().map(|l| (l.record.plan.clone(), l.record.episode)).collect();
+    // The jobs of this shard not yet done.
+    let mut todo: Vec<(usize, u64)> = Vec::new();
+    for (pi, p) in plans.iter().enumerate() {
+        for e in 0..job.episodes_per_plan {
+            let g = pi as u64 * job.episodes_per_plan + e;
+            if job.shard.is_some_and(|(i, n)| g % n != i) {
+                continue;
+            }
+            if !finished.contains(&(p.name.clone(), e)) {
+                todo.push((pi, e));
+            }
+        }
+    }
+    let total = todo.len() as u64 + done.len() as u64;
+    let pb = bar(total, "episodes");
+    pb.set_position(done.len() as u64);
+    if let Some(dir) = &job.plots {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    vfnav_models::set_threads(1);
+    let main_enc = models.encoders()?;
+    let visual = job.method.localization().is_visual() && !job.config.true_pose;
+    let writer = Mutex::new(
+        std::fs::OpenOptions::new()
+            .append(true)
+            .open(&partial)
+            .with_context(|| format!("opening {}", partial.display()))?,
+    );
+    let opts = EpisodeOptions {
+        nav: job.config.navigator.clone(),
+        pose_gt: job.config.true_pose,
+        init: job.init,
+        record_trajectory: job.plots.is_some(),
+        max_steps: job.max_steps,
+        actions: job.config.actions,
+        temperature: job.config.temperature,
+    };
+    let cache = default_cache_dir();
+    let started = std::time::Instant::now();
+    // Every plan's context first (each built once, in plan order: map descriptors may be
+    // computed and cached), then one queue of all episodes for all workers, so that no core waits
+    // at the end of a plan for its last episode.
+    let mut contexts: Vec<Option<PlanContext>> = Vec::with_capacity(plans.len());
+    for (pi, plan) in plans.iter().enumerate() {
+        contexts.push(if todo.iter().any(|(p, _)| *p == pi) {
+            pb.set_message(format!("preparing {}", plan.name));
+            Some(PlanContext::new(plan, job.seed, visual.then_some(&main_enc), Some(&cache))?)
+        } else {
+            None
+        });
+    }
+    pb.set_message(format!("{} plans", plans.len()));
+    let run_one = |nets: Nets<'_>,
+                   ctl: &mut TorchController,
+                   (pi, e): (usize, u64)|
+     -> anyhow::Result<PartialLine> {
+        let (plan, ctx) = (&plans[pi], contexts[pi].as_ref().context("plan context")?);
+        let ep = sample_episode(&ctx.world, job.seed, e, &EpisodeParams::evaluation())
+            .with_context(|| format!("plan {}: cannot sample navigation episode {e}", plan.name))?;
+        let goal = ep.goal;
+        let env_seed = episode_env_seed(&plan.name, job.seed, e);
+        let log = run_episode_with(ctx, nets, ctl, ep, job.method, &opts, env_seed)
+            .with_context(|| format!("plan {} episode {e}", plan.name))?;
+        if let Some(dir) = &job.plots {
+            let f = dir.join(format!("{}-{}-{e:03}.png", job.method.name(), plan.name.replace('/', "_")));
+            let caption: Vec<_> = episode_caption(&log).into_iter().map(|l| (l, [0, 0, 0])).collect();
+            crate::plot::with_legend(draw_episode(ctx, &log, goal).image(), &caption).save(&f)?;
+            write_atomic(&f.with_extension("csv"), &trajectory_csv(&log.trajectory))?;
+        }
+        let line = PartialLine { record: log.record, loc: log.loc };
+        if let Ok(mut w) = writer.lock() {
+            writeln!(w, "{}", serde_json::to_string(&line)?)?;
+            w.flush()?;
+        }
+        pb.inc(1);
+        if pb.is_hidden() && pb.position().is_multiple_of((total / 10).max(1)) {
+            println!("{} of {total} episodes done ({:.0} s)", pb.position(), started.elapsed().as_secs_f64());
+        }
+        Ok(line)
+    };
+    let cores = rayon::current_num_threads().max(1);
+    let results = if job.batch == 1 {
+        work_queue(
+            &todo,
+            cores,
+            || -> anyhow::Result<(Option<Encoders>, TorchController)> {
+                let enc = if visual { Some(models.encoders()?) } else { None };
+                Ok((enc, models.controller()?))
+            },
+            |(enc, ctl), item| run_one(Nets { encoders: enc.as_ref(), batch: None }, ctl, item),
+        )?
+    } else {
+        // Twice the batch of episode threads per core, every call through one batcher.
+        let master = models.controller()?;
+        let shared_enc = visual.then_some(&main_enc);
+        let batcher = Batcher::new(job.batch, cores, shared_enc, &master)?;
+        let workers = cores * 2 * job.batch;
+        let pool = Mutex::new((0..workers).map(|_| master.fresh()).collect::<Vec<_>>());
+        let out = work_queue(
+            &todo,
+            workers,
+            || -> anyhow::Result<(vfnav_models::Member<'_, '_>, TorchController)> {
+                let ctl = pool.lock().ok().and_then(|mut p| p.pop()).context("controller pool")?;
+                Ok((batcher.join(), ctl))
+            },
+            |(member, ctl), item| {
+                run_one(Nets { encoders: shared_enc, batch: Some(member.batcher()) }, ctl, item)
+            },
+        )?;
+        let (passes, rows) = batcher.counts();
+        let fill = |k: usize| rows[k] as f64 / (passes[k].max(1) * job.batch as u64) as f64 * 100.0;
+        println!(
+            "batched calls: image encoder {} passes ({:.0} % of their rows real), policy {} passes ({:.0} %)",
+            passes[0],
+            fill(0),
+            passes[1],
+            fill(1)
+        );
+        out
+    };
+    for r in results {
+        done.push(r?);
+    }
+    pb.finish_and_clear();
+    if let Some(dir) = &job.plots {
+        write_episode_lines(&dir.join(format!("{}-episodes.jsonl", job.method.name())), &done)?;
+    }
+    let mut loc: Option<LocAccumulator> = None;
+    let mut records = Vec::new();
+    for l in done {
+        if let Some(a) = &l.loc {
+            loc.get_or_insert_with(LocAccumulator::default).merge(a);
+        }
+        records.push(l.record);
+    }
+    let res = NavResults::aggregate(job.method.name(), records, loc);
+    write_atomic(&job.out, &(res.to_json() + "\n"))?;
+    std::fs::remove_file(&partial).ok();
+    Ok(res)
+}
+
+/// Beside the pictures: one JSON line per episode, its record (as in results.json's
+/// `per_episode`) and, for a localizing method, its own localization figures.
+fn write_episode_lines(path: &Path, done: &[PartialLine]) -> anyhow::Result<()> {
+    let mut text = String::new();
+    for l in done {
+        let loc = l.loc.as_ref().and_then(LocAccumulator::summary);
+        text += &serde_json::to_string(&serde_json::json!({ "record": l.record, "localization": loc }))?;
+        text.push('\n');
+    }
+    write_atomic(path, &text)
+}
+
+/// A recorded trajectory as CSV: one row per step, true pose, estimate and integrated odometry
+/// (metres, radians).
+pub fn trajectory_csv(t: &[crate::episode::TrajPoint]) -> String {
+    let mut s = String::from("step,truth_x,truth_y,truth_yaw,est_x,est_y,est_yaw,odo_x,odo_y,odo_yaw\n");
+    for (k, p) in t.iter().enumerate() {
+        let row: Vec<String> =
+            p.truth.iter().chain(&p.est).chain(&p.odo).map(|v| format!("{v:.4}")).collect();
+        s += &format!("{k},{}\n", row.join(","));
+    }
+    s
+}
+
+fn partial_path(out: &Path) -> PathBuf {
+    let mut s = out.as_os_str().to_owned();
+    s.push(".partial.jsonl");
+    PathBuf::from(s)
+}
+
+/// One-line summary of results.
+pub fn summary_line(r: &NavResults) -> String {
+    let loc = r
+        .localization
+        .as_ref()
+        .map(|l| format!(", t_error {:.3} m, recall@0.25 m {:.3}", l.t_error_m, l.recall_0_25m))
+        .unwrap_or_default();
+    format!(
+        "{}: {} episodes, success {:.3}, SPL {:.3}, SoftSPL {:.3}, d_G {:.2} m{loc}",
+        r.method, r.episodes, r.success_rate, r.spl, r.soft_spl, r.d_g_m
+    )
+}
+
+/// `vfnav merge`: shards into one results.json.
+pub fn merge(inputs: &[PathBuf], out: &Path) -> anyhow::Result<NavResults> {
+    let mut parts = Vec::new();
+    for p in inputs {
+        let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+        parts.push(NavResults::from_json(&p.display().to_string(), &text)?);
+    }
+    let r = NavResults::merge(&parts)?;
+    write_atomic(out, &(r.to_json() + "\n"))?;
+    Ok(r)
+}
