@@ -1,17 +1,16 @@
 //! `vfnav doctor`: is libtorch usable here, on which device, and do the models load and run.
 
-use std::path::PathBuf;
+use std::path::Path;
 
 use anyhow::{Context, bail};
-use vfnav_models::{MODEL_FILES, ModelPaths, default_models_dir, torch_info, torchscript_round_trip};
+use vfnav_models::{MODEL_FILES, ModelPaths, torch_info, torchscript_round_trip};
 
-/// Where the committed models are (see [`vfnav_models::default_models_dir`]).
-pub fn models_dir() -> PathBuf {
-    default_models_dir()
-}
+/// The layout network of `vfnav localize`.
+const LAYOUT_FILE: &str = "layout.pt";
 
-/// Prints the report.
-pub fn run() -> anyhow::Result<()> {
+/// Prints the report for the models in `models` (the folder `eval` takes by default:
+/// `$VFNAV_MODELS`, else `fixtures/models`); fails on the first thing that does not work.
+pub fn run(models: &Path) -> anyhow::Result<()> {
     let info = torch_info();
     println!("libtorch: built for PyTorch 2.15.0 (tch 0.27), {} CPU threads", info.threads);
     println!("device: {} (CUDA available: {})", if info.cuda { "Cuda(0)" } else { "Cpu" }, info.cuda);
@@ -24,8 +23,7 @@ pub fn run() -> anyhow::Result<()> {
     if diff > 1e-6 {
         bail!("TorchScript round trip differs by {diff}");
     }
-    let models = models_dir();
-    for name in MODEL_FILES {
+    for name in MODEL_FILES.iter().chain(&[LAYOUT_FILE]) {
         let p = models.join(name);
         match std::fs::metadata(&p) {
             Ok(m) => println!("model {name}: present ({:.1} MB)", m.len() as f64 / 1e6),
@@ -33,9 +31,11 @@ pub fn run() -> anyhow::Result<()> {
         }
     }
     // Loading runs each network once on a blank input: a truncated or foreign file fails here.
-    let paths = ModelPaths::new(&models)?;
+    let paths = ModelPaths::new(models)?;
     paths.encoders().with_context(|| format!("loading the encoders from {}", models.display()))?;
     paths.controller().with_context(|| format!("loading {}", paths.policy.display()))?;
+    let layout = models.join(LAYOUT_FILE);
+    vfnav_layout::LayoutModel::load(&layout).with_context(|| format!("loading {}", layout.display()))?;
     println!("models in {}: load and run", models.display());
     Ok(())
 }

@@ -39,9 +39,29 @@ pub fn paper_loc(method: &str) -> Option<[f64; 5]> {
     })
 }
 
-/// Markdown tables from a folder of `nav-<set>-<method>.json` and `loc-<method>.json` files.
+/// Refuses to put results of different runs into one table: every file must record its
+/// provenance, and all must be of one run (seed, plans, models, options) but for their method.
+fn check_one_run<'a>(rows: impl Iterator<Item = (&'a str, &'a NavResults)>) -> anyhow::Result<()> {
+    let mut first: Option<(&str, &vfnav_metrics::Provenance)> = None;
+    for (file, r) in rows {
+        let Some(p) = &r.provenance else {
+            bail!(
+                "{file} records no provenance (seed, options, plans, models), so it cannot be checked against the other rows of its table; rerun it"
+            );
+        };
+        match first {
+            None => first = Some((file, p)),
+            Some((f0, p0)) => p0.check_same_run(p, f0, file).context("one table holds one run's results")?,
+        }
+    }
+    Ok(())
+}
+
+/// Markdown tables from a folder of `nav-<set>-<method>.json` and `loc-<method>.json` files; the
+/// files of one set must be of one run ([`check_one_run`]).
 pub fn tables(dir: &Path) -> anyhow::Result<String> {
     let mut nav: Vec<(String, NavResults)> = Vec::new();
+    let mut files: Vec<String> = Vec::new();
     let mut loc: Vec<(String, LocResults)> = Vec::new();
     let mut names: Vec<_> = std::fs::read_dir(dir)
         .with_context(|| format!("reading {}", dir.display()))?
@@ -55,6 +75,7 @@ pub fn tables(dir: &Path) -> anyhow::Result<String> {
         if let Some(rest) = stem.strip_prefix("nav-") {
             let set = rest.split('-').next().unwrap_or("").to_owned();
             nav.push((set, NavResults::from_json(&p.display().to_string(), &text)?));
+            files.push(p.display().to_string());
         } else if stem.starts_with("loc-") {
             let r: LocResults = serde_json::from_str(&text)
                 .with_context(|| format!("{}: not loc-eval output", p.display()))?;
@@ -69,6 +90,9 @@ pub fn tables(dir: &Path) -> anyhow::Result<String> {
     let mut sets: Vec<String> = nav.iter().map(|(s, _)| s.clone()).collect();
     sets.dedup();
     for set in &sets {
+        check_one_run(
+            nav.iter().zip(&files).filter(|((s, _), _)| s == set).map(|((_, r), f)| (f.as_str(), r)),
+        )?;
         let mut rows: Vec<NavResults> =
             nav.iter().filter(|(s, _)| s == set).map(|(_, r)| r.clone()).collect();
         rows.sort_by_key(|r| order(&r.method));
@@ -187,4 +211,48 @@ pub fn figures(plan: &Path, models: &Path, episode: u64, seed: u64, out_dir: &Pa
     }
     println!("wrote {} and fig7-localization.png", f6.display());
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::tables;
+    use vfnav_metrics::{EpisodeOutcome, EpisodeRecord, NavResults, Provenance};
+
+    fn results(method: &str, seed: u64) -> String {
+        let o = EpisodeOutcome { success: true, geodesic_m: 5.0, path_m: 6.0, d_start_m: 5.0, d_end_m: 0.1 };
+        let prov = Provenance {
+            vfnav_version: "0.1.0".into(),
+            seed,
+            shard: None,
+            plans: [("h".to_string(), "00000000000000aa".to_string())].into(),
+            models: Default::default(),
+            options: serde_json::json!({ "episodes_per_plan": 1 }),
+        };
+        NavResults::aggregate(method, vec![EpisodeRecord::new("h", 0, &o, 30, 0)], None)
+            .with_provenance(prov)
+            .to_json()
+    }
+
+    #[test]
+    fn one_table_holds_one_runs_results() {
+        let dir = tempfile::tempdir().unwrap();
+        let write = |name: &str, text: &str| std::fs::write(dir.path().join(name), text).unwrap();
+        write("nav-houses-vfnav.json", &results("vfnav", 0));
+        write("nav-houses-astar.json", &results("astar", 0));
+        let t = tables(dir.path()).unwrap();
+        assert!(t.contains("`vfnav`") && t.contains("`astar`"), "{t}");
+        // Another seed in the same set is refused, naming the field.
+        write("nav-houses-astar.json", &results("astar", 1));
+        let e = format!("{:#}", tables(dir.path()).unwrap_err());
+        assert!(e.contains("`seed` differ"), "{e}");
+        // A file without provenance cannot be checked, so it is refused too.
+        let mut bare: serde_json::Value = serde_json::from_str(&results("astar", 0)).unwrap();
+        bare.as_object_mut().unwrap().remove("provenance");
+        write("nav-houses-astar.json", &bare.to_string());
+        assert!(format!("{:#}", tables(dir.path()).unwrap_err()).contains("records no provenance"));
+        // Another set is another table: its own run.
+        write("nav-houses-astar.json", &results("astar", 0));
+        write("nav-r2v-vfnav.json", &results("vfnav", 7));
+        assert!(tables(dir.path()).is_ok());
+    }
 }

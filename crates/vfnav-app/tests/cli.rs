@@ -134,3 +134,44 @@ fn generate_furnish_render() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("X,Y,YAW_DEG"));
 }
+
+/// `vfnav doctor` loads and runs every model of the folder `eval` would use, and fails with one
+/// line naming the file when one is missing or broken.
+#[test]
+fn doctor_checks_every_model_of_the_folder_eval_uses() {
+    let committed = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fixtures/models");
+    let dir = tempfile::tempdir().unwrap();
+    let models = dir.path().join("models");
+    std::fs::create_dir_all(&models).unwrap();
+    for f in [
+        "image_encoder.pt",
+        "map_encoder.pt",
+        "descriptor.json",
+        "policy.pt",
+        "policy.json",
+        "layout.pt",
+        "layout.json",
+    ] {
+        std::fs::copy(std::path::Path::new(committed).join(f), models.join(f)).unwrap();
+    }
+    let ok = vfnav().arg("doctor").env("VFNAV_MODELS", &models).output().unwrap();
+    let text = String::from_utf8_lossy(&ok.stdout);
+    assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
+    assert!(text.contains(&format!("models in {}: load and run", models.display())), "{text}");
+    // A truncated policy: one line naming it, from `$VFNAV_MODELS` as from `--models`.
+    let policy = std::fs::read(models.join("policy.pt")).unwrap();
+    std::fs::write(models.join("policy.pt"), &policy[..policy.len() / 3]).unwrap();
+    for out in [
+        vfnav().arg("doctor").env("VFNAV_MODELS", &models).output().unwrap(),
+        vfnav().args(["doctor", "--models"]).arg(&models).output().unwrap(),
+    ] {
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success());
+        assert!(err.contains("policy.pt") && err.trim().lines().count() == 1, "{err}");
+    }
+    // A missing one.
+    std::fs::remove_file(models.join("policy.pt")).unwrap();
+    let out = vfnav().args(["doctor", "--models"]).arg(&models).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("policy.pt"), "{err}");
+}

@@ -17,9 +17,11 @@
 //! ```
 
 mod control;
+mod hash;
 mod image;
 mod pose;
 
 pub use control::{ControlInput, Controller, ModuleError};
+pub use hash::stable_hash;
 pub use image::Image;
 pub use pose::{Action, Odometry, Point, PolarGoal, Pose, wrap_angle};

@@ -23,16 +23,6 @@ pub fn default_cache_dir() -> PathBuf {
         .unwrap_or_else(|| PathBuf::from("fixtures/cache"))
 }
 
-/// A stable 64-bit FNV-1a hash.
-pub fn hash_bytes(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in bytes {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
-}
-
 #[derive(Serialize, Deserialize)]
 struct Entry {
     magic: String,
@@ -50,7 +40,7 @@ fn checksum(map: &MapDescriptors) -> u64 {
     for c in &map.cells {
         bytes.extend_from_slice(&c.to_le_bytes());
     }
-    hash_bytes(&bytes)
+    vfnav_core::stable_hash(&bytes)
 }
 
 /// The cache file for a (plan, model) pair in `dir`.

@@ -41,6 +41,6 @@ mod work;
 pub use files::{collect_plans, ensure_parent, read_plan, write_atomic};
 pub use loc_eval::{LocJob, LocMethod, LocResults, loc_eval, loc_out};
 pub use nav_eval::{
-    DEFAULT_BATCH, EvalJob, EvalSettings, episode_caption, episode_env_seed, eval, merge, parse_shard,
-    summary_line, trajectory_csv,
+    DEFAULT_BATCH, EvalJob, EvalOptions, EvalSettings, MAX_BATCH, episode_caption, episode_env_seed, eval,
+    merge, parse_shard, summary_line, trajectory_csv,
 };

@@ -9,7 +9,10 @@ use std::sync::Mutex;
 use anyhow::{Context, bail};
 use serde::{Deserialize, Serialize};
 use vfnav_descriptor::torch::{Encoders, default_cache_dir};
-use vfnav_metrics::{EpisodeRecord, LocAccumulator, NavResults};
+use vfnav_floorplan::FloorPlan;
+use vfnav_metrics::{
+    EpisodeRecord, LocAccumulator, NavResults, Provenance, differences, hash_hex, name_fields,
+};
 use vfnav_sim::{EpisodeParams, sample_episode, stable_hash};
 
 use crate::config::RunConfig;
@@ -21,27 +24,57 @@ use vfnav_models::ModelPaths;
 use vfnav_nav::{Init, Method};
 use vfnav_policy::TorchController;
 
-/// Settings of an evaluation: what a partial run must match to be resumed.
+/// Settings of an evaluation: what a partial run must match to be resumed, and what results.json
+/// records as its provenance.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EvalSettings {
     /// Method name.
     pub method: String,
-    /// Plan names, in order.
-    pub plans: Vec<String>,
+    /// Version, seed, shard, plan and model hashes, and [`EvalOptions`] as `options`.
+    pub provenance: Provenance,
+}
+
+/// The options of an evaluation besides its seed and shard (`provenance.options`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EvalOptions {
     /// Episodes per plan.
     pub episodes_per_plan: u64,
-    /// Seed (furnishing and episodes).
-    pub seed: u64,
     /// `known` or `global`.
     pub init: String,
-    /// `I/N` or empty.
-    pub shard: String,
-    /// Episodes side by side per core with batched network calls.
+    /// Episodes side by side per core with batched network calls (results depend on it).
     pub batch: usize,
     /// Step limit.
     pub max_steps: usize,
     /// The navigator's options and the research knobs.
     pub config: RunConfig,
+}
+
+/// The largest `--batch`: a pass of that many panoramas is about 100 MB of input.
+pub const MAX_BATCH: usize = 64;
+
+/// The provenance of an evaluation of `plans` with the models in `models`.
+fn provenance(job: &EvalJob, plans: &[FloorPlan], models: &Path) -> anyhow::Result<Provenance> {
+    let mut model_hashes = std::collections::BTreeMap::new();
+    for f in vfnav_models::MODEL_FILES {
+        let path = models.join(f);
+        let bytes = std::fs::read(&path).with_context(|| format!("reading model {}", path.display()))?;
+        model_hashes.insert((*f).to_string(), hash_hex(&bytes));
+    }
+    let options = EvalOptions {
+        episodes_per_plan: job.episodes_per_plan,
+        init: format!("{:?}", job.init).to_lowercase(),
+        batch: job.batch,
+        max_steps: job.max_steps,
+        config: job.config.clone(),
+    };
+    Ok(Provenance {
+        vfnav_version: env!("CARGO_PKG_VERSION").into(),
+        seed: job.seed,
+        shard: job.shard.map(|(i, n)| [i, n]),
+        plans: plans.iter().map(|p| (p.name.clone(), hash_hex(p.to_json().as_bytes()))).collect(),
+        models: model_hashes,
+        options: serde_json::to_value(&options)?,
+    })
 }
 
 /// Parses `I/N`.
@@ -129,22 +162,30 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
     if job.episodes_per_plan == 0 {
         bail!("--episodes-per-plan must be at least 1");
     }
-    let settings = EvalSettings {
-        method: job.method.name().into(),
-        plans: plans.iter().map(|p| p.name.clone()).collect(),
-        episodes_per_plan: job.episodes_per_plan,
-        seed: job.seed,
-        init: format!("{:?}", job.init).to_lowercase(),
-        shard: job.shard.map(|(i, n)| format!("{i}/{n}")).unwrap_or_default(),
-        batch: job.batch,
-        max_steps: job.max_steps,
-        config: job.config.clone(),
-    };
-    anyhow::ensure!(job.batch >= 1, "--batch must be at least 1");
+    anyhow::ensure!(
+        (1..=MAX_BATCH).contains(&job.batch),
+        "--batch must be between 1 and {MAX_BATCH}, got {}",
+        job.batch
+    );
+    let localizes = job.method.localization().is_visual() && !job.config.true_pose;
+    if job.init == Init::Global && !localizes {
+        bail!(
+            "--init global needs a method that localizes from images (vfnav, vfnav-wo-topo, vfnav-wo-topo-wo-cann, astar, dstar-lite); {} {}",
+            job.method.name(),
+            if job.config.true_pose {
+                "is given the true pose by the config"
+            } else {
+                "knows its start by design"
+            }
+        );
+    }
     let models = ModelPaths::new(&job.models)?;
+    let settings =
+        EvalSettings { method: job.method.name().into(), provenance: provenance(job, &plans, &job.models)? };
     let partial = partial_path(&job.out);
     let mut done: Vec<PartialLine> = Vec::new();
-    if partial.is_file() {
+    let resumed = partial.is_file();
+    if resumed {
         let text =
             std::fs::read_to_string(&partial).with_context(|| format!("reading {}", partial.display()))?;
         let mut lines = text.lines();
@@ -152,21 +193,16 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
             lines.next().and_then(|l| serde_json::from_str(l).ok()).with_context(|| {
                 format!("{}: not a partial results file (delete it to start over)", partial.display())
             })?;
-        if head != settings {
+        let diff = differences(&head, &settings);
+        if !diff.is_empty() {
             bail!(
-                "{} holds a partial run with other settings ({:?}); delete it or rerun with the same settings",
+                "{} holds a partial run of another configuration ({} differ); delete it or rerun with the same settings",
                 partial.display(),
-                head
+                name_fields(&diff)
             );
         }
         // A line cut off by an interruption is dropped; its episode runs again.
         done.extend(lines.filter_map(|l| serde_json::from_str::<PartialLine>(l).ok()));
-    } else {
-        if let Some(dir) = partial.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        }
-        std::fs::write(&partial, serde_json::to_string(&settings)? + "\n")
-            .with_context(|| format!("writing {}", partial.display()))?;
     }
     let finished: BTreeSet<(String, u64)> =
         done.iter().map(|l| (l.record.plan.clone(), l.record.episode)).collect();
@@ -191,13 +227,9 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
     }
     vfnav_models::set_threads(1);
     let main_enc = models.encoders()?;
+    // A model that does not load refuses the run before anything is written.
+    drop(models.controller()?);
     let visual = job.method.localization().is_visual() && !job.config.true_pose;
-    let writer = Mutex::new(
-        std::fs::OpenOptions::new()
-            .append(true)
-            .open(&partial)
-            .with_context(|| format!("opening {}", partial.display()))?,
-    );
     let opts = EpisodeOptions {
         nav: job.config.navigator.clone(),
         pose_gt: job.config.true_pose,
@@ -222,6 +254,19 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
         });
     }
     pb.set_message(format!("{} plans", plans.len()));
+    if !resumed {
+        if let Some(dir) = partial.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        }
+        std::fs::write(&partial, serde_json::to_string(&settings)? + "\n")
+            .with_context(|| format!("writing {}", partial.display()))?;
+    }
+    let writer = Mutex::new(
+        std::fs::OpenOptions::new()
+            .append(true)
+            .open(&partial)
+            .with_context(|| format!("opening {}", partial.display()))?,
+    );
     let run_one = |nets: Nets<'_>,
                    ctl: &mut TorchController,
                    (pi, e): (usize, u64)|
@@ -266,7 +311,9 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
         let master = models.controller()?;
         let shared_enc = visual.then_some(&main_enc);
         let batcher = Batcher::new(job.batch, cores, shared_enc, &master)?;
-        let workers = cores * 2 * job.batch;
+        // No more threads than episodes: a pass runs padded when every thread waits, so the
+        // results still depend on the batch size alone.
+        let workers = (cores * 2 * job.batch).min(todo.len()).max(1);
         let pool = Mutex::new((0..workers).map(|_| master.fresh()).collect::<Vec<_>>());
         let out = work_queue(
             &todo,
@@ -297,6 +344,9 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
     if let Some(dir) = &job.plots {
         write_episode_lines(&dir.join(format!("{}-episodes.jsonl", job.method.name())), &done)?;
     }
+    // In plan and episode order, whatever order they finished in: a resumed run sums its
+    // localization errors as an uninterrupted one does, to the byte.
+    done.sort_by(|a, b| a.record.plan.cmp(&b.record.plan).then(a.record.episode.cmp(&b.record.episode)));
     let mut loc: Option<LocAccumulator> = None;
     let mut records = Vec::new();
     for l in done {
@@ -305,7 +355,7 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
         }
         records.push(l.record);
     }
-    let res = NavResults::aggregate(job.method.name(), records, loc);
+    let res = NavResults::aggregate(job.method.name(), records, loc).with_provenance(settings.provenance);
     write_atomic(&job.out, &(res.to_json() + "\n"))?;
     std::fs::remove_file(&partial).ok();
     Ok(res)
@@ -357,9 +407,10 @@ pub fn summary_line(r: &NavResults) -> String {
 /// `vfnav merge`: shards into one results.json.
 pub fn merge(inputs: &[PathBuf], out: &Path) -> anyhow::Result<NavResults> {
     let mut parts = Vec::new();
-    for p in inputs {
+    let names: Vec<String> = inputs.iter().map(|p| p.display().to_string()).collect();
+    for (p, name) in inputs.iter().zip(&names) {
         let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-        parts.push(NavResults::from_json(&p.display().to_string(), &text)?);
+        parts.push((name.as_str(), NavResults::from_json(name, &text)?));
     }
     let r = NavResults::merge(&parts)?;
     write_atomic(out, &(r.to_json() + "\n"))?;

@@ -148,48 +148,81 @@ fn eval_writes_results_shards_merge_and_resume() {
     let merged = merge(&[a.clone(), b], &dir.path().join("merged.json")).unwrap();
     assert_eq!(merged.per_episode, all.per_episode);
     assert_eq!(merged.localization, all.localization);
-    // Merging a shard with itself is refused.
-    assert!(
-        merge(&[a.clone(), a.clone()], &dir.path().join("bad.json"))
-            .unwrap_err()
-            .to_string()
-            .contains("more than one shard")
-    );
+    assert_eq!(merged.provenance, all.provenance, "the merged shards are the whole run");
+    let merge_err = |files: &[PathBuf]| merge(files, &dir.path().join("bad.json")).unwrap_err().to_string();
+    // Merging a shard with itself, a lone shard, or shards of another seed is refused.
+    assert!(merge_err(&[a.clone(), a.clone()]).contains("both shard 0/2"));
+    assert!(merge_err(std::slice::from_ref(&a)).contains("shards 1/2 are missing"));
+    let c = dir.path().join("s1-seed4.json");
+    eval(&EvalJob { seed: 4, ..job(&plans, &m, c.clone(), Method::Vfnav, Some((1, 2))) }).unwrap();
+    assert!(merge_err(&[a.clone(), c]).contains("`seed` differ"));
+    assert!(!dir.path().join("bad.json").exists());
 
     // An interrupted run: the partial file holds the settings and episode 0 (plus a cut line).
     let out = dir.path().join("resumed.json");
     let full = std::fs::read_to_string(dir.path().join("all.json")).unwrap();
     let r: vfnav_metrics::NavResults = serde_json::from_str(&full).unwrap();
-    let mut settings = EvalSettings {
-        method: "vfnav".into(),
-        plans: vec!["r2v-test".into()],
-        episodes_per_plan: 2,
-        seed: 3,
-        init: "known".into(),
-        shard: String::new(),
-        batch: 1,
-        max_steps: 500,
-        config: RunConfig::default(),
-    };
-    settings.config.navigator.planner.cross_m = 0.0;
+    let settings = EvalSettings { method: "vfnav".into(), provenance: r.provenance.clone().unwrap() };
     let line = serde_json::json!({"record": r.per_episode[0], "loc": null});
     let partial = dir.path().join("resumed.json.partial.jsonl");
-    // A partial run of another configuration is not mixed into this one.
+    // A partial run of another configuration is not mixed into this one, and the refusal names
+    // what differs.
     let text = |s: &EvalSettings| serde_json::to_string(s).unwrap();
-    std::fs::write(&partial, format!("{}\n{line}\n", text(&settings))).unwrap();
-    let e = eval(&job(&plans, &m, out.clone(), Method::Vfnav, None)).unwrap_err();
-    assert!(format!("{e:#}").contains("other settings"), "{e:#}");
-    settings.config = RunConfig::default();
-    settings.max_steps = 400;
-    std::fs::write(&partial, format!("{}\n{line}\n", text(&settings))).unwrap();
-    let e = eval(&job(&plans, &m, out.clone(), Method::Vfnav, None)).unwrap_err();
-    assert!(format!("{e:#}").contains("other settings"), "{e:#}");
-    settings.max_steps = 500;
-    let settings = text(&settings);
-    std::fs::write(&partial, format!("{settings}\n{line}\n{{\"rec")).unwrap();
-    let res = eval(&job(&plans, &m, out, Method::Vfnav, None)).unwrap();
+    let refused = |s: &EvalSettings| {
+        std::fs::write(&partial, format!("{}\n{line}\n", text(s))).unwrap();
+        format!("{:#}", eval(&job(&plans, &m, out.clone(), Method::Vfnav, None)).unwrap_err())
+    };
+    let mut other = settings.clone();
+    other.provenance.options["config"]["navigator"]["planner"]["cross_m"] = serde_json::json!(0.0);
+    let e = refused(&other);
+    assert!(e.contains("`provenance.options.config.navigator.planner.cross_m` differ"), "{e}");
+    let mut other = settings.clone();
+    other.provenance.options["max_steps"] = serde_json::json!(400);
+    assert!(refused(&other).contains("`provenance.options.max_steps`"));
+    let mut other = settings.clone();
+    other.provenance.models.insert("policy.pt".into(), "0123456789abcdef".into());
+    assert!(refused(&other).contains("`provenance.models.policy.pt`"), "other models");
+    let mut other = settings.clone();
+    other.provenance.plans.insert("r2v-test".into(), "0123456789abcdef".into());
+    assert!(refused(&other).contains("`provenance.plans.r2v-test`"), "a changed plan of the same name");
+    // The localization sums of a resumed run are those of the uninterrupted run, and so is
+    // every byte of results.json.
+    let first = eval(&job(&plans, &m, dir.path().join("first.json"), Method::Vfnav, Some((0, 2)))).unwrap();
+    assert_eq!(first.per_episode, all.per_episode[..1], "shard 0 of 2 is episode 0");
+    let line = serde_json::json!({"record": r.per_episode[0], "loc": first.localization_sums});
+    std::fs::write(&partial, format!("{}\n{line}\n{{\"rec", text(&settings))).unwrap();
+    let res = eval(&job(&plans, &m, out.clone(), Method::Vfnav, None)).unwrap();
     assert_eq!(res.episodes, 2);
     assert_eq!(res.per_episode, all.per_episode, "the resumed run keeps episode 0 and runs episode 1");
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), full, "resumed and uninterrupted, to the byte");
+}
+
+/// A run refused at its start (a corrupt model) leaves no partial file behind.
+#[test]
+fn a_refused_start_leaves_nothing_behind() {
+    let dir = tempfile::tempdir().unwrap();
+    let plans = plan(dir.path());
+    let bad = dir.path().join("models");
+    std::fs::create_dir_all(&bad).unwrap();
+    for f in vfnav_models::MODEL_FILES {
+        std::fs::copy(models().join(f), bad.join(f)).unwrap();
+    }
+    let policy = std::fs::read(bad.join("policy.pt")).unwrap();
+    std::fs::write(bad.join("policy.pt"), &policy[..policy.len() / 2]).unwrap();
+    let out = dir.path().join("out/results.json");
+    let e = eval(&job(&plans, &bad, out.clone(), Method::Vfnav, None)).unwrap_err();
+    assert!(format!("{e:#}").contains("policy.pt"), "{e:#}");
+    assert!(!out.exists());
+    assert!(!dir.path().join("out/results.json.partial.jsonl").exists(), "nothing left behind");
+    // A global start for a method that cannot localize is refused, not silently ignored.
+    for method in [Method::VfnavWoTopoWoLoc, Method::DdppoGt] {
+        let j = EvalJob { init: Init::Global, ..job(&plans, &models(), out.clone(), method, None) };
+        assert!(eval(&j).unwrap_err().to_string().contains("--init global needs"), "{method:?}");
+    }
+    assert!(!dir.path().join("out/results.json.partial.jsonl").exists());
+    // A batch beyond the limit is refused with the limit.
+    let j = EvalJob { batch: 100_000, ..job(&plans, &models(), out.clone(), Method::Vfnav, None) };
+    assert!(eval(&j).unwrap_err().to_string().contains("between 1 and"));
 }
 
 #[test]

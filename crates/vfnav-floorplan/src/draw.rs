@@ -110,12 +110,28 @@ impl Canvas {
         }
     }
 
+    /// The pixel box `[u0, u1] × [v0, v1]` cut to the image (`None` when it misses it): drawing
+    /// loops cover only pixels that exist, however large the shape.
+    fn clip(&self, u0: i64, u1: i64, v0: i64, v1: i64) -> Option<(i64, i64, i64, i64)> {
+        let (w, h) = (i64::from(self.image.width()), i64::from(self.image.height()));
+        let (u0, u1, v0, v1) = (u0.max(0), u1.min(w - 1), v0.max(0), v1.min(h - 1));
+        (u0 <= u1 && v0 <= v1).then_some((u0, u1, v0, v1))
+    }
+
     /// A filled disc of radius `r_px` pixels at world point `p`.
     pub fn disc(&mut self, p: Point, r_px: f64, c: Color) {
         let q = self.to_px(p);
         let r = r_px.max(0.5);
-        for v in (q[1] - r).floor() as i64..=(q[1] + r).ceil() as i64 {
-            for u in (q[0] - r).floor() as i64..=(q[0] + r).ceil() as i64 {
+        let Some((u0, u1, v0, v1)) = self.clip(
+            (q[0] - r).floor() as i64,
+            (q[0] + r).ceil() as i64,
+            (q[1] - r).floor() as i64,
+            (q[1] + r).ceil() as i64,
+        ) else {
+            return;
+        };
+        for v in v0..=v1 {
+            for u in u0..=u1 {
                 let d = ((u as f64 + 0.5 - q[0]).powi(2) + (v as f64 + 0.5 - q[1]).powi(2)).sqrt();
                 if d <= r {
                     self.blend(u, v, c, 1.0);
@@ -132,6 +148,7 @@ impl Canvas {
         let u1 = (pa[0].max(pb[0]) + r).ceil() as i64;
         let v0 = (pa[1].min(pb[1]) - r).floor() as i64;
         let v1 = (pa[1].max(pb[1]) + r).ceil() as i64;
+        let Some((u0, u1, v0, v1)) = self.clip(u0, u1, v0, v1) else { return };
         for v in v0..=v1 {
             for u in u0..=u1 {
                 if geom::dist_to_segment([u as f64 + 0.5, v as f64 + 0.5], pa, pb) <= r {
@@ -158,6 +175,7 @@ impl Canvas {
         let u1 = px.iter().map(|p| p[0]).fold(f64::NEG_INFINITY, f64::max).ceil() as i64;
         let v0 = px.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min).floor() as i64;
         let v1 = px.iter().map(|p| p[1]).fold(f64::NEG_INFINITY, f64::max).ceil() as i64;
+        let Some((u0, u1, v0, v1)) = self.clip(u0, u1, v0, v1) else { return };
         for v in v0..=v1 {
             for u in u0..=u1 {
                 let (x, y) = (u as f64 + 0.5, v as f64 + 0.5);
@@ -285,5 +303,29 @@ mod tests {
         assert_eq!(c2.image().get_pixel(q[0] as u32, q[1] as u32).0, palette::PAPER);
         let w = c.to_world(0, 0);
         assert!((w[0] + 0.5).abs() < 0.02 && (w[1] - 0.5).abs() < 0.02);
+    }
+
+    /// Shapes far larger than the picture draw only the pixels that exist (a 1 km box once
+    /// looped over its whole pixel box).
+    #[test]
+    fn huge_shapes_cover_the_canvas_without_walking_their_own_extent() {
+        let plan = FloorPlan {
+            name: "t".into(),
+            walls: vec![Wall { a: [0.0, 0.0], b: [2.0, 0.0], thickness: 0.1 }],
+            doors: vec![],
+            windows: vec![],
+            rooms: vec![],
+        };
+        let mut c = Canvas::for_plan(&plan, 50.0, 0.5);
+        let big = 1.0e7;
+        c.polygon(&[[-big, -big], [big, -big], [big, big], [-big, big]], [0, 200, 0], 1.0);
+        assert!(c.image().pixels().all(|p| p.0 == [0, 200, 0]));
+        c.disc([0.0, 0.0], 1.0e9, [200, 0, 0]);
+        assert!(c.image().pixels().all(|p| p.0 == [200, 0, 0]));
+        c.line([-big, 0.0], [big, 0.0], 1.0e9, [0, 0, 200]);
+        assert!(c.image().pixels().all(|p| p.0 == [0, 0, 200]));
+        // Entirely outside: nothing drawn.
+        c.disc([big, big], 3.0, [9, 9, 9]);
+        assert!(c.image().pixels().all(|p| p.0 == [0, 0, 200]));
     }
 }

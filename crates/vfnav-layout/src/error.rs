@@ -34,7 +34,8 @@ pub enum LayoutError {
     Plan(#[from] vfnav_floorplan::FloorPlanError),
     /// libtorch reported an error.
     #[cfg(feature = "torch")]
-    #[error("libtorch: {0}")]
+    /// (Only the first line of libtorch's message: the rest is its C++ backtrace.)
+    #[error("libtorch: {}", .0.to_string().lines().next().unwrap_or_default())]
     Torch(#[from] tch::TchError),
     /// The simulator reported an error.
     #[cfg(feature = "train")]

@@ -132,7 +132,7 @@ fn checksum(r: &PlanRays) -> u64 {
     for x in r.floor.iter().chain(&r.ceiling) {
         bytes.extend_from_slice(&x.to_le_bytes());
     }
-    vfnav_descriptor::cache::hash_bytes(&bytes)
+    vfnav_core::stable_hash(&bytes)
 }
 
 impl PlanRays {
@@ -140,7 +140,7 @@ impl PlanRays {
     /// computed and stored (a failed store only costs the next call the computation).
     pub fn cached(building: &Building, cache_dir: Option<&std::path::Path>) -> Self {
         let Some(dir) = cache_dir else { return Self::new(building) };
-        let plan_hash = vfnav_descriptor::cache::hash_bytes(building.plan().to_json().as_bytes());
+        let plan_hash = vfnav_core::stable_hash(building.plan().to_json().as_bytes());
         let path = dir.join(format!("layout-rays-{plan_hash:016x}.bin"));
         let cfg = bincode::config::standard();
         if let Ok(bytes) = std::fs::read(&path)

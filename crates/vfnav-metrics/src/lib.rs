@@ -15,6 +15,10 @@
 
 use serde::{Deserialize, Serialize};
 
+mod provenance;
+
+pub use provenance::{Provenance, check_complete, differences, hash_hex, json_differences, name_fields};
+
 /// What can go wrong reading or merging results.
 #[derive(Debug, thiserror::Error)]
 pub enum MetricsError {
@@ -226,10 +230,13 @@ pub struct NavResults {
     pub localization: Option<LocSummary>,
     /// Every episode.
     pub per_episode: Vec<EpisodeRecord>,
-    /// Raw localization sums, so that shards merge exactly (not in the brief's schema; readers
-    /// may ignore it).
+    /// Raw localization sums, so that shards merge exactly (readers may ignore it).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub localization_sums: Option<LocAccumulator>,
+    /// Where the results came from (absent in files of vfnav before it recorded it: those
+    /// cannot be merged or put into one table).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub provenance: Option<Provenance>,
 }
 
 impl NavResults {
@@ -250,7 +257,13 @@ impl NavResults {
             localization: loc.as_ref().and_then(LocAccumulator::summary),
             localization_sums: loc,
             per_episode,
+            provenance: None,
         }
+    }
+
+    /// The same results with their provenance.
+    pub fn with_provenance(self, provenance: Provenance) -> Self {
+        Self { provenance: Some(provenance), ..self }
     }
 
     /// Parses results.json text.
@@ -264,29 +277,46 @@ impl NavResults {
         serde_json::to_string_pretty(self).unwrap_or_default()
     }
 
-    /// Merges shards of one evaluation: same method, disjoint episodes; recomputes the aggregate.
-    pub fn merge(parts: &[Self]) -> Result<Self> {
-        let Some(first) = parts.first() else {
+    /// Merges the shards of one run (`(name, shard)`: the name for messages): the same method
+    /// and provenance but for the shard, shards `0..n` each exactly once, disjoint episodes;
+    /// recomputes the aggregate, whose provenance is the whole run's.
+    pub fn merge(parts: &[(&str, Self)]) -> Result<Self> {
+        let Some((first_name, first)) = parts.first() else {
             return Err(MetricsError::Parse { what: "merge".into(), message: "no results given".into() });
         };
+        let mut provs = Vec::new();
+        for (name, p) in parts {
+            if p.method != first.method {
+                return Err(MetricsError::Mismatch {
+                    a: first_name.to_string(),
+                    b: name.to_string(),
+                    reason: format!("different methods ({} and {})", first.method, p.method),
+                });
+            }
+            let Some(prov) = &p.provenance else {
+                return Err(MetricsError::Mismatch {
+                    a: first_name.to_string(),
+                    b: name.to_string(),
+                    reason: format!(
+                        "{name} records no provenance (seed, options, plans, models): it cannot be told \
+                         apart from another run; rerun it"
+                    ),
+                });
+            };
+            if p.localization.is_some() && p.localization_sums.is_none() {
+                return Err(MetricsError::Mismatch {
+                    a: first_name.to_string(),
+                    b: name.to_string(),
+                    reason: format!("{name} has a localization summary but no sums to merge"),
+                });
+            }
+            provs.push((*name, prov));
+        }
+        check_complete(&provs)?;
         let mut eps = Vec::new();
         let mut seen = std::collections::HashSet::new();
         let mut loc: Option<LocAccumulator> = None;
-        for p in parts {
-            if p.method != first.method {
-                return Err(MetricsError::Mismatch {
-                    a: first.method.clone(),
-                    b: p.method.clone(),
-                    reason: "different methods".into(),
-                });
-            }
-            if p.localization.is_some() && p.localization_sums.is_none() {
-                return Err(MetricsError::Mismatch {
-                    a: first.method.clone(),
-                    b: p.method.clone(),
-                    reason: "a shard has a localization summary but no sums to merge".into(),
-                });
-            }
+        for (_, p) in parts {
             for e in &p.per_episode {
                 if !seen.insert((e.plan.clone(), e.episode)) {
                     return Err(MetricsError::Duplicate { plan: e.plan.clone(), episode: e.episode });
@@ -297,7 +327,8 @@ impl NavResults {
                 loc.get_or_insert_with(LocAccumulator::default).merge(s);
             }
         }
-        Ok(Self::aggregate(&first.method, eps, loc))
+        let whole = Provenance { shard: None, ..provs[0].1.clone() };
+        Ok(Self::aggregate(&first.method, eps, loc).with_provenance(whole))
     }
 }
 

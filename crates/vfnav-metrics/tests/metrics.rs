@@ -3,7 +3,8 @@
 
 use proptest::prelude::*;
 use vfnav_metrics::{
-    EpisodeOutcome, EpisodeRecord, LocAccumulator, MetricsError, NavResults, heading_error_deg,
+    EpisodeOutcome, EpisodeRecord, LocAccumulator, MetricsError, NavResults, Provenance, hash_hex,
+    heading_error_deg,
 };
 
 fn outcome(success: bool, z: f64, l: f64, d0: f64, dt: f64) -> EpisodeOutcome {
@@ -87,20 +88,44 @@ fn shards_merge_to_the_whole() {
     lb.add([0.0, 0.0, 0.0], [2.0, 0.0, 1.0]);
     let mut lall = la.clone();
     lall.merge(&lb);
-    let whole = NavResults::aggregate("vfnav", recs.clone(), Some(lall));
-    let a = NavResults::aggregate("vfnav", recs[..2].to_vec(), Some(la));
-    let b = NavResults::aggregate("vfnav", recs[2..].to_vec(), Some(lb));
+    let prov = |shard: Option<[u64; 2]>| Provenance {
+        vfnav_version: "0.1.0".into(),
+        seed: 3,
+        shard,
+        plans: [("h".to_string(), hash_hex(b"plan"))].into(),
+        models: [("policy.pt".to_string(), hash_hex(b"policy"))].into(),
+        options: serde_json::json!({ "episodes_per_plan": 6, "max_steps": 500 }),
+    };
+    let whole = NavResults::aggregate("vfnav", recs.clone(), Some(lall)).with_provenance(prov(None));
+    let a = NavResults::aggregate("vfnav", recs[..2].to_vec(), Some(la)).with_provenance(prov(Some([0, 2])));
+    let b = NavResults::aggregate("vfnav", recs[2..].to_vec(), Some(lb)).with_provenance(prov(Some([1, 2])));
     // Through JSON, as `vfnav merge` reads them.
     let a = NavResults::from_json("a", &a.to_json()).unwrap();
     let b = NavResults::from_json("b", &b.to_json()).unwrap();
-    assert_eq!(NavResults::merge(&[b.clone(), a.clone()]).unwrap(), whole);
-    assert!(matches!(
-        NavResults::merge(&[a.clone(), a.clone()]).unwrap_err(),
-        MetricsError::Duplicate { .. }
-    ));
+    assert_eq!(NavResults::merge(&[("b", b.clone()), ("a", a.clone())]).unwrap(), whole);
+    let err = |parts: &[(&str, NavResults)]| NavResults::merge(parts).unwrap_err().to_string();
+    assert!(err(&[("a", a.clone()), ("a2", a.clone())]).contains("both shard 0/2"));
+    assert!(err(&[("a", a.clone())]).contains("shards 1/2 are missing"), "a lone shard");
     let mut other = b.clone();
     other.method = "astar".into();
-    assert!(matches!(NavResults::merge(&[a, other]).unwrap_err(), MetricsError::Mismatch { .. }));
+    assert!(err(&[("a", a.clone()), ("b", other)]).contains("different methods"));
+    let mut seed = b.clone();
+    seed.provenance.as_mut().unwrap().seed = 4;
+    assert!(err(&[("a", a.clone()), ("b", seed)]).contains("`seed` differ"));
+    let mut model = b.clone();
+    model.provenance.as_mut().unwrap().models.insert("policy.pt".into(), hash_hex(b"another policy"));
+    assert!(err(&[("a", a.clone()), ("b", model)]).contains("`models.policy.pt` differ"));
+    let mut thirds = b.clone();
+    thirds.provenance.as_mut().unwrap().shard = Some([1, 3]);
+    assert!(err(&[("a", a.clone()), ("b", thirds)]).contains("one of 2"), "mixed shard counts");
+    let mut bare = b.clone();
+    bare.provenance = None;
+    assert!(err(&[("a", a.clone()), ("b", bare)]).contains("records no provenance"));
+    assert!(err(&[("w", whole.clone()), ("b", b.clone())]).contains("a whole run"));
+    assert!(matches!(
+        NavResults::merge(&[("a", a.clone()), ("b", a.clone())]).unwrap_err(),
+        MetricsError::Mismatch { .. }
+    ));
     assert!(matches!(NavResults::from_json("x", "{\"method\": 3}").unwrap_err(), MetricsError::Parse { .. }));
 }
 
@@ -113,4 +138,13 @@ proptest! {
         prop_assert!(o.spl() <= 1.0 && (success || o.spl() == 0.0));
         prop_assert!((0.0..=180.0).contains(&heading_error_deg(z, dt)));
     }
+}
+
+#[test]
+fn json_differences_name_every_differing_path() {
+    let a = serde_json::json!({ "seed": 1, "config": { "planner": { "cross_m": 0.8, "reach_m": 0.3 } }, "x": [1] });
+    let b =
+        serde_json::json!({ "seed": 1, "config": { "planner": { "cross_m": 0.0, "reach_m": 0.3 } }, "y": 2 });
+    assert_eq!(vfnav_metrics::json_differences(&a, &b), ["config.planner.cross_m", "x", "y"]);
+    assert!(vfnav_metrics::json_differences(&a, &a).is_empty());
 }

@@ -6,7 +6,8 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum ModelsError {
     /// libtorch reported an error.
-    #[error("libtorch: {0}")]
+    /// (Only the first line of libtorch's message: the rest is its C++ backtrace.)
+    #[error("libtorch: {}", .0.to_string().lines().next().unwrap_or_default())]
     Torch(#[from] tch::TchError),
     /// The encoders refused.
     #[error(transparent)]

@@ -95,7 +95,7 @@ impl TorchController {
             .ok_or_else(|| PolicyError::Model { path: side.clone(), reason: "not a policy config".into() })?;
         let module = CModule::load_on_device(model, Device::Cpu).map_err(|e| PolicyError::Model {
             path: model.to_path_buf(),
-            reason: format!("not a TorchScript module: {e}"),
+            reason: format!("not a TorchScript module: {}", e.to_string().lines().next().unwrap_or_default()),
         })?;
         let mut ctl = Self {
             module: Arc::new(module),

@@ -2,9 +2,9 @@
 //! a (short-term) goal from the forward camera, run from its TorchScript export
 //! ([`TorchController`], an implementation of [`vfnav_core::Controller`]).
 //!
-//! Running a policy needs only libtorch. The `train` feature adds the trainer (recurrent PPO
-//! after an optional DAgger warm start, in `vfnav-sim`), its evaluations and the shortest-path
-//! expert.
+//! Running a policy needs only libtorch. The `expert` feature adds the shortest-path expert (in
+//! `vfnav-sim`); `train` adds the trainer (recurrent PPO after an optional DAgger warm start),
+//! its evaluations and the expert.
 //!
 //! ```no_run
 //! use vfnav_core::{ControlInput, Controller, Image, PolarGoal, Pose};
@@ -22,7 +22,7 @@ pub mod actions;
 pub mod aux;
 mod controller;
 mod error;
-#[cfg(feature = "train")]
+#[cfg(feature = "expert")]
 pub mod expert;
 pub mod export;
 pub mod net;

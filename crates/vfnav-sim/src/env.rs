@@ -11,11 +11,12 @@ use serde::{Deserialize, Serialize};
 use vfnav_floorplan::{Building, BuildingParams, FloorPlan, Point};
 
 use crate::error::{Result, SimError};
-use crate::furnish::{FurnishParams, furnish, stable_hash};
+use crate::furnish::{FurnishParams, furnish};
 use crate::navgrid::{DistanceField, NavGrid, NavParams};
 use crate::render::{CameraParams, Image, Photometric, Renderer};
 use crate::robot::{Action, Odometry, Pose, RobotParams, step};
 use crate::scene::Scene;
+use vfnav_core::stable_hash;
 
 /// A scene with everything needed to simulate it: the analysed building, the robot's free space,
 /// the renderer, and a cache of geodesic distance fields. Immutable apart from the cache; share it

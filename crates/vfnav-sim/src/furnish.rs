@@ -3,6 +3,7 @@
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use vfnav_core::stable_hash;
 use vfnav_floorplan::{Building, BuildingParams, FloorPlan, Point, RayCaster};
 
 use crate::error::{Result, SimError};
@@ -24,16 +25,6 @@ impl Default for FurnishParams {
     fn default() -> Self {
         Self { density: 1.2, door_clearance_m: 0.6, nav: NavParams::default() }
     }
-}
-
-/// A stable 64-bit hash (FNV-1a) for seeding from names.
-pub fn stable_hash(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in bytes {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
 }
 
 fn color(rng: &mut ChaCha8Rng, lo: u8, hi: u8) -> Rgb {
@@ -283,5 +274,37 @@ mod tests {
         assert_ne!(a, c);
         let back = Scene::from_json(&a).unwrap();
         assert_eq!(back.to_json(), a, "scene JSON round trip");
+    }
+
+    /// A scene whose furniture reaches far outside its plan is refused, naming the piece: the
+    /// same size limit as plans (a 1 km box once hung `render-plan --scene`, a 10 km cylinder made
+    /// `render --scene` ask for 6.9 GB).
+    #[test]
+    fn furniture_far_outside_the_plan_is_refused() {
+        let plan = generate_house(&HouseParams::default(), 3).unwrap();
+        let scene = furnish(&plan, &FurnishParams::default(), 11).unwrap();
+        let mut doc: serde_json::Value = serde_json::from_str(&scene.to_json()).unwrap();
+        let n = doc["furniture"].as_array().unwrap().len();
+        for (shape, value) in [
+            (
+                "box",
+                serde_json::json!({ "type": "box", "center": [3.0, 3.0], "half_extents": [1000.0, 0.5], "yaw_rad": 0.0 }),
+            ),
+            (
+                "cylinder",
+                serde_json::json!({ "type": "cylinder", "center": [3.0, 3.0], "radius_m": 10000.0 }),
+            ),
+        ] {
+            let mut d = doc.clone();
+            d["furniture"][n - 1]["shape"] = value;
+            let e = Scene::from_json(&d.to_string()).unwrap_err().to_string();
+            assert!(
+                e.contains(&format!("furniture[{}]", n - 1)) && e.contains("outside the plan"),
+                "{shape}: {e}"
+            );
+        }
+        // Within the margin is fine.
+        doc["furniture"][0]["height_m"] = serde_json::json!(1.0);
+        assert!(Scene::from_json(&doc.to_string()).is_ok());
     }
 }

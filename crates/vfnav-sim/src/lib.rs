@@ -31,11 +31,13 @@ pub use env::{
     BatchEnv, Env, EnvConfig, Episode, EpisodeParams, Observation, StepResult, World, sample_episode,
 };
 pub use error::{Result, SimError};
-pub use furnish::{FurnishParams, furnish, stable_hash};
+pub use furnish::{FurnishParams, furnish};
 pub use house::{EVAL_SEEDS, HouseParams, TRAIN_SEEDS, generate_house};
 pub use navgrid::{DistanceField, NavGrid, NavParams};
 pub use render::{CameraParams, FloorPattern, Image, Photometric, Projection, Realism, Renderer, save_png};
 pub use robot::{Action, Motion, Odometry, Pose, RobotParams, step, wrap_angle};
 pub use scene::{
-    Furniture, FurnitureKind, Look, Materials, Rgb, SCENE_FORMAT, Scene, Shape, Texture, draw_furniture,
+    FURNITURE_MARGIN_M, Furniture, FurnitureKind, Look, Materials, Rgb, SCENE_FORMAT, Scene, Shape, Texture,
+    draw_furniture,
 };
+pub use vfnav_core::stable_hash;

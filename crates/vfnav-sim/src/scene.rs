@@ -200,6 +200,9 @@ struct SceneDoc {
     materials: Materials,
 }
 
+/// How far outside the plan's bounding box a piece of furniture may reach, m.
+pub const FURNITURE_MARGIN_M: f64 = 1.0;
+
 impl Scene {
     /// Writes the scene as `vfnav-scene/1` JSON (stable bytes).
     pub fn to_json(&self) -> String {
@@ -224,6 +227,7 @@ impl Scene {
             return Err(SimError::SceneFormat { found: doc.format, expected: SCENE_FORMAT });
         }
         let plan = FloorPlan::from_json(&doc.plan.to_string())?;
+        let (plan_lo, plan_hi) = plan.bounds();
         for (i, f) in doc.furniture.iter().enumerate() {
             let ok_h = f.height_m.is_finite() && f.height_m > 0.0 && f.height_m <= 3.0;
             let ok_shape = match f.shape {
@@ -240,6 +244,24 @@ impl Scene {
                 return Err(SimError::InvalidScene {
                     field: format!("furniture[{i}]"),
                     reason: "has a non-finite or non-positive size or height".into(),
+                });
+            }
+            // The same size limit as plans: a piece must lie within the plan's bounding box grown
+            // by FURNITURE_MARGIN_M (a piece far outside the building is a mistake, and would
+            // make pictures and spatial indices as large as it).
+            let (lo, hi) = f.shape.bounds();
+            let m = FURNITURE_MARGIN_M;
+            if lo[0] < plan_lo[0] - m
+                || lo[1] < plan_lo[1] - m
+                || hi[0] > plan_hi[0] + m
+                || hi[1] > plan_hi[1] + m
+            {
+                return Err(SimError::InvalidScene {
+                    field: format!("furniture[{i}]"),
+                    reason: format!(
+                        "reaches from ({:.1}, {:.1}) to ({:.1}, {:.1}) m, outside the plan's extent ({:.1}, {:.1})–({:.1}, {:.1}) m grown by {m} m",
+                        lo[0], lo[1], hi[0], hi[1], plan_lo[0], plan_lo[1], plan_hi[0], plan_hi[1]
+                    ),
                 });
             }
         }

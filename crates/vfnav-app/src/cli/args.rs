@@ -52,8 +52,8 @@ pub enum BenchCmd {
         /// The plan.
         #[arg(long)]
         plan: PathBuf,
-        /// Models folder.
-        #[arg(long, default_value = "fixtures/models")]
+        /// Models folder
+        #[arg(long, default_value_os_t = vfnav_models::default_models_dir())]
         models: PathBuf,
         /// Panoramas.
         #[arg(long, default_value_t = 50)]
@@ -67,8 +67,8 @@ pub enum BenchCmd {
         /// The plan.
         #[arg(long)]
         plan: PathBuf,
-        /// Models folder.
-        #[arg(long, default_value = "fixtures/models")]
+        /// Models folder
+        #[arg(long, default_value_os_t = vfnav_models::default_models_dir())]
         models: PathBuf,
         /// At least this many steps.
         #[arg(long, default_value_t = 300)]
@@ -100,8 +100,8 @@ pub struct EvalArgs {
     /// Localization start.
     #[arg(long, value_enum, default_value_t = vfnav_nav::Init::Known)]
     pub init: vfnav_nav::Init,
-    /// Models folder.
-    #[arg(long, default_value = "fixtures/models")]
+    /// Models folder
+    #[arg(long, default_value_os_t = vfnav_models::default_models_dir())]
     pub models: PathBuf,
     /// Write a trajectory picture and a per-step CSV (true pose, estimate, odometry) per episode
     /// into this folder, and METHOD-episodes.jsonl (each episode's record and its own
@@ -144,8 +144,8 @@ pub struct LocEvalArgs {
     /// Output JSON; with several methods it must contain `{method}` (e.g. `loc-{method}.json`).
     #[arg(long)]
     pub out: PathBuf,
-    /// Models folder (the encoders).
-    #[arg(long, default_value = "fixtures/models")]
+    /// Models folder (the encoders)
+    #[arg(long, default_value_os_t = vfnav_models::default_models_dir())]
     pub models: PathBuf,
     /// Localization start.
     #[arg(long, value_enum, default_value_t = vfnav_nav::Init::Known)]

@@ -181,8 +181,8 @@ pub enum Command {
         /// One JSON object: x_m, y_m, yaw_deg, score, top.
         #[arg(long)]
         json: bool,
-        /// Models folder (layout.pt).
-        #[arg(long, default_value = "fixtures/models")]
+        /// Models folder (layout.pt)
+        #[arg(long, default_value_os_t = vfnav_models::default_models_dir())]
         models: PathBuf,
     },
     /// The layout network on real photographs of single rooms and on the simulator's render of
@@ -193,8 +193,8 @@ pub enum Command {
         /// Per-room results and medians (JSON).
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Models folder (layout.pt).
-        #[arg(long, default_value = "fixtures/models")]
+        /// Models folder (layout.pt)
+        #[arg(long, default_value_os_t = vfnav_models::default_models_dir())]
         models: PathBuf,
     },
     /// Train the layout network (per-column floor and ceiling boundaries of a panorama, for
@@ -262,8 +262,8 @@ pub enum Command {
         /// A plan (default: the committed R2V apartment of the demo).
         #[arg(long)]
         plan: Option<PathBuf>,
-        /// Models folder.
-        #[arg(long, default_value = "fixtures/models")]
+        /// Models folder
+        #[arg(long, default_value_os_t = vfnav_models::default_models_dir())]
         models: PathBuf,
         /// Output folder.
         #[arg(long, default_value = "out/demo")]
@@ -296,8 +296,8 @@ pub enum Command {
         /// Seed.
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// Models folder.
-        #[arg(long, default_value = "fixtures/models")]
+        /// Models folder
+        #[arg(long, default_value_os_t = vfnav_models::default_models_dir())]
         models: PathBuf,
         /// Output folder.
         #[arg(long)]
@@ -306,8 +306,12 @@ pub enum Command {
     /// Benchmarks.
     #[command(subcommand)]
     Bench(BenchCmd),
-    /// Report libtorch's version and device, run a TorchScript round trip, list committed models.
-    Doctor,
+    /// Report libtorch's version and device, run a TorchScript round trip, load and run every model.
+    Doctor {
+        /// Models folder (default `$VFNAV_MODELS`, else `fixtures/models`).
+        #[arg(long, default_value_os_t = vfnav_models::default_models_dir())]
+        models: PathBuf,
+    },
 }
 
 /// One line for an error and its causes, `outer: cause: root cause`, leaving out a cause whose
@@ -511,7 +515,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Figure { plan, episode, seed, models, out } => {
             crate::report_cmds::figures(&plan, &models, episode, seed, &out)
         }
-        Command::Doctor => crate::doctor::run(),
+        Command::Doctor { models } => crate::doctor::run(&models),
     }
 }
 

@@ -61,7 +61,7 @@ fn load_module(path: &Path) -> Result<CModule> {
     }
     CModule::load_on_device(path, Device::Cpu).map_err(|e| DescriptorError::Model {
         path: path.to_path_buf(),
-        reason: format!("not a TorchScript module: {e}"),
+        reason: format!("not a TorchScript module: {}", e.to_string().lines().next().unwrap_or_default()),
     })
 }
 
@@ -85,7 +85,7 @@ impl Encoders {
         // Map descriptors depend on the map encoder alone: a re-exported image encoder keeps the
         // cache.
         let bytes = std::fs::read(&mp).map_err(|source| DescriptorError::Io { path: mp.clone(), source })?;
-        let enc = Self { image, map, cfg, model_hash: cache::hash_bytes(&bytes) };
+        let enc = Self { image, map, cfg, model_hash: vfnav_core::stable_hash(&bytes) };
         let probe = Image::new(enc.cfg.width as usize, enc.cfg.height as usize);
         enc.describe(&probe)
             .map_err(|e| DescriptorError::Model { path: ip.clone(), reason: format!("does not run: {e}") })?;
@@ -133,7 +133,7 @@ impl Encoders {
     /// Map descriptors of every sample point of `building` (cached in `cache_dir` when given,
     /// keyed by the plan's JSON and the map encoder's file).
     pub fn map_descriptors(&self, building: &Building, cache_dir: Option<&Path>) -> Result<MapDescriptors> {
-        let plan_hash = cache::hash_bytes(building.plan().to_json().as_bytes());
+        let plan_hash = vfnav_core::stable_hash(building.plan().to_json().as_bytes());
         if let Some(dir) = cache_dir
             && let Some(m) = cache::load(dir, plan_hash, self.model_hash)
         {

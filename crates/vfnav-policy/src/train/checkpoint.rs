@@ -48,7 +48,7 @@ impl Trainer {
                     reason: format!(
                         "this checkpoint holds a run of another configuration (it differs in {}); \
                          pass another checkpoint folder (--ckpt) or model path, or delete this one",
-                        config_differences(&theirs, &ours).join(", ")
+                        vfnav_metrics::differences(&theirs, &ours).join(", ")
                     ),
                 });
             }
@@ -76,7 +76,7 @@ impl Trainer {
             TrainConfig { policy: PolicyConfig { hidden: new_h, ..saved.policy.clone() }, ..saved.clone() };
         let (theirs, ours) = (neutral_config(&as_ours), neutral_config(&cfg));
         if theirs != ours || old_h > new_h {
-            let mut diff = config_differences(&theirs, &ours);
+            let mut diff = vfnav_metrics::differences(&theirs, &ours);
             if old_h > new_h {
                 diff.push(format!("policy.hidden ({old_h} > {new_h}: a network can only be widened)"));
             }
@@ -146,30 +146,6 @@ fn refuse_missing(missing: &[String], path: &Path) -> Result<()> {
         }),
         None => Ok(()),
     }
-}
-
-/// The dotted names of the fields in which two configurations differ (e.g. `policy.hidden`).
-fn config_differences(a: &TrainConfig, b: &TrainConfig) -> Vec<String> {
-    fn walk(prefix: &str, a: &serde_json::Value, b: &serde_json::Value, out: &mut Vec<String>) {
-        match (a, b) {
-            (serde_json::Value::Object(x), serde_json::Value::Object(y)) => {
-                let mut keys: Vec<&String> = x.keys().chain(y.keys()).collect();
-                keys.sort();
-                keys.dedup();
-                for k in keys {
-                    let name = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
-                    let null = serde_json::Value::Null;
-                    walk(&name, x.get(k).unwrap_or(&null), y.get(k).unwrap_or(&null), out);
-                }
-            }
-            _ if a != b => out.push(prefix.to_string()),
-            _ => {}
-        }
-    }
-    let mut out = Vec::new();
-    let value = |c: &TrainConfig| serde_json::to_value(c).unwrap_or_default();
-    walk("", &value(a), &value(b), &mut out);
-    out
 }
 
 /// The default checkpoint folder for a model file: `<model>.ckpt/`.
