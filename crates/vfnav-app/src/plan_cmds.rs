@@ -68,3 +68,28 @@ pub fn render_plan(
     );
     Ok(())
 }
+
+/// `vfnav export ros-map`: `map.pgm` and `map.yaml` of `plan` at `res_m` metres per pixel in the
+/// folder `out`.
+pub fn export_ros_map(plan: &Path, out: &Path, res_m: f64) -> anyhow::Result<()> {
+    if !(res_m.is_finite() && (0.01..=1.0).contains(&res_m)) {
+        bail!("--res-m must be between 0.01 and 1 metre per pixel, got {res_m}");
+    }
+    let plan = vfnav_eval::read_plan(plan)?;
+    let building = Building::new(plan, BuildingParams { res_m, ..BuildingParams::default() })?;
+    let map = vfnav_floorplan::ros::RosMap::of(&building);
+    std::fs::create_dir_all(out).with_context(|| format!("creating folder {}", out.display()))?;
+    let (pgm, yaml) = (out.join("map.pgm"), out.join("map.yaml"));
+    std::fs::write(&pgm, map.pgm()).with_context(|| format!("writing {}", pgm.display()))?;
+    vfnav_eval::write_atomic(&yaml, &map.yaml("map.pgm"))?;
+    println!(
+        "{} and {}: {} × {} pixels of {res_m} m, origin ({:.3}, {:.3}) m",
+        pgm.display(),
+        yaml.display(),
+        map.width,
+        map.height,
+        map.origin[0],
+        map.origin[1]
+    );
+    Ok(())
+}

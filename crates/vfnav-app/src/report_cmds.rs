@@ -213,6 +213,34 @@ pub fn figures(plan: &Path, models: &Path, episode: u64, seed: u64, out_dir: &Pa
     Ok(())
 }
 
+/// `vfnav cache`: lists the cache files of `dir` (oldest first) with their sizes, or removes them.
+pub fn cache(dir: &Path, clear: bool) -> anyhow::Result<()> {
+    use vfnav_descriptor::cache;
+    let what = |e: std::io::Error| anyhow::Error::new(e).context(format!("cache folder {}", dir.display()));
+    if clear {
+        let removed = cache::clear(dir).map_err(what)?;
+        let bytes: u64 = removed.iter().map(|f| f.bytes).sum();
+        println!("{}: removed {} files, {:.1} MB", dir.display(), removed.len(), bytes as f64 / 1e6);
+        return Ok(());
+    }
+    let files = cache::files(dir).map_err(what)?;
+    let now = std::time::SystemTime::now();
+    for f in &files {
+        let age = now.duration_since(f.modified).map_or(0.0, |d| d.as_secs_f64() / 3600.0);
+        let name = f.path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        println!("{name}  {:.1} MB  {age:.1} h old", f.bytes as f64 / 1e6);
+    }
+    let total: u64 = files.iter().map(|f| f.bytes).sum();
+    println!(
+        "{}: {} files, {:.1} MB (cap {:.1} GB, `$VFNAV_CACHE_MAX_GB`)",
+        dir.display(),
+        files.len(),
+        total as f64 / 1e6,
+        cache::max_bytes() as f64 / 1e9
+    );
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::tables;

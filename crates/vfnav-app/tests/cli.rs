@@ -175,3 +175,104 @@ fn doctor_checks_every_model_of_the_folder_eval_uses() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && err.contains("policy.pt"), "{err}");
 }
+
+/// `vfnav export ros-map` writes what `map_server` reads, and reading it back gives the plan's
+/// own raster: every pixel from the building grid's cell at the same place.
+#[test]
+fn a_ros_map_export_reads_back_as_the_plans_raster() {
+    use vfnav_floorplan::{Building, BuildingParams, CellKind, FloorPlan};
+    let dir = tempfile::tempdir().unwrap();
+    let plan = dir.path().join("plan.json");
+    let out = vfnav().args(["import", "r2v", R2V, "--out"]).arg(&plan).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let maps = dir.path().join("ros");
+    let out = vfnav().args(["export", "ros-map"]).arg(&plan).arg("--out").arg(&maps).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    // The YAML, as map_server reads it.
+    let yaml = std::fs::read_to_string(maps.join("map.yaml")).unwrap();
+    let field = |k: &str| yaml.lines().find_map(|l| l.strip_prefix(&format!("{k}: "))).unwrap().to_string();
+    assert_eq!(field("image"), "map.pgm");
+    let res: f64 = field("resolution").parse().unwrap();
+    let origin: Vec<f64> =
+        field("origin").trim_matches(['[', ']']).split(',').map(|x| x.trim().parse().unwrap()).collect();
+    assert!((res - 0.05).abs() < 1e-9 && origin.len() == 3);
+    // The PGM: P5, a comment, width height, 255, then the pixels.
+    let pgm = std::fs::read(maps.join("map.pgm")).unwrap();
+    let mut tokens = Vec::new();
+    let mut k = 0;
+    while tokens.len() < 4 {
+        if pgm[k] == b'#' {
+            while pgm[k] != b'\n' {
+                k += 1;
+            }
+        } else if !pgm[k].is_ascii_whitespace() {
+            let s = k;
+            while !pgm[k].is_ascii_whitespace() {
+                k += 1;
+            }
+            tokens.push(String::from_utf8_lossy(&pgm[s..k]).into_owned());
+            continue;
+        }
+        k += 1;
+    }
+    let pixels = &pgm[k + 1..];
+    assert_eq!(tokens[0], "P5");
+    let (w, h): (usize, usize) = (tokens[1].parse().unwrap(), tokens[2].parse().unwrap());
+    assert_eq!(pixels.len(), w * h);
+    let b = Building::new(
+        FloorPlan::read(&plan).unwrap(),
+        BuildingParams { res_m: 0.05, ..BuildingParams::default() },
+    )
+    .unwrap();
+    let spec = b.spec();
+    assert_eq!((w, h), (spec.nx, spec.ny));
+    let (mut free, mut occupied) = (0, 0);
+    for row in 0..h {
+        for i in 0..w {
+            // Pixel (i, row) covers the world point at its centre; the grid's cell there.
+            let p = [origin[0] + (i as f64 + 0.5) * res, origin[1] + ((h - 1 - row) as f64 + 0.5) * res];
+            let (ci, cj) = spec.locate(p).unwrap();
+            let c = spec.index(ci, cj);
+            let want = if b.passable()[c] || (b.interior()[c] && b.raster().kind(c) == CellKind::Free) {
+                254
+            } else if b.raster().kind(c) != CellKind::Free {
+                0
+            } else {
+                205
+            };
+            assert_eq!(pixels[row * w + i], want, "pixel ({i}, {row})");
+            free += usize::from(want == 254);
+            occupied += usize::from(want == 0);
+        }
+    }
+    // The interior is most of a real apartment's picture, and it has walls.
+    assert!(free as f64 * res * res > 0.8 * b.interior_area_m2(), "{free} free pixels");
+    assert!(occupied > 0);
+    // A bad resolution is one line, and nothing is written.
+    let out = vfnav()
+        .args(["export", "ros-map"])
+        .arg(&plan)
+        .args(["--res-m", "0"])
+        .arg("--out")
+        .arg(dir.path().join("x"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("--res-m"));
+    assert!(!dir.path().join("x").exists());
+}
+
+/// `vfnav cache` lists vfnav's cache files and `--clear` removes them, leaving other files.
+#[test]
+fn the_cache_command_lists_and_clears() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("map-00000000000000aa-00000000000000bb.bin"), vec![0u8; 2_000_000])
+        .unwrap();
+    std::fs::write(dir.path().join("layout-rays-00000000000000aa.bin"), vec![0u8; 1_000_000]).unwrap();
+    std::fs::write(dir.path().join("mine.txt"), "x").unwrap();
+    let out = vfnav().arg("cache").env("VFNAV_CACHE", dir.path()).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success() && text.contains("2 files, 3.0 MB"), "{text}");
+    let out = vfnav().args(["cache", "--clear", "--dir"]).arg(dir.path()).output().unwrap();
+    assert!(out.status.success() && String::from_utf8_lossy(&out.stdout).contains("removed 2 files"));
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "mine.txt stays");
+}

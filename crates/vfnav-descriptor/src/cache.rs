@@ -71,7 +71,87 @@ pub fn store(dir: &Path, plan_hash: u64, model_hash: u64, map: &MapDescriptors) 
     let path = cache_path(dir, plan_hash, model_hash);
     let tmp = path.with_extension("tmp");
     std::fs::write(&tmp, bytes)?;
-    std::fs::rename(tmp, path)
+    std::fs::rename(&tmp, &path)?;
+    trim(dir, max_bytes(), Some(&path)).map(|_| ())
+}
+
+/// The default size cap of the cache folder: 4 GB.
+pub const DEFAULT_MAX_BYTES: u64 = 4_000_000_000;
+
+/// The cache's size cap: `$VFNAV_CACHE_MAX_GB` (gigabytes, decimal) when set and a number ≥ 0,
+/// else [`DEFAULT_MAX_BYTES`].
+pub fn max_bytes() -> u64 {
+    std::env::var("VFNAV_CACHE_MAX_GB")
+        .ok()
+        .and_then(|v| v.trim().parse::<f64>().ok())
+        .filter(|g| g.is_finite() && *g >= 0.0)
+        .map_or(DEFAULT_MAX_BYTES, |g| (g * 1e9) as u64)
+}
+
+/// One file of the cache folder.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CacheFile {
+    /// Its path.
+    pub path: PathBuf,
+    /// Its size, bytes.
+    pub bytes: u64,
+    /// When it was written.
+    pub modified: std::time::SystemTime,
+}
+
+/// Whether a file name is one vfnav's caches write (map descriptors, layout rays).
+fn is_cache_file(name: &str) -> bool {
+    name.ends_with(".bin") && (name.starts_with("map-") || name.starts_with("layout-rays-"))
+}
+
+/// The cache files in `dir`, oldest first (none when the folder does not exist); other files in
+/// the folder are not vfnav's and are left out.
+pub fn files(dir: &Path) -> std::io::Result<Vec<CacheFile>> {
+    let read = match std::fs::read_dir(dir) {
+        Ok(r) => r,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(e),
+    };
+    let mut out = Vec::new();
+    for e in read {
+        let e = e?;
+        let name = e.file_name().to_string_lossy().into_owned();
+        let meta = e.metadata()?;
+        if meta.is_file() && is_cache_file(&name) {
+            out.push(CacheFile {
+                path: e.path(),
+                bytes: meta.len(),
+                modified: meta.modified().unwrap_or(std::time::UNIX_EPOCH),
+            });
+        }
+    }
+    out.sort_by(|a, b| a.modified.cmp(&b.modified).then_with(|| a.path.cmp(&b.path)));
+    Ok(out)
+}
+
+/// Removes the oldest cache files of `dir` until the rest take at most `max_bytes`, never
+/// `keep` (the file just written); returns what it removed.
+pub fn trim(dir: &Path, max_bytes: u64, keep: Option<&Path>) -> std::io::Result<Vec<CacheFile>> {
+    let all = files(dir)?;
+    let mut total: u64 = all.iter().map(|f| f.bytes).sum();
+    let mut removed = Vec::new();
+    for f in all {
+        if total <= max_bytes {
+            break;
+        }
+        if keep.is_some_and(|k| k == f.path) {
+            continue;
+        }
+        std::fs::remove_file(&f.path)?;
+        total -= f.bytes;
+        removed.push(f);
+    }
+    Ok(removed)
+}
+
+/// Removes every cache file of `dir`; returns what it removed.
+pub fn clear(dir: &Path) -> std::io::Result<Vec<CacheFile>> {
+    trim(dir, 0, None)
 }
 
 #[cfg(test)]
@@ -101,5 +181,41 @@ mod tests {
         assert_eq!(load(dir.path(), 1, 2), None);
         std::fs::write(&p, b"garbage").unwrap();
         assert_eq!(load(dir.path(), 1, 2), None);
+    }
+
+    #[test]
+    fn the_cache_keeps_under_its_cap_oldest_first_and_clears() {
+        let dir = tempfile::tempdir().unwrap();
+        let m = map();
+        for k in 0..4 {
+            store(dir.path(), k, 2, &m).unwrap();
+            // Distinct modification times, oldest first.
+            let t = std::time::UNIX_EPOCH + std::time::Duration::from_secs(1_000_000 + k);
+            std::fs::File::options()
+                .write(true)
+                .open(cache_path(dir.path(), k, 2))
+                .unwrap()
+                .set_modified(t)
+                .unwrap();
+        }
+        std::fs::write(dir.path().join("notes.txt"), "not the cache's").unwrap();
+        let all = files(dir.path()).unwrap();
+        assert_eq!(all.len(), 4);
+        let one = all[0].bytes;
+        // Room for two: the two oldest go.
+        let removed = trim(dir.path(), 2 * one, None).unwrap();
+        assert_eq!(
+            removed.iter().map(|f| f.path.clone()).collect::<Vec<_>>(),
+            [cache_path(dir.path(), 0, 2), cache_path(dir.path(), 1, 2)]
+        );
+        assert_eq!(load(dir.path(), 3, 2), Some(m.clone()));
+        // The file just written is kept even when it alone is over the cap.
+        let keep = cache_path(dir.path(), 2, 2);
+        trim(dir.path(), 0, Some(&keep)).unwrap();
+        assert_eq!(files(dir.path()).unwrap().len(), 1);
+        assert_eq!(clear(dir.path()).unwrap().len(), 1);
+        assert!(files(dir.path()).unwrap().is_empty());
+        assert!(dir.path().join("notes.txt").exists(), "other files are left alone");
+        assert!(files(&dir.path().join("absent")).unwrap().is_empty());
     }
 }

@@ -34,6 +34,7 @@ mod props;
 mod r2v;
 mod raster;
 mod ray;
+pub mod ros;
 mod slab;
 #[cfg(any(test, feature = "proptest"))]
 pub mod strategies;

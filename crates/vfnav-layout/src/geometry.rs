@@ -155,8 +155,12 @@ impl PlanRays {
         let entry = CacheEntry { magic: CACHE_MAGIC.into(), plan_hash, checksum: checksum(&rays), rays };
         if let Ok(bytes) = bincode::serde::encode_to_vec(&entry, cfg) {
             let tmp = path.with_extension("tmp");
-            if std::fs::create_dir_all(dir).is_ok() && std::fs::write(&tmp, bytes).is_ok() {
-                let _ = std::fs::rename(&tmp, &path);
+            if std::fs::create_dir_all(dir).is_ok()
+                && std::fs::write(&tmp, bytes).is_ok()
+                && std::fs::rename(&tmp, &path).is_ok()
+            {
+                // The descriptor cache's size cap covers this folder's rays too.
+                let _ = vfnav_descriptor::cache::trim(dir, vfnav_descriptor::cache::max_bytes(), Some(&path));
             }
         }
         entry.rays

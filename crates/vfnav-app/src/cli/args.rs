@@ -23,6 +23,23 @@ pub enum ImportCmd {
     },
 }
 
+/// `vfnav export …`.
+#[derive(Debug, Subcommand)]
+pub enum ExportCmd {
+    /// A ROS `map_server` map: `map.pgm` (254 free, 0 walls, windows and closed doors, 205
+    /// outside) and `map.yaml` (resolution, origin, thresholds) in the folder `--out`.
+    RosMap {
+        /// The plan (`vfnav-floorplan/1` JSON).
+        plan: PathBuf,
+        /// The folder for map.pgm and map.yaml.
+        #[arg(long)]
+        out: PathBuf,
+        /// Metres per pixel.
+        #[arg(long, default_value_t = 0.05)]
+        res_m: f64,
+    },
+}
+
 /// `vfnav bench …`.
 #[derive(Debug, Subcommand)]
 pub enum BenchCmd {

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use clap::{Parser, Subcommand};
 
 mod args;
-pub use args::{BenchCmd, BenchPlanArgs, EvalArgs, ImportCmd, LocEvalArgs};
+pub use args::{BenchCmd, BenchPlanArgs, EvalArgs, ExportCmd, ImportCmd, LocEvalArgs};
 
 /// vfnav: visual floor-plan-based point-goal navigation.
 #[derive(Debug, Parser)]
@@ -22,6 +22,9 @@ pub enum Command {
     /// Import a floor plan from another format into `vfnav-floorplan/1` JSON.
     #[command(subcommand)]
     Import(ImportCmd),
+    /// Export a floor plan into another format.
+    #[command(subcommand)]
+    Export(ExportCmd),
     /// Draw a floor plan (rooms tinted, walls, doors, windows; furniture with --scene) to PNG.
     RenderPlan {
         /// The plan (`vfnav-floorplan/1` JSON); ignored with --scene.
@@ -306,6 +309,16 @@ pub enum Command {
     /// Benchmarks.
     #[command(subcommand)]
     Bench(BenchCmd),
+    /// List or clear the cache of map descriptors and layout rays (kept under `$VFNAV_CACHE_MAX_GB`,
+    /// default 4 GB, oldest removed first).
+    Cache {
+        /// Remove every cache file.
+        #[arg(long)]
+        clear: bool,
+        /// The cache folder (default `$VFNAV_CACHE`, else `~/.cache/vfnav/map-descriptors`).
+        #[arg(long)]
+        dir: Option<PathBuf>,
+    },
     /// Report libtorch's version and device, run a TorchScript round trip, load and run every model.
     Doctor {
         /// Models folder (default `$VFNAV_MODELS`, else `fixtures/models`).
@@ -336,6 +349,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Import(ImportCmd::R2v { input, out, m_per_px, name }) => {
             crate::plan_cmds::import_r2v(&input, &out, m_per_px, name)
+        }
+        Command::Export(ExportCmd::RosMap { plan, out, res_m }) => {
+            crate::plan_cmds::export_ros_map(&plan, &out, res_m)
         }
         Command::RenderPlan { plan, scene, out, px_per_m } => {
             crate::plan_cmds::render_plan(plan.as_deref(), scene.as_deref(), &out, px_per_m)
@@ -514,6 +530,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Figure { plan, episode, seed, models, out } => {
             crate::report_cmds::figures(&plan, &models, episode, seed, &out)
+        }
+        Command::Cache { clear, dir } => {
+            crate::report_cmds::cache(&dir.unwrap_or_else(vfnav_descriptor::torch::default_cache_dir), clear)
         }
         Command::Doctor { models } => crate::doctor::run(&models),
     }
