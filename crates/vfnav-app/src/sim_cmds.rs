@@ -26,10 +26,30 @@ pub fn parse_pose(s: &str) -> anyhow::Result<Pose> {
 
 /// Writes `count` procedural houses with seeds `seed..seed + count` into `out`.
 pub fn generate_houses(count: usize, seed: u64, out: &Path) -> anyhow::Result<()> {
+    generate(count, seed, out, &|s| Ok(generate_house(&HouseParams::default(), s)?), "houses")
+}
+
+/// Writes `count` office floors (`vfnav_sim::generate_office`) from seed `seed` on into `out`.
+pub fn generate_buildings(count: usize, seed: u64, out: &Path) -> anyhow::Result<()> {
+    generate(
+        count,
+        seed,
+        out,
+        &|s| Ok(vfnav_sim::generate_office(&vfnav_sim::OfficeParams::default(), s)?),
+        "floors",
+    )
+}
+
+fn generate(
+    count: usize,
+    seed: u64,
+    out: &Path,
+    make: &dyn Fn(u64) -> anyhow::Result<vfnav_floorplan::FloorPlan>,
+    what: &str,
+) -> anyhow::Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let params = HouseParams::default();
     for s in seed..seed + count as u64 {
-        let plan = generate_house(&params, s)?;
+        let plan = make(s)?;
         let path = out.join(format!("{}.json", plan.name));
         plan.write(&path)?;
         println!(
@@ -41,7 +61,7 @@ pub fn generate_houses(count: usize, seed: u64, out: &Path) -> anyhow::Result<()
         );
     }
     if (vfnav_sim::EVAL_SEEDS.start..vfnav_sim::EVAL_SEEDS.end).contains(&seed) {
-        println!("(seeds in the evaluation range: do not train on these houses)");
+        println!("(seeds in the evaluation range: do not train on these {what})");
     }
     Ok(())
 }

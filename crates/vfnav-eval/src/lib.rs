@@ -22,6 +22,7 @@
 //!     plots: None,
 //!     batch: 1,
 //!     max_steps: 500,
+//!     max_steps_per_m: None,
 //!     config: RunConfig::default(),
 //! };
 //! let results = eval(&job)?;
@@ -42,5 +43,5 @@ pub use files::{collect_plans, ensure_parent, read_plan, write_atomic};
 pub use loc_eval::{LocJob, LocMethod, LocResults, loc_eval, loc_out};
 pub use nav_eval::{
     DEFAULT_BATCH, EvalJob, EvalOptions, EvalSettings, MAX_BATCH, episode_caption, episode_env_seed, eval,
-    merge, parse_shard, summary_line, trajectory_csv,
+    merge, parse_shard, step_budget, summary_line, trajectory_csv,
 };

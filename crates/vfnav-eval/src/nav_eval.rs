@@ -45,9 +45,20 @@ pub struct EvalOptions {
     pub batch: usize,
     /// Step limit.
     pub max_steps: usize,
+    /// The step budget per forward step of geodesic, when given.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_steps_per_m: Option<f64>,
     /// The navigator's options and the research knobs.
     pub config: RunConfig,
 }
+
+/// The step limit of an episode of geodesic length `geodesic_m` (see [`EvalJob::max_steps_per_m`]).
+pub fn step_budget(max_steps: usize, per_m: Option<f64>, geodesic_m: f64) -> usize {
+    per_m.map_or(max_steps, |k| max_steps.max((k * geodesic_m / STEP_M).ceil() as usize))
+}
+
+/// The robot's forward step, m (docs/PROTOCOL.md).
+const STEP_M: f64 = 0.25;
 
 /// The largest `--batch`: a pass of that many panoramas is about 100 MB of input.
 pub const MAX_BATCH: usize = 64;
@@ -65,6 +76,7 @@ fn provenance(job: &EvalJob, plans: &[FloorPlan], models: &Path) -> anyhow::Resu
         init: format!("{:?}", job.init).to_lowercase(),
         batch: job.batch,
         max_steps: job.max_steps,
+        max_steps_per_m: job.max_steps_per_m,
         config: job.config.clone(),
     };
     Ok(Provenance {
@@ -123,6 +135,9 @@ pub struct EvalJob {
     pub config: RunConfig,
     /// Step limit of an episode.
     pub max_steps: usize,
+    /// With `Some(K)`, an episode's step limit is `max(max_steps, ⌈K · geodesic / 0.25 m⌉)`: a
+    /// budget that grows with the building (`--max-steps-per-m`).
+    pub max_steps_per_m: Option<f64>,
     /// Episodes run side by side per core, their image-encoder and policy calls batched (1: one
     /// episode per core, every call on its own; see `crate::batch`). Results depend on it.
     pub batch: usize,
@@ -167,6 +182,11 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
         "--batch must be between 1 and {MAX_BATCH}, got {}",
         job.batch
     );
+    if let Some(k) = job.max_steps_per_m
+        && !(k.is_finite() && k > 0.0 && k <= 1000.0)
+    {
+        bail!("--max-steps-per-m must be a number in (0, 1000], got {k}");
+    }
     let localizes = job.method.localization().is_visual() && !job.config.true_pose;
     if job.init == Init::Global && !localizes {
         bail!(
@@ -276,6 +296,10 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
             .with_context(|| format!("plan {}: cannot sample navigation episode {e}", plan.name))?;
         let goal = ep.goal;
         let env_seed = episode_env_seed(&plan.name, job.seed, e);
+        let opts = EpisodeOptions {
+            max_steps: step_budget(job.max_steps, job.max_steps_per_m, ep.geodesic_m),
+            ..opts.clone()
+        };
         let log = run_episode_with(ctx, nets, ctl, ep, job.method, &opts, env_seed)
             .with_context(|| format!("plan {} episode {e}", plan.name))?;
         if let Some(dir) = &job.plots {
@@ -415,4 +439,19 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> anyhow::Result<NavResults> {
     let r = NavResults::merge(&parts)?;
     write_atomic(out, &(r.to_json() + "\n"))?;
     Ok(r)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::step_budget;
+
+    #[test]
+    fn the_step_budget_grows_with_the_geodesic_only_when_asked() {
+        assert_eq!(step_budget(500, None, 80.0), 500);
+        // 80 m at K = 3: 3 × 320 forward steps.
+        assert_eq!(step_budget(500, Some(3.0), 80.0), 960);
+        // Never below the fixed limit.
+        assert_eq!(step_budget(500, Some(3.0), 10.0), 500);
+        assert_eq!(step_budget(500, Some(2.5), 50.1), 501);
+    }
 }

@@ -67,6 +67,7 @@ fn job(plans: &Path, models: &Path, out: PathBuf, method: Method, shard: Option<
         shard,
         config: RunConfig::default(),
         max_steps: 500,
+        max_steps_per_m: None,
         batch: 1,
     }
 }

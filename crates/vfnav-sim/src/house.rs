@@ -57,11 +57,11 @@ impl Default for HouseParams {
 
 /// An axis-aligned rectangle in decimetres (exact coordinates).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-struct Rect {
-    x0: i32,
-    y0: i32,
-    x1: i32,
-    y1: i32,
+pub(crate) struct Rect {
+    pub(crate) x0: i32,
+    pub(crate) y0: i32,
+    pub(crate) x1: i32,
+    pub(crate) y1: i32,
 }
 
 impl Rect {
@@ -79,7 +79,7 @@ impl Rect {
 /// The smallest side of a room, decimetres.
 const MIN_SIDE_DM: i32 = 22;
 
-fn dm(x: i32) -> f64 {
+pub(crate) fn dm(x: i32) -> f64 {
     x as f64 / 10.0
 }
 
@@ -109,7 +109,7 @@ fn split(r: Rect, twin: bool, rng: &mut ChaCha8Rng) -> Option<(Rect, Rect)> {
 }
 
 /// The interval two rooms share on a common wall line: (horizontal?, line, from, to) in dm.
-fn shared_edge(a: &Rect, b: &Rect) -> Option<(bool, i32, i32, i32)> {
+pub(crate) fn shared_edge(a: &Rect, b: &Rect) -> Option<(bool, i32, i32, i32)> {
     let overlap = |a0: i32, a1: i32, b0: i32, b1: i32| (a0.max(b0), a1.min(b1));
     if a.x1 == b.x0 || b.x1 == a.x0 {
         let x = if a.x1 == b.x0 { a.x1 } else { a.x0 };
@@ -124,7 +124,77 @@ fn shared_edge(a: &Rect, b: &Rect) -> Option<(bool, i32, i32, i32)> {
     None
 }
 
-fn find(parent: &mut [usize], i: usize) -> usize {
+/// Walls along every edge of `rooms`, merged per line (a shared edge is one wall).
+pub(crate) fn walls_of(rooms: &[Rect], t: f64) -> Vec<Wall> {
+    let mut horizontal: std::collections::BTreeMap<i32, Vec<(i32, i32)>> = Default::default();
+    let mut vertical: std::collections::BTreeMap<i32, Vec<(i32, i32)>> = Default::default();
+    for r in rooms {
+        horizontal.entry(r.y0).or_default().push((r.x0, r.x1));
+        horizontal.entry(r.y1).or_default().push((r.x0, r.x1));
+        vertical.entry(r.x0).or_default().push((r.y0, r.y1));
+        vertical.entry(r.x1).or_default().push((r.y0, r.y1));
+    }
+    let merge = |mut v: Vec<(i32, i32)>| {
+        v.sort();
+        let mut out: Vec<(i32, i32)> = Vec::new();
+        for (a, b) in v {
+            match out.last_mut() {
+                Some(last) if a <= last.1 => last.1 = last.1.max(b),
+                _ => out.push((a, b)),
+            }
+        }
+        out
+    };
+    let mut walls = Vec::new();
+    for (y, v) in horizontal {
+        for (a, b) in merge(v) {
+            walls.push(Wall { a: [dm(a), dm(y)], b: [dm(b), dm(y)], thickness: t });
+        }
+    }
+    for (x, v) in vertical {
+        for (a, b) in merge(v) {
+            walls.push(Wall { a: [dm(x), dm(a)], b: [dm(x), dm(b)], thickness: t });
+        }
+    }
+    walls
+}
+
+/// Windows on the outer edges of `rooms` (edges no other room shares) at least 2 m long, each
+/// with chance `prob`, 0.8–2 m wide.
+pub(crate) fn outer_windows(rooms: &[Rect], prob: f64, rng: &mut ChaCha8Rng) -> Vec<Window> {
+    let mut windows = Vec::new();
+    for (i, r) in rooms.iter().enumerate() {
+        let edges = [
+            (true, r.y0, r.x0, r.x1),
+            (true, r.y1, r.x0, r.x1),
+            (false, r.x0, r.y0, r.y1),
+            (false, r.x1, r.y0, r.y1),
+        ];
+        for (horiz, line, lo, hi) in edges {
+            if hi - lo < 20 {
+                continue;
+            }
+            let shared = rooms.iter().enumerate().any(|(j, o)| {
+                j != i
+                    && shared_edge(r, o).is_some_and(|e| e.0 == horiz && e.1 == line && e.3 > lo && e.2 < hi)
+            });
+            if shared || !rng.random_bool(prob.clamp(0.0, 1.0)) {
+                continue;
+            }
+            let width = rng.random_range(8..=(hi - lo - 6).min(20));
+            let start = rng.random_range(lo + 3..=hi - 3 - width);
+            let (a, b) = if horiz {
+                ([dm(start), dm(line)], [dm(start + width), dm(line)])
+            } else {
+                ([dm(line), dm(start)], [dm(line), dm(start + width)])
+            };
+            windows.push(Window { a, b });
+        }
+    }
+    windows
+}
+
+pub(crate) fn find(parent: &mut [usize], i: usize) -> usize {
     let mut r = i;
     while parent[r] != r {
         r = parent[r];
@@ -248,38 +318,7 @@ pub fn generate_house(params: &HouseParams, seed: u64) -> Result<FloorPlan> {
         rooms.len() - 1
     });
 
-    // Walls: every room edge, merged per line.
-    let mut horizontal: std::collections::BTreeMap<i32, Vec<(i32, i32)>> = Default::default();
-    let mut vertical: std::collections::BTreeMap<i32, Vec<(i32, i32)>> = Default::default();
-    for r in &rooms {
-        horizontal.entry(r.y0).or_default().push((r.x0, r.x1));
-        horizontal.entry(r.y1).or_default().push((r.x0, r.x1));
-        vertical.entry(r.x0).or_default().push((r.y0, r.y1));
-        vertical.entry(r.x1).or_default().push((r.y0, r.y1));
-    }
-    let merge = |mut v: Vec<(i32, i32)>| {
-        v.sort();
-        let mut out: Vec<(i32, i32)> = Vec::new();
-        for (a, b) in v {
-            match out.last_mut() {
-                Some(last) if a <= last.1 => last.1 = last.1.max(b),
-                _ => out.push((a, b)),
-            }
-        }
-        out
-    };
-    let t = params.wall_thickness_m;
-    let mut walls = Vec::new();
-    for (y, v) in horizontal {
-        for (a, b) in merge(v) {
-            walls.push(Wall { a: [dm(a), dm(y)], b: [dm(b), dm(y)], thickness: t });
-        }
-    }
-    for (x, v) in vertical {
-        for (a, b) in merge(v) {
-            walls.push(Wall { a: [dm(x), dm(a)], b: [dm(x), dm(b)], thickness: t });
-        }
-    }
+    let walls = walls_of(&rooms, params.wall_thickness_m);
 
     // Doors: a random spanning tree over adjacent rooms, plus loops.
     let mut candidates = Vec::new();
@@ -318,36 +357,7 @@ pub fn generate_house(params: &HouseParams, seed: u64) -> Result<FloorPlan> {
         }
     }
 
-    // Windows on outer room edges (edges no other room shares).
-    let mut windows = Vec::new();
-    for (i, r) in rooms.iter().enumerate() {
-        let edges = [
-            (true, r.y0, r.x0, r.x1),
-            (true, r.y1, r.x0, r.x1),
-            (false, r.x0, r.y0, r.y1),
-            (false, r.x1, r.y0, r.y1),
-        ];
-        for (horiz, line, lo, hi) in edges {
-            if hi - lo < 20 {
-                continue;
-            }
-            let shared = rooms.iter().enumerate().any(|(j, o)| {
-                j != i
-                    && shared_edge(r, o).is_some_and(|e| e.0 == horiz && e.1 == line && e.3 > lo && e.2 < hi)
-            });
-            if shared || !rng.random_bool(params.window_prob.clamp(0.0, 1.0)) {
-                continue;
-            }
-            let width = rng.random_range(8..=(hi - lo - 6).min(20));
-            let start = rng.random_range(lo + 3..=hi - 3 - width);
-            let (a, b) = if horiz {
-                ([dm(start), dm(line)], [dm(start + width), dm(line)])
-            } else {
-                ([dm(line), dm(start)], [dm(line), dm(start + width)])
-            };
-            windows.push(Window { a, b });
-        }
-    }
+    let windows = outer_windows(&rooms, params.window_prob, &mut rng);
 
     // Labels: the largest room is the living room; twins share a label (and so a look).
     let mut order: Vec<usize> = (0..rooms.len()).collect();

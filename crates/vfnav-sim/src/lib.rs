@@ -22,6 +22,7 @@ mod error;
 mod furnish;
 mod house;
 mod navgrid;
+mod office;
 pub mod photo;
 mod render;
 mod robot;
@@ -34,6 +35,7 @@ pub use error::{Result, SimError};
 pub use furnish::{FurnishParams, furnish};
 pub use house::{EVAL_SEEDS, HouseParams, TRAIN_SEEDS, generate_house};
 pub use navgrid::{DistanceField, NavGrid, NavParams};
+pub use office::{OfficeParams, generate_office};
 pub use render::{CameraParams, FloorPattern, Image, Photometric, Projection, Realism, Renderer, save_png};
 pub use robot::{Action, Motion, Odometry, Pose, RobotParams, step, wrap_angle};
 pub use scene::{

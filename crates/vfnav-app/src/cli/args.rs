@@ -131,6 +131,10 @@ pub struct EvalArgs {
     /// Step limit of an episode (docs/PROTOCOL.md: 500).
     #[arg(long, default_value_t = 500)]
     pub max_steps: usize,
+    /// A step budget that fits the building: an episode's limit is max(--max-steps, K × its
+    /// geodesic / 0.25 m).
+    #[arg(long, value_name = "K")]
+    pub max_steps_per_m: Option<f64>,
     /// A TOML file of the navigator's options and the ablation switches (docs/PROTOCOL.md,
     /// fixtures/configs/); every key left out keeps the benchmark's default.
     #[arg(long)]

@@ -51,6 +51,18 @@ pub enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Generate office floors (30–100 m, corridors, rows of identical offices) as `vfnav-floorplan/1` files.
+    GenerateBuildings {
+        /// How many.
+        #[arg(long)]
+        count: usize,
+        /// First seed (training range 0..1000000, evaluation 1000000..2000000).
+        #[arg(long)]
+        seed: u64,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Furnish a plan: furniture and materials from a seed, written as a `vfnav-scene/1` file.
     Furnish {
         /// The plan.
@@ -357,6 +369,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             crate::plan_cmds::render_plan(plan.as_deref(), scene.as_deref(), &out, px_per_m)
         }
         Command::GenerateHouses { count, seed, out } => crate::sim_cmds::generate_houses(count, seed, &out),
+        Command::GenerateBuildings { count, seed, out } => {
+            crate::sim_cmds::generate_buildings(count, seed, &out)
+        }
         Command::Furnish { plan, seed, density, out } => {
             crate::sim_cmds::furnish_cmd(&plan, seed, density, &out)
         }
@@ -456,6 +471,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                     None => vfnav_eval::config::RunConfig::default(),
                 },
                 max_steps: a.max_steps,
+                max_steps_per_m: a.max_steps_per_m,
                 batch: a.batch,
             };
             let r = vfnav_eval::eval(&job)?;
