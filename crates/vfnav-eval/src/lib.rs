@@ -23,6 +23,7 @@
 //!     batch: 1,
 //!     max_steps: 500,
 //!     max_steps_per_m: None,
+//!     min_geodesic_m: None,
 //!     config: RunConfig::default(),
 //! };
 //! let results = eval(&job)?;

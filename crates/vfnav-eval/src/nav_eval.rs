@@ -48,6 +48,9 @@ pub struct EvalOptions {
     /// The step budget per forward step of geodesic, when given.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_steps_per_m: Option<f64>,
+    /// The shortest start–goal geodesic, when not the protocol's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_geodesic_m: Option<f64>,
     /// The navigator's options and the research knobs.
     pub config: RunConfig,
 }
@@ -77,6 +80,7 @@ fn provenance(job: &EvalJob, plans: &[FloorPlan], models: &Path) -> anyhow::Resu
         batch: job.batch,
         max_steps: job.max_steps,
         max_steps_per_m: job.max_steps_per_m,
+        min_geodesic_m: job.min_geodesic_m,
         config: job.config.clone(),
     };
     Ok(Provenance {
@@ -138,6 +142,9 @@ pub struct EvalJob {
     /// With `Some(K)`, an episode's step limit is `max(max_steps, ⌈K · geodesic / 0.25 m⌉)`: a
     /// budget that grows with the building (`--max-steps-per-m`).
     pub max_steps_per_m: Option<f64>,
+    /// The shortest start–goal geodesic of an episode, m (`None`: the protocol's 3 m;
+    /// `--min-geodesic-m`).
+    pub min_geodesic_m: Option<f64>,
     /// Episodes run side by side per core, their image-encoder and policy calls batched (1: one
     /// episode per core, every call on its own; see `crate::batch`). Results depend on it.
     pub batch: usize,
@@ -187,6 +194,15 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
     {
         bail!("--max-steps-per-m must be a number in (0, 1000], got {k}");
     }
+    if let Some(d) = job.min_geodesic_m
+        && !(d.is_finite() && (0.5..=500.0).contains(&d))
+    {
+        bail!("--min-geodesic-m must be a distance in [0.5, 500] m, got {d}");
+    }
+    let episode_params = {
+        let protocol = EpisodeParams::evaluation();
+        EpisodeParams { min_geodesic_m: job.min_geodesic_m.unwrap_or(protocol.min_geodesic_m), ..protocol }
+    };
     let localizes = job.method.localization().is_visual() && !job.config.true_pose;
     if job.init == Init::Global && !localizes {
         bail!(
@@ -292,7 +308,7 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
                    (pi, e): (usize, u64)|
      -> anyhow::Result<PartialLine> {
         let (plan, ctx) = (&plans[pi], contexts[pi].as_ref().context("plan context")?);
-        let ep = sample_episode(&ctx.world, job.seed, e, &EpisodeParams::evaluation())
+        let ep = sample_episode(&ctx.world, job.seed, e, &episode_params)
             .with_context(|| format!("plan {}: cannot sample navigation episode {e}", plan.name))?;
         let goal = ep.goal;
         let env_seed = episode_env_seed(&plan.name, job.seed, e);

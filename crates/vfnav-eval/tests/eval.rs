@@ -68,6 +68,7 @@ fn job(plans: &Path, models: &Path, out: PathBuf, method: Method, shard: Option<
         config: RunConfig::default(),
         max_steps: 500,
         max_steps_per_m: None,
+        min_geodesic_m: None,
         batch: 1,
     }
 }

@@ -62,6 +62,6 @@ pub use modules::{Feedback, GoalPlanner, GoalStep, ImageDescriber, PoseInput, Po
 pub use navigator::{
     ARRIVE_M, CROSS_M, Decision, Modules, NavOptions, Navigator, Observation, REPLAN_OFF_PATH,
 };
-pub use planners::{AstarPlanner, DirectGoal, DstarPlanner, LOOKAHEAD_M, TopoPlanner};
+pub use planners::{AstarPlanner, DirectGoal, DstarPlanner, LOOKAHEAD_M, TopoPlanner, WaypointParams};
 pub use times::StepTimes;
 pub use unstick::UnstickParams;

@@ -12,6 +12,7 @@ use vfnav_topo::PlannerParams;
 
 use crate::error::{NavError, Result};
 use crate::modules::{Feedback, GoalPlanner, GoalStep, ImageDescriber, PoseInput, PoseSource, StopRule};
+use crate::planners::WaypointParams;
 use crate::times::StepTimes;
 use crate::unstick::{Override, Unstick, UnstickParams};
 
@@ -39,6 +40,8 @@ pub struct NavOptions {
     pub localizer: LocalizerParams,
     /// Algorithm 1's parameters.
     pub planner: PlannerParams,
+    /// Intermediate goals for far or hidden doors (`enabled = false`: Algorithm 1 alone).
+    pub waypoints: WaypointParams,
     /// The watchdog that frees the robot when the policy is stuck pressing into something or
     /// turning in place ([`crate::unstick`]; `enabled = false`: the paper's navigator).
     pub unstick: UnstickParams,
@@ -59,6 +62,7 @@ impl Default for NavOptions {
                 replan_off_path: REPLAN_OFF_PATH,
                 ..PlannerParams::default()
             },
+            waypoints: WaypointParams::default(),
             unstick: UnstickParams::default(),
             step_m: 0.25,
         }

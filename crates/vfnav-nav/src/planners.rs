@@ -5,7 +5,8 @@
 use vfnav_core::{Action, ModuleError, Point, Pose};
 use vfnav_floorplan::dist;
 use vfnav_topo::{
-    Branch, DStarLite, GridPath, OccupancyGrid, PlannerParams, ShortTermGoal, ShortTermGoalPlanner, astar,
+    Branch, CellWindow, CostField, DStarLite, GridPath, OccupancyGrid, PlannerParams, ShortTermGoal,
+    ShortTermGoalPlanner, astar, line_of_sight,
 };
 
 use crate::map::NavMap;
@@ -18,20 +19,96 @@ fn xy(p: Pose) -> Point {
     [p.x, p.y]
 }
 
+/// Intermediate goals on the way to a far or hidden short-term goal: an extension of
+/// Algorithm 1 for building-scale floors, where the next door can be 30 m along a corridor and
+/// round a corner while the policy was trained on goals 1–8 m away in sight. `enabled = false`
+/// hands the door over as the paper does.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WaypointParams {
+    /// Whether intermediate goals are given at all.
+    pub enabled: bool,
+    /// The door (or the final goal) itself is handed over only when it is within this distance
+    /// of the estimate and in its line of sight on the plan, metres.
+    pub max_goal_m: f64,
+    /// Otherwise the goal is the point this far along the plan-only shortest path to it inside
+    /// the estimate's room, re-chosen every step, metres.
+    pub lookahead_m: f64,
+}
+
+impl Default for WaypointParams {
+    fn default() -> Self {
+        Self { enabled: true, max_goal_m: 6.0, lookahead_m: 4.0 }
+    }
+}
+
+/// A cost field towards one goal cell inside one room.
+#[derive(Debug)]
+struct RoomField {
+    room: usize,
+    field: CostField,
+}
+
 /// Algorithm 1 on the topological graph (with the optional door crossing and replanning off
-/// the path of [`PlannerParams`]).
+/// the path of [`PlannerParams`], and intermediate goals for far or hidden doors,
+/// [`WaypointParams`]).
 #[derive(Debug)]
 pub struct TopoPlanner<'m> {
     map: &'m NavMap,
     params: PlannerParams,
+    waypoints: WaypointParams,
     state: Option<(ShortTermGoalPlanner<'m>, ShortTermGoal)>,
     last_door: Option<usize>,
+    field: Option<RoomField>,
+    on_waypoint: bool,
 }
 
 impl<'m> TopoPlanner<'m> {
     /// A planner over `map`'s graph.
     pub fn new(map: &'m NavMap, params: PlannerParams) -> Self {
-        Self { map, params, state: None, last_door: None }
+        Self::with_waypoints(map, params, WaypointParams { enabled: false, ..WaypointParams::default() })
+    }
+
+    /// A planner over `map`'s graph with intermediate goals as `waypoints` says.
+    pub fn with_waypoints(map: &'m NavMap, params: PlannerParams, waypoints: WaypointParams) -> Self {
+        Self { map, params, waypoints, state: None, last_door: None, field: None, on_waypoint: false }
+    }
+
+    /// Whether the last update handed over an intermediate goal rather than Algorithm 1's.
+    pub fn on_waypoint(&self) -> bool {
+        self.on_waypoint
+    }
+
+    /// The intermediate goal towards `target` from `est`, when `target` is too far or hidden.
+    fn waypoint(&mut self, est: Point, target: Point) -> Option<Point> {
+        let grid = self.map.occupancy();
+        if dist(est, target) <= self.waypoints.max_goal_m && line_of_sight(grid, est, target) {
+            return None;
+        }
+        let building = self.map.building();
+        let room = building.room_at(est)?;
+        let goal = grid.nearest_free(target, 0.5)?;
+        if self.field.as_ref().is_none_or(|f| f.room != room || f.field.goal() != goal) {
+            // The room's cells and a margin that takes in its doorways.
+            let spec = building.spec();
+            let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+            for c in (0..spec.len()).filter(|&c| building.room_of_cell(c) == Some(room)) {
+                let p = spec.center(c % spec.nx, c / spec.nx);
+                for k in 0..2 {
+                    lo[k] = lo[k].min(p[k]);
+                    hi[k] = hi[k].max(p[k]);
+                }
+            }
+            let m = 0.6;
+            let window = CellWindow::around(grid, [lo[0] - m, lo[1] - m], [hi[0] + m, hi[1] + m]);
+            self.field = Some(RoomField { room, field: CostField::new(grid, goal, window)? });
+        }
+        let from = grid.nearest_free(est, 1.0)?;
+        let path = self.field.as_ref()?.field.path(grid, from, self.waypoints.lookahead_m)?;
+        // The farthest point of it in sight (pure pursuit): a goal the policy can drive to
+        // straight, round corners one at a time.
+        let seen = grid.center(from);
+        path.iter().rev().find(|p| line_of_sight(grid, seen, **p)).or(path.first()).copied()
     }
 
     /// The current short-term goal of Algorithm 1, once started.
@@ -59,7 +136,17 @@ impl GoalPlanner for TopoPlanner<'_> {
         // A new short-term goal starts a new point-goal task for the policy.
         let new_task = cur.door != self.last_door || cur.branch == Branch::Cross;
         self.last_door = cur.door;
-        Ok(GoalStep { point: cur.point, is_final: cur.door.is_none(), arrived: cur.arrived(), new_task })
+        let (point, arrived) = (cur.point, cur.arrived());
+        let mut step = GoalStep { point, is_final: cur.door.is_none(), arrived, new_task };
+        self.on_waypoint = false;
+        if self.waypoints.enabled
+            && !arrived
+            && let Some(w) = self.waypoint(xy(est), point)
+        {
+            step.point = w;
+            self.on_waypoint = true;
+        }
+        Ok(step)
     }
 
     /// With the planner, the final STOP is Algorithm 1's (within `arrive_m` of the estimate): on
@@ -67,7 +154,8 @@ impl GoalPlanner for TopoPlanner<'_> {
     /// 0.3 m of the goal", lands outside the success radius whenever the estimate is off the
     /// other way. At a door the policy's STOP hands the next door over.
     fn stop_rule(&self, step: &GoalStep) -> StopRule {
-        if step.is_final { StopRule::Moving } else { StopRule::Controller }
+        // An intermediate goal has nothing to hand over on STOP: the next step gives the next.
+        if step.is_final || self.on_waypoint { StopRule::Moving } else { StopRule::Controller }
     }
 
     fn advance(&mut self, est: Pose) -> Option<GoalStep> {

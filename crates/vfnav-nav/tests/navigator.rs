@@ -228,3 +228,64 @@ fn dead_reckoning_follows_the_odometry_and_visual_sources_need_their_inputs() {
     let e = nav.observe(&obs).unwrap_err();
     assert!(e.to_string().contains("pose source"), "{e}");
 }
+
+/// An L-shaped corridor 20 m along x and 18 m up, with a small room at the top of its vertical
+/// arm (door in the wall at y = 20).
+fn long_corridor() -> FloorPlan {
+    FloorPlan {
+        name: "l-corridor".into(),
+        walls: vec![
+            wall([0.0, 0.0], [20.0, 0.0]),
+            wall([20.0, 0.0], [20.0, 23.0]),
+            wall([20.0, 23.0], [18.0, 23.0]),
+            wall([18.0, 23.0], [18.0, 2.0]),
+            wall([18.0, 2.0], [0.0, 2.0]),
+            wall([0.0, 2.0], [0.0, 0.0]),
+            wall([18.0, 20.0], [20.0, 20.0]),
+        ],
+        doors: vec![Door { a: [18.5, 20.0], b: [19.5, 20.0], open: true }],
+        windows: vec![],
+        rooms: vec![],
+    }
+}
+
+/// With intermediate goals, Algorithm 1's far door round the corner is never handed over until it
+/// is near and in sight: the controller gets goals within `max_goal_m` that it can see, and
+/// follows them round the corner into the room. Without them the first goal is the door,
+/// 25 m away behind the corridor's inner corner.
+#[test]
+fn intermediate_goals_lead_round_a_corridor_corner() {
+    let map = NavMap::new(&long_corridor()).unwrap();
+    let opts = NavOptions::default();
+    assert!(opts.waypoints.enabled, "on by default");
+    let start = Pose { x: 1.0, y: 1.0, yaw: 0.0 };
+    let goal = [19.0, 22.0];
+    let nav_with = |planner: TopoPlanner<'_>| {
+        let log = Arc::new(Mutex::new(Log::default()));
+        let modules = Modules {
+            describer: None,
+            pose: Box::new(TruePose),
+            planner: Box::new(planner),
+            controller: Box::new(Steer { log: Arc::clone(&log) }),
+        };
+        let mut nav = Navigator::new(modules, goal, start, &opts);
+        run(&mut nav, start, 600)
+    };
+    let (steps, end) = nav_with(TopoPlanner::with_waypoints(&map, opts.planner, opts.waypoints));
+    for (est, g, _) in &steps {
+        let d = vfnav_floorplan::dist([est.x, est.y], *g);
+        assert!(d <= opts.waypoints.max_goal_m + 1e-6, "a goal {d:.1} m away at {est:?}");
+        // In sight from the nearest free cell (the robot's centre may stand in the band its
+        // radius takes off the walls): never round the corner.
+        let grid = map.occupancy();
+        let from = grid.center(grid.nearest_free([est.x, est.y], 1.0).unwrap());
+        assert!(vfnav_topo::line_of_sight(grid, from, *g), "a hidden goal {g:?} from {est:?}");
+    }
+    assert!(vfnav_floorplan::dist([end.x, end.y], goal) <= opts.planner.arrive_m + 1e-9, "ended at {end:?}");
+    // Inside the corridor all along (the dummy robot drives through walls if told to).
+    assert!(steps.iter().all(|s| s.0.x <= 20.0 && s.0.y <= 23.0 && (s.0.x >= 18.0 || s.0.y <= 2.0)));
+    // Algorithm 1 alone: the door itself, far and hidden.
+    let (steps, _) = nav_with(TopoPlanner::new(&map, opts.planner));
+    assert_eq!(steps[0].1, [19.0, 20.0]);
+    assert!(!vfnav_topo::line_of_sight(map.occupancy(), [start.x, start.y], steps[0].1));
+}

@@ -135,6 +135,10 @@ pub struct EvalArgs {
     /// geodesic / 0.25 m).
     #[arg(long, value_name = "K")]
     pub max_steps_per_m: Option<f64>,
+    /// The shortest start–goal geodesic of an episode, m (the protocol: 3; the buildings
+    /// benchmark: 20).
+    #[arg(long, value_name = "M")]
+    pub min_geodesic_m: Option<f64>,
     /// A TOML file of the navigator's options and the ablation switches (docs/PROTOCOL.md,
     /// fixtures/configs/); every key left out keeps the benchmark's default.
     #[arg(long)]

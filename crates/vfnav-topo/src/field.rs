@@ -1,0 +1,184 @@
+//! A cost-to-go field over a window of the occupancy grid (Dijkstra from one goal cell, the rest
+//! of the grid left out), and the point a given distance along its shortest path from any cell:
+//! intermediate goals inside one room, computed once per goal and followed in O(distance) per step.
+
+use std::collections::BinaryHeap;
+
+use vfnav_floorplan::Point;
+
+use crate::heap::MinEntry;
+use crate::occupancy::OccupancyGrid;
+
+/// A cell window `[i0, i1] × [j0, j1]` of the grid (inclusive).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct CellWindow {
+    /// First column.
+    pub i0: usize,
+    /// First row.
+    pub j0: usize,
+    /// Last column.
+    pub i1: usize,
+    /// Last row.
+    pub j1: usize,
+}
+
+impl CellWindow {
+    /// The cells of `grid` whose centres lie in the box `lo`–`hi` (metres), clipped to the grid.
+    pub fn around(grid: &OccupancyGrid, lo: Point, hi: Point) -> Self {
+        let col = |x: f64| (((x - grid.x0) / grid.res).floor().max(0.0) as usize).min(grid.nx - 1);
+        let row = |y: f64| (((y - grid.y0) / grid.res).floor().max(0.0) as usize).min(grid.ny - 1);
+        Self { i0: col(lo[0]), j0: row(lo[1]), i1: col(hi[0]), j1: row(hi[1]) }
+    }
+
+    fn contains(&self, grid: &OccupancyGrid, c: usize) -> bool {
+        let (i, j) = (c % grid.nx, c / grid.nx);
+        (self.i0..=self.i1).contains(&i) && (self.j0..=self.j1).contains(&j)
+    }
+}
+
+/// Costs to one goal cell inside a window (cells per cell: 1 straight, √2 diagonal).
+#[derive(Clone, Debug)]
+pub struct CostField {
+    goal: usize,
+    window: CellWindow,
+    /// Row-major over the window.
+    costs: Vec<f64>,
+}
+
+impl CostField {
+    /// Dijkstra from `goal` over the free cells of `window`; `None` when the goal is blocked or
+    /// outside the window.
+    pub fn new(grid: &OccupancyGrid, goal: usize, window: CellWindow) -> Option<Self> {
+        if goal >= grid.len() || grid.is_blocked(goal) || !window.contains(grid, goal) {
+            return None;
+        }
+        let w = window.i1 - window.i0 + 1;
+        let h = window.j1 - window.j0 + 1;
+        let local = |c: usize| (c / grid.nx - window.j0) * w + (c % grid.nx - window.i0);
+        let mut costs = vec![f64::INFINITY; w * h];
+        let mut heap = BinaryHeap::new();
+        costs[local(goal)] = 0.0;
+        heap.push(MinEntry { key: 0.0, cell: goal });
+        while let Some(MinEntry { key, cell: u }) = heap.pop() {
+            if key > costs[local(u)] {
+                continue;
+            }
+            for k in 0..8 {
+                if let Some((v, c)) = grid.step(u, k)
+                    && window.contains(grid, v)
+                    && key + c < costs[local(v)]
+                {
+                    costs[local(v)] = key + c;
+                    heap.push(MinEntry { key: key + c, cell: v });
+                }
+            }
+        }
+        Some(Self { goal, window, costs })
+    }
+
+    /// The goal cell.
+    pub fn goal(&self) -> usize {
+        self.goal
+    }
+
+    /// The cost from cell `c` to the goal, cells (infinite when unreachable or outside).
+    pub fn cost(&self, grid: &OccupancyGrid, c: usize) -> f64 {
+        if c >= grid.len() || !self.window.contains(grid, c) {
+            return f64::INFINITY;
+        }
+        let w = self.window.i1 - self.window.i0 + 1;
+        self.costs[(c / grid.nx - self.window.j0) * w + (c % grid.nx - self.window.i0)]
+    }
+
+    /// The shortest path from `from` (steepest descent of the costs) for `max_m` metres or to
+    /// the goal when it is nearer, as cell centres starting at `from`'s; `None` when `from`
+    /// cannot reach the goal.
+    pub fn path(&self, grid: &OccupancyGrid, from: usize, max_m: f64) -> Option<Vec<Point>> {
+        let mut cur = from;
+        let mut cost = self.cost(grid, cur);
+        if !cost.is_finite() {
+            return None;
+        }
+        let mut out = vec![grid.center(cur)];
+        let mut walked = 0.0;
+        while cur != self.goal && walked < max_m {
+            let mut best: Option<(usize, f64, f64)> = None;
+            for k in 0..8 {
+                if let Some((v, step)) = grid.step(cur, k) {
+                    let c = self.cost(grid, v);
+                    if c < cost && best.is_none_or(|b| c < b.1) {
+                        best = Some((v, c, step));
+                    }
+                }
+            }
+            let Some((v, c, step)) = best else { break };
+            cur = v;
+            cost = c;
+            walked += step * grid.res;
+            out.push(grid.center(cur));
+        }
+        Some(out)
+    }
+
+    /// The point `max_m` along [`CostField::path`], or the goal when it is nearer.
+    pub fn lookahead(&self, grid: &OccupancyGrid, from: usize, max_m: f64) -> Option<Point> {
+        self.path(grid, from, max_m).and_then(|p| p.last().copied())
+    }
+}
+
+/// Whether the straight segment `a`–`b` crosses only free cells (sampled every half cell).
+pub fn line_of_sight(grid: &OccupancyGrid, a: Point, b: Point) -> bool {
+    let d = vfnav_floorplan::dist(a, b);
+    let n = (d / (0.5 * grid.res)).ceil().max(1.0) as usize;
+    (0..=n).all(|k| {
+        let t = k as f64 / n as f64;
+        let p = [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
+        grid.cell_of(p).is_some_and(|c| !grid.is_blocked(c))
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An L-shaped corridor: 40 cells along x at the bottom, then up the right end.
+    fn corridor() -> OccupancyGrid {
+        let (nx, ny) = (44, 44);
+        let mut blocked = vec![true; nx * ny];
+        for j in 1..4 {
+            for i in 1..43 {
+                blocked[j * nx + i] = false;
+            }
+        }
+        for j in 1..43 {
+            for i in 40..43 {
+                blocked[j * nx + i] = false;
+            }
+        }
+        OccupancyGrid::new(nx, ny, 0.1, blocked).unwrap()
+    }
+
+    #[test]
+    fn the_field_leads_round_the_corner_and_stays_in_its_window() {
+        let g = corridor();
+        let goal = 41 * 44 + 41; // top of the vertical arm
+        let all = CellWindow { i0: 0, j0: 0, i1: 43, j1: 43 };
+        let f = CostField::new(&g, goal, all).unwrap();
+        let start = 2 * 44 + 2; // left end of the bottom arm
+        // Around the corner: the cost is the path's, not the straight line's.
+        assert!(f.cost(&g, start) > 70.0, "{}", f.cost(&g, start));
+        assert!(!line_of_sight(&g, g.center(start), g.center(goal)));
+        // 1 m along: still in the bottom arm, 1 m further right.
+        let p = f.lookahead(&g, start, 1.0).unwrap();
+        assert!(p[0] > g.center(start)[0] + 0.9 && (p[1] - g.center(start)[1]).abs() < 0.15, "{p:?}");
+        assert!(line_of_sight(&g, g.center(start), p));
+        // Far enough: the goal itself.
+        assert_eq!(f.lookahead(&g, start, 100.0).unwrap(), g.center(goal));
+        // A window without the vertical arm cannot reach the goal from the bottom arm.
+        let bottom = CellWindow { i0: 0, j0: 0, i1: 43, j1: 5 };
+        assert!(CostField::new(&g, goal, bottom).is_none(), "the goal is outside");
+        let f = CostField::new(&g, 2 * 44 + 41, bottom).unwrap();
+        assert!(f.cost(&g, 20 * 44 + 41).is_infinite(), "outside the window");
+        assert!(f.lookahead(&g, 20 * 44 + 41, 1.0).is_none());
+    }
+}
