@@ -17,7 +17,7 @@ use vfnav_nav::{
     Observation, PoseInput, PoseSource, StepTimes, goal_planner, pose_source,
 };
 use vfnav_policy::TorchController;
-use vfnav_sim::{Action, Env, EnvConfig, Episode, Pose, World};
+use vfnav_sim::{Action, Env, EnvConfig, Episode, Pose, World, stable_hash};
 
 /// How the policy's action is chosen each step.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -50,6 +50,9 @@ pub struct EpisodeOptions {
     /// The softmax temperature of sampled actions (1: the policy's own distribution; below 1
     /// sharper, towards the greedy choice). Greedy actions ignore it.
     pub temperature: f32,
+    /// Shut one door of the plan's door path in the world (drawn per episode); the navigator's
+    /// map still has it open (`vfnav eval --shut-door`).
+    pub shut_door: bool,
 }
 
 impl Default for EpisodeOptions {
@@ -62,6 +65,7 @@ impl Default for EpisodeOptions {
             max_steps: 500,
             actions: Actions::Sample,
             temperature: 1.0,
+            shut_door: false,
         }
     }
 }
@@ -179,6 +183,27 @@ fn observation(env: &Env, odometry: vfnav_core::Odometry, collided: bool) -> Obs
     }
 }
 
+/// The world an episode runs in: the plan's, or (with `shut_door`) a copy with one door of the
+/// plan's door path from start to goal closed, drawn from `seed`. Returns the door shut.
+fn episode_world(
+    ctx: &PlanContext,
+    episode: &Episode,
+    shut_door: bool,
+    seed: u64,
+) -> anyhow::Result<(Arc<World>, Option<usize>)> {
+    if !shut_door {
+        return Ok((Arc::clone(&ctx.world), None));
+    }
+    let start = [episode.start.x, episode.start.y];
+    let doors = ctx.map.topo().door_path(start, episode.goal).map(|p| p.doors).unwrap_or_default();
+    if doors.is_empty() {
+        return Ok((Arc::clone(&ctx.world), None));
+    }
+    let d = doors[(stable_hash(&seed.to_le_bytes()) % doors.len() as u64) as usize];
+    let world = ctx.world.with_doors_shut(&[d]).with_context(|| format!("shutting door {d}"))?;
+    Ok((Arc::new(world), Some(d)))
+}
+
 /// [`run_episode`] with its networks in `nets`.
 pub fn run_episode_with(
     ctx: &PlanContext,
@@ -204,9 +229,20 @@ pub fn run_episode_with(
         jitter: false,
         ..EnvConfig::default()
     };
-    let mut env = Env::new(Arc::clone(&ctx.world), cfg, env_seed);
     let goal = episode.goal;
-    let geodesic = episode.geodesic_m;
+    let (world, shut) = episode_world(ctx, &episode, opts.shut_door, env_seed)?;
+    // With a door shut, the shortest way left (none: the robot should say so).
+    let mut geodesic = episode.geodesic_m;
+    let mut reachable = true;
+    if shut.is_some() {
+        let d = world.distance_field(goal)?.at([episode.start.x, episode.start.y]);
+        reachable = d.is_finite();
+        if reachable {
+            geodesic = d;
+        }
+    }
+    let cfg = EnvConfig { unreachable_goals: !reachable, ..cfg };
+    let mut env = Env::new(world, cfg, env_seed);
     let plan_name = episode.plan.clone();
     let index = episode.index;
     env.reset(episode).context("starting the episode")?;
@@ -243,9 +279,12 @@ pub fn run_episode_with(
     }
     let mut sim_ms = 0.0;
     let mut success = false;
+    let mut no_way = false;
     while !env.is_done() {
         let forward = env.observation().forward.as_ref().context("no forward image")?;
-        let action = nav.decide(forward)?.action;
+        let decision = nav.decide(forward)?;
+        let action = decision.action;
+        no_way = decision.plan.no_way && action == Action::Stop;
         let t0 = Instant::now();
         let r = env.step(action)?;
         sim_ms += t0.elapsed().as_secs_f64() * 1e3;
@@ -266,15 +305,28 @@ pub fn run_episode_with(
         }
     }
     let obs = env.observation();
+    // Without a way, the distance left is measured in the plan's world (the door open).
+    let d_end = if reachable {
+        env.distance_to_goal()
+    } else {
+        ctx.world.distance_field(goal)?.at([obs.pose.x, obs.pose.y])
+    };
     let outcome = EpisodeOutcome {
-        success,
+        // Without a way, the right end is to stop and say so.
+        success: if reachable { success } else { no_way },
         geodesic_m: geodesic,
         path_m: env.path_m(),
         d_start_m: geodesic,
-        d_end_m: env.distance_to_goal(),
+        d_end_m: d_end,
     };
     acc.distance_m = env.path_m();
-    let record = EpisodeRecord::new(&plan_name, index, &outcome, obs.steps as u64, env.collisions() as u64);
+    let record = EpisodeRecord {
+        shut_door: shut,
+        reachable,
+        reported_no_way: no_way,
+        doors_found_shut: nav.shut_doors(),
+        ..EpisodeRecord::new(&plan_name, index, &outcome, obs.steps as u64, env.collisions() as u64)
+    };
     let mut times = nav.times();
     times.sim_ms = sim_ms;
     Ok(EpisodeLog {

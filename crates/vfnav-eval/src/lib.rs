@@ -24,6 +24,7 @@
 //!     max_steps: 500,
 //!     max_steps_per_m: None,
 //!     min_geodesic_m: None,
+//!     shut_door: false,
 //!     config: RunConfig::default(),
 //! };
 //! let results = eval(&job)?;

@@ -51,6 +51,9 @@ pub struct EvalOptions {
     /// The shortest start–goal geodesic, when not the protocol's.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub min_geodesic_m: Option<f64>,
+    /// Whether a door of each episode's path was shut at run time (`--shut-door`).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub shut_door: bool,
     /// The navigator's options and the research knobs.
     pub config: RunConfig,
 }
@@ -81,6 +84,7 @@ fn provenance(job: &EvalJob, plans: &[FloorPlan], models: &Path) -> anyhow::Resu
         max_steps: job.max_steps,
         max_steps_per_m: job.max_steps_per_m,
         min_geodesic_m: job.min_geodesic_m,
+        shut_door: job.shut_door,
         config: job.config.clone(),
     };
     Ok(Provenance {
@@ -145,6 +149,9 @@ pub struct EvalJob {
     /// The shortest start–goal geodesic of an episode, m (`None`: the protocol's 3 m;
     /// `--min-geodesic-m`).
     pub min_geodesic_m: Option<f64>,
+    /// Shut one door of each episode's door path in the world, the plan keeping it open (drawn
+    /// per episode; episodes within one room are unchanged). `--shut-door`.
+    pub shut_door: bool,
     /// Episodes run side by side per core, their image-encoder and policy calls batched (1: one
     /// episode per core, every call on its own; see `crate::batch`). Results depend on it.
     pub batch: usize,
@@ -274,6 +281,7 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
         max_steps: job.max_steps,
         actions: job.config.actions,
         temperature: job.config.temperature,
+        shut_door: job.shut_door,
     };
     let cache = default_cache_dir();
     let started = std::time::Instant::now();

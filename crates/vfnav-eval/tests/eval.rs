@@ -69,6 +69,7 @@ fn job(plans: &Path, models: &Path, out: PathBuf, method: Method, shard: Option<
         max_steps: 500,
         max_steps_per_m: None,
         min_geodesic_m: None,
+        shut_door: false,
         batch: 1,
     }
 }
@@ -397,4 +398,41 @@ fn grid_planners_run_the_policy_once_per_step() {
         }
     }
     assert!(passes > 0);
+}
+
+#[test]
+fn a_door_shut_at_run_time_is_one_of_the_path_and_episodes_without_a_way_count_apart() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = models();
+    let plans = plan(dir.path());
+    let mut j = job(&plans, &m, dir.path().join("shut.json"), Method::Vfnav, None);
+    j.shut_door = true;
+    j.episodes_per_plan = 3;
+    let r = eval(&j).unwrap();
+    let opts = &r.provenance.as_ref().unwrap().options;
+    assert_eq!(opts["shut_door"], true, "{opts}");
+    let no_way = r.no_way.map_or(0, |n| n.episodes);
+    assert_eq!(r.episodes + no_way, 3);
+    // Each episode again: the door shut is on its plan path, and "reachable" is the shut world's.
+    let plan = FloorPlan::read(plans.join("r2v-test.json")).unwrap();
+    let ctx = PlanContext::new(&plan, j.seed, None, None).unwrap();
+    for rec in &r.per_episode {
+        let ep = vfnav_sim::sample_episode(&ctx.world, j.seed, rec.episode, &vfnav_sim::EpisodeParams::evaluation())
+            .unwrap();
+        let start = [ep.start.x, ep.start.y];
+        let path = ctx.map.topo().door_path(start, ep.goal).unwrap();
+        let d = rec.shut_door.expect("every episode crosses a door (different rooms)");
+        assert!(path.doors.contains(&d), "door {d} is not on {:?}", path.doors);
+        let shut = ctx.world.with_doors_shut(&[d]).unwrap();
+        assert_eq!(rec.reachable, shut.distance_field(ep.goal).unwrap().at(start).is_finite());
+        // Without a way, success is the report.
+        if !rec.reachable {
+            assert_eq!(rec.success, rec.reported_no_way);
+        }
+    }
+    // The same run without it: no door shut, no field written.
+    let plain = eval(&job(&plans, &m, dir.path().join("plain.json"), Method::Vfnav, None)).unwrap();
+    assert!(plain.per_episode.iter().all(|e| e.shut_door.is_none() && e.reachable));
+    let text = std::fs::read_to_string(dir.path().join("plain.json")).unwrap();
+    assert!(!text.contains("shut_door") && !text.contains("reachable"));
 }

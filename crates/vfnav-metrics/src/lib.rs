@@ -111,6 +111,33 @@ pub struct EpisodeRecord {
     pub geodesic_m: f64,
     /// Blocked moves.
     pub collisions: u64,
+    /// The plan door shut in the world for this episode (`vfnav eval --shut-door`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shut_door: Option<usize>,
+    /// Whether any way to the goal was left (false: every way went through the shut door; then
+    /// `success` means the robot stopped and reported it, and the episode is counted apart).
+    #[serde(default = "yes", skip_serializing_if = "is_yes")]
+    pub reachable: bool,
+    /// Whether the robot stopped, reporting that no way to the goal was left.
+    #[serde(default, skip_serializing_if = "is_no")]
+    pub reported_no_way: bool,
+    /// The plan doors the navigator found shut and planned round.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub doors_found_shut: Vec<usize>,
+}
+
+fn yes() -> bool {
+    true
+}
+
+#[allow(clippy::trivially_copy_pass_by_ref)] // serde's skip_serializing_if passes a reference
+fn is_yes(b: &bool) -> bool {
+    *b
+}
+
+#[allow(clippy::trivially_copy_pass_by_ref)]
+fn is_no(b: &bool) -> bool {
+    !*b
 }
 
 impl EpisodeRecord {
@@ -127,6 +154,10 @@ impl EpisodeRecord {
             path_m: o.path_m,
             geodesic_m: o.geodesic_m,
             collisions,
+            shut_door: None,
+            reachable: true,
+            reported_no_way: false,
+            doors_found_shut: Vec::new(),
         }
     }
 }
@@ -210,6 +241,15 @@ pub struct LocSummary {
     pub recall_0_25m: f64,
 }
 
+/// The episodes without a way to the goal (a door shut at run time on the only way).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct NoWaySummary {
+    /// How many.
+    pub episodes: u64,
+    /// In how many the robot stopped and reported that no way was left.
+    pub reported: u64,
+}
+
 /// results.json (docs/PROTOCOL.md): the aggregate and every episode.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct NavResults {
@@ -225,6 +265,10 @@ pub struct NavResults {
     pub soft_spl: f64,
     /// Mean distance to the goal at the end, m.
     pub d_g_m: f64,
+    /// Episodes whose every way went through a door shut at run time (`eval --shut-door`),
+    /// counted apart: the figures above are over the others.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub no_way: Option<NoWaySummary>,
     /// Localization over all steps (absent when the method has none to report).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub localization: Option<LocSummary>,
@@ -243,13 +287,20 @@ impl NavResults {
     /// Aggregates episodes (sorted by plan, then episode).
     pub fn aggregate(method: &str, mut per_episode: Vec<EpisodeRecord>, loc: Option<LocAccumulator>) -> Self {
         per_episode.sort_by(|a, b| a.plan.cmp(&b.plan).then(a.episode.cmp(&b.episode)));
-        let n = per_episode.len() as f64;
+        let way: Vec<&EpisodeRecord> = per_episode.iter().filter(|e| e.reachable).collect();
+        let n = way.len() as f64;
         let mean = |f: &dyn Fn(&EpisodeRecord) -> f64| {
-            if per_episode.is_empty() { 0.0 } else { per_episode.iter().map(f).sum::<f64>() / n }
+            if way.is_empty() { 0.0 } else { way.iter().map(|e| f(e)).sum::<f64>() / n }
         };
+        let none = per_episode.len() - way.len();
+        let no_way = (none > 0).then(|| NoWaySummary {
+            episodes: none as u64,
+            reported: per_episode.iter().filter(|e| !e.reachable && e.reported_no_way).count() as u64,
+        });
         Self {
             method: method.to_owned(),
-            episodes: per_episode.len() as u64,
+            episodes: way.len() as u64,
+            no_way,
             success_rate: mean(&|e| f64::from(u8::from(e.success))),
             spl: mean(&|e| e.spl),
             soft_spl: mean(&|e| e.soft_spl),

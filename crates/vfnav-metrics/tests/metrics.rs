@@ -57,6 +57,35 @@ fn hand_computed_episodes() {
 }
 
 #[test]
+fn episodes_without_a_way_are_counted_apart_and_old_files_still_read() {
+    let way = EpisodeRecord::new("p", 0, &outcome(true, 10.0, 10.0, 10.0, 0.1), 40, 0);
+    let lost = EpisodeRecord::new("p", 1, &outcome(false, 6.0, 3.0, 6.0, 5.0), 500, 3);
+    // Two without a way: one reported, one not.
+    let none = |k, reported| EpisodeRecord {
+        shut_door: Some(2),
+        reachable: false,
+        reported_no_way: reported,
+        doors_found_shut: vec![2],
+        ..EpisodeRecord::new("p", k, &outcome(reported, 7.0, 2.0, 7.0, 6.0), 30, 1)
+    };
+    let r = NavResults::aggregate("vfnav", vec![none(3, true), way.clone(), none(2, false), lost], None);
+    assert_eq!(r.episodes, 2);
+    assert!((r.success_rate - 0.5).abs() < 1e-12);
+    assert!((r.spl - 0.5).abs() < 1e-12);
+    assert!((r.d_g_m - (0.1 + 5.0) / 2.0).abs() < 1e-12);
+    let nw = r.no_way.unwrap();
+    assert_eq!((nw.episodes, nw.reported), (2, 1));
+    let back = NavResults::from_json("r", &r.to_json()).unwrap();
+    assert_eq!(back, r);
+    // A run without shut doors writes none of the new fields: its files are as they were.
+    let plain = NavResults::aggregate("vfnav", vec![way], None).to_json();
+    for k in ["no_way", "shut_door", "reachable", "reported_no_way", "doors_found_shut"] {
+        assert!(!plain.contains(k), "{k} in {plain}");
+    }
+    assert!(NavResults::from_json("plain", &plain).unwrap().per_episode[0].reachable);
+}
+
+#[test]
 fn localization_errors_and_recall() {
     let mut l = LocAccumulator::default();
     l.add([0.0, 0.0, 0.0], [0.2, 0.0, 0.1]); // 0.2 m

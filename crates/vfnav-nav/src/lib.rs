@@ -44,6 +44,7 @@
 //! # Ok::<(), vfnav_nav::NavError>(())
 //! ```
 
+pub mod doors;
 mod error;
 pub mod localize;
 mod map;
@@ -54,6 +55,7 @@ pub mod planners;
 mod times;
 pub mod unstick;
 
+pub use doors::DoorCheckParams;
 pub use error::{NavError, Result};
 pub use localize::{Init, MapLocalizer, TruePose};
 pub use map::{GRID_RES_M, NavMap, ROBOT_RADIUS_M};

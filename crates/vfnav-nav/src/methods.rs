@@ -130,7 +130,9 @@ pub fn pose_source<'m>(
 /// The goal planner of `planning` on `map`.
 pub fn goal_planner<'m>(planning: Planning, map: &'m NavMap, opts: &NavOptions) -> Box<dyn GoalPlanner + 'm> {
     match planning {
-        Planning::Topo => Box::new(TopoPlanner::with_waypoints(map, opts.planner, opts.waypoints)),
+        Planning::Topo => Box::new(
+            TopoPlanner::with_waypoints(map, opts.planner, opts.waypoints).with_door_check(opts.doors),
+        ),
         Planning::Direct => Box::new(DirectGoal::default()),
         Planning::Astar => Box::new(AstarPlanner::new(map)),
         Planning::DstarLite => Box::new(DstarPlanner::new(map)),

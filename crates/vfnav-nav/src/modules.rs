@@ -65,6 +65,9 @@ pub struct GoalStep {
     pub arrived: bool,
     /// A new point-goal task starts (a new door): the navigator clears the controller's memory.
     pub new_task: bool,
+    /// The goal cannot be reached: every way goes through a door found shut. The navigator
+    /// stops and says so ([`crate::Decision::plan`]).
+    pub no_way: bool,
 }
 
 /// Who may decide to STOP.
@@ -88,6 +91,11 @@ pub trait GoalPlanner: Send {
     /// The controller stopped at an intermediate goal: it counts as reached. The next goal, if the
     /// planner has one (the navigator then clears the controller's memory), else `None`.
     fn advance(&mut self, est: Pose) -> Option<GoalStep>;
+    /// The doors (plan indices) this planner found shut and plans round; none for planners
+    /// that do not check.
+    fn shut_doors(&self) -> Vec<usize> {
+        Vec::new()
+    }
 }
 
 impl<D: ImageDescriber + ?Sized> ImageDescriber for &mut D {

@@ -10,6 +10,7 @@ use vfnav_core::{Action, ControlInput, Controller, Image, Odometry, Point, Polar
 use vfnav_floorplan::dist;
 use vfnav_topo::PlannerParams;
 
+use crate::doors::DoorCheckParams;
 use crate::error::{NavError, Result};
 use crate::modules::{Feedback, GoalPlanner, GoalStep, ImageDescriber, PoseInput, PoseSource, StopRule};
 use crate::planners::WaypointParams;
@@ -42,6 +43,9 @@ pub struct NavOptions {
     pub planner: PlannerParams,
     /// Intermediate goals for far or hidden doors (`enabled = false`: Algorithm 1 alone).
     pub waypoints: WaypointParams,
+    /// Doors found shut: marked and planned round, or the robot stops and reports that no way
+    /// is left ([`crate::doors`]; `enabled = false`: a shut door stays the goal).
+    pub doors: DoorCheckParams,
     /// The watchdog that frees the robot when the policy is stuck pressing into something or
     /// turning in place ([`crate::unstick`]; `enabled = false`: the paper's navigator).
     pub unstick: UnstickParams,
@@ -63,6 +67,7 @@ impl Default for NavOptions {
                 ..PlannerParams::default()
             },
             waypoints: WaypointParams::default(),
+            doors: DoorCheckParams::default(),
             unstick: UnstickParams::default(),
             step_m: 0.25,
         }
@@ -214,7 +219,7 @@ impl<'a> Navigator<'a> {
             }
             _ => None,
         };
-        let action = if plan.arrived {
+        let action = if plan.arrived || plan.no_way {
             Action::Stop
         } else if let Some(f) = forced {
             f
@@ -257,6 +262,11 @@ impl<'a> Navigator<'a> {
     /// where a new short-term goal replaced the one it stopped at.
     pub fn policy_calls(&self) -> u64 {
         self.policy_calls
+    }
+
+    /// The doors the planner found shut (plan door indices).
+    pub fn shut_doors(&self) -> Vec<usize> {
+        self.m.planner.shut_doors()
     }
 
     /// Escapes the watchdog has made.

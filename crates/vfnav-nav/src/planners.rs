@@ -9,6 +9,7 @@ use vfnav_topo::{
     ShortTermGoalPlanner, astar, line_of_sight,
 };
 
+use crate::doors::{DoorCheckParams, DoorWatch};
 use crate::map::NavMap;
 use crate::modules::{Feedback, GoalPlanner, GoalStep, StopRule};
 
@@ -61,6 +62,9 @@ pub struct TopoPlanner<'m> {
     last_door: Option<usize>,
     field: Option<RoomField>,
     on_waypoint: bool,
+    doors: DoorCheckParams,
+    watch: DoorWatch,
+    no_way: bool,
 }
 
 impl<'m> TopoPlanner<'m> {
@@ -71,7 +75,24 @@ impl<'m> TopoPlanner<'m> {
 
     /// A planner over `map`'s graph with intermediate goals as `waypoints` says.
     pub fn with_waypoints(map: &'m NavMap, params: PlannerParams, waypoints: WaypointParams) -> Self {
-        Self { map, params, waypoints, state: None, last_door: None, field: None, on_waypoint: false }
+        Self {
+            map,
+            params,
+            waypoints,
+            state: None,
+            last_door: None,
+            field: None,
+            on_waypoint: false,
+            doors: DoorCheckParams { enabled: false, ..DoorCheckParams::default() },
+            watch: DoorWatch::default(),
+            no_way: false,
+        }
+    }
+
+    /// The planner checking for doors found shut as `doors` says ([`crate::doors`]).
+    #[must_use]
+    pub fn with_door_check(self, doors: DoorCheckParams) -> Self {
+        Self { doors, ..self }
     }
 
     /// Whether the last update handed over an intermediate goal rather than Algorithm 1's.
@@ -82,7 +103,11 @@ impl<'m> TopoPlanner<'m> {
     /// The intermediate goal towards `target` from `est`, when `target` is too far or hidden.
     fn waypoint(&mut self, est: Point, target: Point) -> Option<Point> {
         let grid = self.map.occupancy();
-        if dist(est, target) <= self.waypoints.max_goal_m && line_of_sight(grid, est, target) {
+        // Sight is judged from the nearest free cell: the estimate may stand in the band the
+        // robot's radius takes off the walls.
+        let from = grid.nearest_free(est, 1.0)?;
+        let seen = grid.center(from);
+        if dist(est, target) <= self.waypoints.max_goal_m && line_of_sight(grid, seen, target) {
             return None;
         }
         let building = self.map.building();
@@ -103,11 +128,9 @@ impl<'m> TopoPlanner<'m> {
             let window = CellWindow::around(grid, [lo[0] - m, lo[1] - m], [hi[0] + m, hi[1] + m]);
             self.field = Some(RoomField { room, field: CostField::new(grid, goal, window)? });
         }
-        let from = grid.nearest_free(est, 1.0)?;
         let path = self.field.as_ref()?.field.path(grid, from, self.waypoints.lookahead_m)?;
         // The farthest point of it in sight (pure pursuit): a goal the policy can drive to
         // straight, round corners one at a time.
-        let seen = grid.center(from);
         path.iter().rev().find(|p| line_of_sight(grid, seen, **p)).or(path.first()).copied()
     }
 
@@ -125,7 +148,7 @@ impl GoalPlanner for TopoPlanner<'_> {
         Ok(())
     }
 
-    fn update(&mut self, est: Pose, _: Feedback) -> Result<GoalStep, ModuleError> {
+    fn update(&mut self, est: Pose, last: Feedback) -> Result<GoalStep, ModuleError> {
         let Some((p, cur)) = self.state.as_mut() else {
             return Err("the topological planner was not started".into());
         };
@@ -133,14 +156,29 @@ impl GoalPlanner for TopoPlanner<'_> {
         if let Ok(g) = p.update(xy(est)) {
             *cur = g;
         }
+        let door = cur.door.and_then(|d| self.map.topo().edge(d).map(|e| (d, e.center)));
+        if !self.no_way
+            && let Some((d, _)) = door
+            && self.watch.observe(&self.doors, door, xy(est), last)
+        {
+            // The door is shut: round it, or nowhere.
+            self.watch.clear();
+            match p.mark_shut(d, xy(est)) {
+                Ok(g) => *cur = g,
+                Err(vfnav_topo::TopoError::Unreachable { .. }) => self.no_way = true,
+                Err(e) => return Err(e.into()),
+            }
+        }
         // A new short-term goal starts a new point-goal task for the policy.
         let new_task = cur.door != self.last_door || cur.branch == Branch::Cross;
         self.last_door = cur.door;
         let (point, arrived) = (cur.point, cur.arrived());
-        let mut step = GoalStep { point, is_final: cur.door.is_none(), arrived, new_task };
+        let mut step =
+            GoalStep { point, is_final: cur.door.is_none(), arrived, new_task, no_way: self.no_way };
         self.on_waypoint = false;
         if self.waypoints.enabled
             && !arrived
+            && !self.no_way
             && let Some(w) = self.waypoint(xy(est), point)
         {
             step.point = w;
@@ -163,7 +201,17 @@ impl GoalPlanner for TopoPlanner<'_> {
         let g = p.advance(xy(est)).ok()?;
         *cur = g;
         self.last_door = g.door;
-        Some(GoalStep { point: g.point, is_final: g.door.is_none(), arrived: g.arrived(), new_task: true })
+        Some(GoalStep {
+            point: g.point,
+            is_final: g.door.is_none(),
+            arrived: g.arrived(),
+            new_task: true,
+            no_way: false,
+        })
+    }
+
+    fn shut_doors(&self) -> Vec<usize> {
+        self.state.as_ref().map(|(p, _)| p.shut_doors().to_vec()).unwrap_or_default()
     }
 }
 
@@ -180,7 +228,7 @@ impl GoalPlanner for DirectGoal {
     }
 
     fn update(&mut self, _: Pose, _: Feedback) -> Result<GoalStep, ModuleError> {
-        Ok(GoalStep { point: self.goal, is_final: true, arrived: false, new_task: false })
+        Ok(GoalStep { point: self.goal, is_final: true, arrived: false, new_task: false, no_way: false })
     }
 
     fn stop_rule(&self, _: &GoalStep) -> StopRule {
@@ -197,7 +245,7 @@ impl GoalPlanner for DirectGoal {
 fn lookahead_step(grid: &OccupancyGrid, path: &GridPath, goal_cell: Option<usize>) -> GoalStep {
     let target = path.lookahead(grid, LOOKAHEAD_M);
     let is_final = goal_cell.is_some_and(|t| dist(target, grid.center(t)) < 1e-6);
-    GoalStep { point: target, is_final, arrived: false, new_task: false }
+    GoalStep { point: target, is_final, arrived: false, new_task: false, no_way: false }
 }
 
 /// A grid planner's look-ahead point has no successor to hand over when the policy stops at it
@@ -232,7 +280,8 @@ impl GoalPlanner for AstarPlanner<'_> {
     }
 
     fn update(&mut self, est: Pose, _: Feedback) -> Result<GoalStep, ModuleError> {
-        let mut step = GoalStep { point: self.goal, is_final: true, arrived: false, new_task: false };
+        let mut step =
+            GoalStep { point: self.goal, is_final: true, arrived: false, new_task: false, no_way: false };
         if let (Some(s), Some(t)) = (self.grid.nearest_free(xy(est), 1.0), self.goal_cell) {
             // A fresh search every step, except from the cell of the last one: the grid does not
             // change, so A* would return the same path (turns in place, small estimate moves).
@@ -284,7 +333,8 @@ impl GoalPlanner for DstarPlanner<'_> {
     }
 
     fn update(&mut self, est: Pose, last: Feedback) -> Result<GoalStep, ModuleError> {
-        let mut step = GoalStep { point: self.goal, is_final: true, arrived: false, new_task: false };
+        let mut step =
+            GoalStep { point: self.goal, is_final: true, arrived: false, new_task: false, no_way: false };
         let Some(d) = self.dstar.as_mut() else { return Ok(step) };
         if last.collided && last.action == Action::Forward {
             // The plan did not know what blocked us: mark the cells just ahead.

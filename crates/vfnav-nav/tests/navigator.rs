@@ -289,3 +289,116 @@ fn intermediate_goals_lead_round_a_corridor_corner() {
     assert_eq!(steps[0].1, [19.0, 20.0]);
     assert!(!vfnav_topo::line_of_sight(map.occupancy(), [start.x, start.y], steps[0].1));
 }
+
+/// Four 3 × 3 m rooms round a loop: A (x 0–3, y 0–3), B (x 3–6, y 0–3), C (x 0–3, y 3–6) and D
+/// (x 3–6, y 3–6); open doors A–B (0), B–D (1), A–C (2) and C–D (3).
+fn ring() -> FloorPlan {
+    FloorPlan {
+        name: "ring".into(),
+        walls: vec![
+            wall([0.0, 0.0], [6.0, 0.0]),
+            wall([6.0, 0.0], [6.0, 6.0]),
+            wall([6.0, 6.0], [0.0, 6.0]),
+            wall([0.0, 6.0], [0.0, 0.0]),
+            wall([3.0, 0.0], [3.0, 6.0]),
+            wall([0.0, 3.0], [6.0, 3.0]),
+        ],
+        doors: vec![
+            Door { a: [3.0, 1.1], b: [3.0, 1.9], open: true },
+            Door { a: [4.1, 3.0], b: [4.9, 3.0], open: true },
+            Door { a: [1.1, 3.0], b: [1.9, 3.0], open: true },
+            Door { a: [3.0, 4.1], b: [3.0, 4.9], open: true },
+        ],
+        windows: vec![],
+        rooms: vec![],
+    }
+}
+
+/// Whether the move a → b crosses the segment p → q.
+fn crosses(a: Point, b: Point, p: Point, q: Point) -> bool {
+    let side = |u: Point, v: Point, w: Point| (v[0] - u[0]) * (w[1] - u[1]) - (v[1] - u[1]) * (w[0] - u[0]);
+    side(a, b, p) * side(a, b, q) <= 0.0 && side(p, q, a) * side(p, q, b) <= 0.0
+}
+
+/// As [`run`], in a world of the plan's walls with its doors `shut` closed: a forward move
+/// through a wall or a shut door is blocked (the robot stays, the bumper reports it). Also
+/// returns the last decision.
+fn run_shut(
+    nav: &mut Navigator<'_>,
+    plan: &FloorPlan,
+    shut: &[usize],
+    start: Pose,
+    max: usize,
+) -> (Vec<(Pose, Point, Action)>, Pose, Option<vfnav_nav::Decision>) {
+    let image = Image::new(8, 8);
+    let (mut pose, mut odometry, mut collided) = (start, Odometry::default(), false);
+    let (mut out, mut last) = (Vec::new(), None);
+    for _ in 0..max {
+        let obs =
+            Observation { panorama: None, forward: Some(&image), odometry, collided, truth: Some(pose) };
+        let d = nav.step(&obs).unwrap();
+        out.push((d.estimate, d.goal, d.action));
+        last = Some(d);
+        if d.action == Action::Stop {
+            break;
+        }
+        odometry = drive(d.action);
+        let next = odometry.apply(pose);
+        let (a, b) = ([pose.x, pose.y], [next.x, next.y]);
+        let through_door =
+            plan.doors.iter().enumerate().any(|(k, d)| !shut.contains(&k) && crosses(a, b, d.a, d.b));
+        collided = !through_door && plan.walls.iter().any(|w| crosses(a, b, w.a, w.b));
+        if collided {
+            odometry = Odometry::default();
+        } else {
+            pose = next;
+        }
+    }
+    (out, pose, last)
+}
+
+/// A door the plan says is open is shut: the robot is blocked at it, marks it shut and goes the
+/// other way round the loop; with the other way shut too, it stops and reports that no way is
+/// left instead of pressing on until the step limit. With the check off it stays at the door.
+#[test]
+fn a_door_found_shut_is_gone_round_or_reported() {
+    let plan = ring();
+    let map = NavMap::new(&plan).unwrap();
+    let opts = NavOptions::default();
+    assert!(opts.doors.enabled, "on by default");
+    let (start, goal) = (Pose { x: 1.5, y: 1.5, yaw: 0.0 }, [4.5, 1.5]);
+    let go = |shut: &[usize], doors: vfnav_nav::DoorCheckParams| {
+        let modules = Modules {
+            describer: None,
+            pose: Box::new(TruePose),
+            planner: Box::new(
+                TopoPlanner::with_waypoints(&map, opts.planner, opts.waypoints).with_door_check(doors),
+            ),
+            controller: Box::new(Steer { log: Arc::new(Mutex::new(Log::default())) }),
+        };
+        let mut nav = Navigator::new(modules, goal, start, &opts);
+        let (steps, end, last) = run_shut(&mut nav, &plan, shut, start, 400);
+        (steps, end, last.unwrap(), nav.shut_doors())
+    };
+    // Door 0 shut: round by C and D into B, at the goal.
+    let (steps, end, last, found) = go(&[0], opts.doors);
+    assert_eq!(found, vec![0]);
+    assert!(!last.plan.no_way && last.action == Action::Stop);
+    assert!(vfnav_floorplan::dist([end.x, end.y], goal) <= opts.planner.arrive_m + 1e-9, "ended at {end:?}");
+    assert!(steps.iter().any(|s| s.0.y > 3.5), "it went round through the rooms above");
+    // Doors 0 and 2 shut: no way left, said so, well before the step limit.
+    let (steps, end, last, found) = go(&[0, 2], opts.doors);
+    assert_eq!(found, vec![0, 2]);
+    assert!(last.plan.no_way && last.action == Action::Stop, "{last:?}");
+    assert!(steps.len() < 200, "{} steps", steps.len());
+    assert!(end.x < 3.0 && end.y < 3.0, "still in the start room: {end:?}");
+    // Check off: pressing at door 0 until the step limit, never stopping.
+    let off = vfnav_nav::DoorCheckParams { enabled: false, ..opts.doors };
+    let (steps, _, last, found) = go(&[0], off);
+    assert!(
+        found.is_empty() && last.action != Action::Stop && steps.len() == 400,
+        "{} {last:?} {:?}",
+        steps.len(),
+        &steps[steps.len().saturating_sub(5)..]
+    );
+}

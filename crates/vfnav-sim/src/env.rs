@@ -60,6 +60,22 @@ impl World {
         Self::new(scene, NavParams::default(), CameraParams::default())
     }
 
+    /// This world with the plan's doors `doors` (indices) closed, as a robot may find them: a
+    /// closed door blocks motion and sight and is drawn as a leaf. The navigator's map keeps
+    /// the plan as it was. Errors name a door the plan does not have.
+    pub fn with_doors_shut(&self, doors: &[usize]) -> Result<Self> {
+        let mut scene = self.scene.clone();
+        for &d in doors {
+            let n = scene.plan.doors.len();
+            let door = scene.plan.doors.get_mut(d).ok_or_else(|| SimError::Param {
+                name: "doors",
+                reason: format!("door {d} does not exist (the plan has {n})"),
+            })?;
+            door.open = false;
+        }
+        Self::new(scene, *self.nav.params(), *self.renderer.camera())
+    }
+
     /// The scene.
     pub fn scene(&self) -> &Scene {
         &self.scene
@@ -308,6 +324,9 @@ pub struct EnvConfig {
     pub success_reward: f64,
     /// Photometric jitter per episode (training).
     pub jitter: bool,
+    /// Whether [`Env::reset`] accepts a goal the start cannot reach (a door shut on the only
+    /// way, `vfnav eval --shut-door`): distances to the goal are then infinite, rewards 0.
+    pub unreachable_goals: bool,
 }
 
 impl Default for EnvConfig {
@@ -321,6 +340,7 @@ impl Default for EnvConfig {
             slack_reward: 0.01,
             success_reward: 2.5,
             jitter: false,
+            unreachable_goals: false,
         }
     }
 }
@@ -425,7 +445,8 @@ impl Env {
         }
     }
 
-    /// Starts `episode`. Fails if its start is not free space or its goal is unreachable.
+    /// Starts `episode`. Fails if its start is not free space or (unless
+    /// [`EnvConfig::unreachable_goals`]) its goal is unreachable.
     pub fn reset(&mut self, episode: Episode) -> Result<&Observation> {
         let s = episode.start;
         if !self.world.nav().is_free([s.x, s.y]) {
@@ -433,7 +454,7 @@ impl Env {
         }
         let field = self.world.distance_field(episode.goal)?;
         let d = field.at([s.x, s.y]);
-        if !d.is_finite() {
+        if !d.is_finite() && !self.config.unreachable_goals {
             return Err(SimError::NoEpisodes {
                 plan: episode.plan.clone(),
                 reason: format!(
@@ -503,7 +524,8 @@ impl Env {
         self.obs.odometry = m.odometry;
         self.obs.steps += 1;
         let d = field.at([m.pose.x, m.pose.y]);
-        let mut reward = self.prev_dist - d - self.config.slack_reward;
+        let progress = if d.is_finite() { self.prev_dist - d } else { 0.0 };
+        let mut reward = progress - self.config.slack_reward;
         self.prev_dist = d;
         let euclid = vfnav_floorplan::dist([m.pose.x, m.pose.y], self.obs.goal);
         let success = action == Action::Stop && euclid <= self.config.success_m;

@@ -344,6 +344,13 @@ impl TopoGraph {
     /// The shortest door sequence from `from` to `to` (Dijkstra over doors, edge weights the
     /// geodesic between door centres inside the shared room; the start and goal legs likewise).
     pub fn door_path(&self, from: Point, to: Point) -> Result<TopoPath> {
+        self.door_path_avoiding(from, to, &[])
+    }
+
+    /// As [`TopoGraph::door_path`], but through none of the doors in `shut` (plan door indices:
+    /// doors the plan marks open that were found closed). [`TopoError::Unreachable`] when no
+    /// other way exists.
+    pub fn door_path_avoiding(&self, from: Point, to: Point, shut: &[usize]) -> Result<TopoPath> {
         finite("start", from)?;
         finite("goal", to)?;
         let (rf, rt) = (self.l2t(from)?, self.l2t(to)?);
@@ -361,16 +368,21 @@ impl TopoGraph {
             });
         }
         let mut g = self.door_graph.clone();
+        if !shut.is_empty() {
+            g.retain_edges(|g, e| {
+                g.edge_endpoints(e).is_some_and(|(a, b)| !shut.contains(&g[a]) && !shut.contains(&g[b]))
+            });
+        }
         let s = g.add_node(usize::MAX);
         let t = g.add_node(usize::MAX);
         let ff = self.room_field(rf, from);
-        for &d in &self.graph[NodeIndex::new(rf)].doors {
+        for &d in self.graph[NodeIndex::new(rf)].doors.iter().filter(|d| !shut.contains(d)) {
             let c = self.door_center(d);
             let w = self.field_at(&ff, c).unwrap_or_else(|| dist(from, c));
             g.add_edge(s, self.door_node[&d], (w, rf));
         }
         let ft = self.room_field(rt, to);
-        for &d in &self.graph[NodeIndex::new(rt)].doors {
+        for &d in self.graph[NodeIndex::new(rt)].doors.iter().filter(|d| !shut.contains(d)) {
             let c = self.door_center(d);
             let w = self.field_at(&ft, c).unwrap_or_else(|| dist(to, c));
             g.add_edge(self.door_node[&d], t, (w, rt));

@@ -99,6 +99,8 @@ pub struct ShortTermGoalPlanner<'g> {
     crossing: Option<usize>,
     /// Updates in a row with the position off the plan (see `PlannerParams::replan_off_path`).
     off_path: u32,
+    /// Doors found shut ([`ShortTermGoalPlanner::mark_shut`]): no plan goes through them.
+    shut: Vec<usize>,
 }
 
 impl<'g> ShortTermGoalPlanner<'g> {
@@ -130,8 +132,16 @@ impl<'g> ShortTermGoalPlanner<'g> {
         }
         finite("goal", goal)?;
         let goal_room = graph.l2t(goal)?;
-        let mut p =
-            Self { graph, params, goal, goal_room, current: (goal, None, None), crossing: None, off_path: 0 };
+        let mut p = Self {
+            graph,
+            params,
+            goal,
+            goal_room,
+            current: (goal, None, None),
+            crossing: None,
+            off_path: 0,
+            shut: Vec::new(),
+        };
         let vx = graph.l2t(start)?;
         let out = if vx == goal_room {
             p.current = (goal, None, None);
@@ -160,6 +170,32 @@ impl<'g> ShortTermGoalPlanner<'g> {
     /// it reached while the estimate is still more than `reach_m` away.
     pub fn advance(&mut self, x: Point) -> Result<ShortTermGoal> {
         self.step(x, true)
+    }
+
+    /// Door `door` was found shut at position `x` (the robot could not pass it): no plan goes
+    /// through it from now on, and the short-term goal is the first door of a plan from `x`
+    /// around it (or g_f in the goal's room). [`TopoError::Unreachable`] when the goal cannot be
+    /// reached without the doors found shut; the planner then keeps its last goal.
+    pub fn mark_shut(&mut self, door: usize, x: Point) -> Result<ShortTermGoal> {
+        finite("position", x)?;
+        if !self.shut.contains(&door) {
+            self.shut.push(door);
+        }
+        let vx = self.graph.l2t(x)?;
+        if vx == self.goal_room {
+            self.current = (self.goal, None, None);
+            self.crossing = None;
+            return Ok(self.emit(Branch::SameRoom));
+        }
+        let path = self.graph.door_path_avoiding(x, self.goal, &self.shut)?;
+        self.crossing = None;
+        self.off_path = 0;
+        Ok(self.after_door(&path, false))
+    }
+
+    /// The doors found shut so far (plan door indices, in the order found).
+    pub fn shut_doors(&self) -> &[usize] {
+        &self.shut
     }
 
     /// One pass; the run of updates off the plan counts from the current door on: whenever
@@ -194,7 +230,7 @@ impl<'g> ShortTermGoalPlanner<'g> {
             if vx == leaving && !at_point {
                 return Ok(self.emit(Branch::Keep));
             }
-            let path = self.graph.door_path(x, self.goal)?;
+            let path = self.graph.door_path_avoiding(x, self.goal, &self.shut)?;
             self.crossing = None;
             return Ok(self.after_door(&path, path.doors.first().copied() == self.current.1));
         }
@@ -202,14 +238,14 @@ impl<'g> ShortTermGoalPlanner<'g> {
         self.off_path = if off { self.off_path + 1 } else { 0 };
         if self.params.replan_off_path > 0 && self.off_path >= self.params.replan_off_path {
             // Off the plan: through the door without reaching its centre, or into another room.
-            let path = self.graph.door_path(x, self.goal)?;
+            let path = self.graph.door_path_avoiding(x, self.goal, &self.shut)?;
             self.off_path = 0;
             return Ok(self.after_door(&path, false));
         }
         if !force && dist(x, self.current.0) >= reach {
             return Ok(self.emit(Branch::Keep));
         }
-        let path = self.graph.door_path(x, self.goal)?;
+        let path = self.graph.door_path_avoiding(x, self.goal, &self.shut)?;
         let at_first = dist(path.points[0], x) < reach || (force && Some(path.doors[0]) == self.current.1);
         if at_first && self.params.cross_m > 0.0 {
             self.current = door_goal(&path, 0);

@@ -343,3 +343,60 @@ fn every_committed_plan_gives_a_graph_connected_where_its_free_space_is() {
     assert!(exceptions.is_empty(), "connected free space, disconnected graph: {exceptions:?}");
     assert!(connected_free > 200, "only {connected_free} plans have one piece of free space");
 }
+
+/// Four 3 × 3 m rooms round a loop: A (x 0–3, y 0–3), B (x 3–6, y 0–3), C (x 0–3, y 3–6) and D
+/// (x 3–6, y 3–6); open doors A–B (0), B–D (1), A–C (2) and C–D (3).
+fn ring() -> FloorPlan {
+    FloorPlan {
+        name: "ring".into(),
+        walls: vec![
+            wall([0.0, 0.0], [6.0, 0.0]),
+            wall([6.0, 0.0], [6.0, 6.0]),
+            wall([6.0, 6.0], [0.0, 6.0]),
+            wall([0.0, 6.0], [0.0, 0.0]),
+            wall([3.0, 0.0], [3.0, 6.0]),
+            wall([0.0, 3.0], [6.0, 3.0]),
+        ],
+        doors: vec![
+            Door { a: [3.0, 1.1], b: [3.0, 1.9], open: true },
+            Door { a: [4.1, 3.0], b: [4.9, 3.0], open: true },
+            Door { a: [1.1, 3.0], b: [1.9, 3.0], open: true },
+            Door { a: [3.0, 4.1], b: [3.0, 4.9], open: true },
+        ],
+        windows: vec![],
+        rooms: vec![],
+    }
+}
+
+#[test]
+fn a_door_found_shut_is_planned_round_and_no_other_way_is_an_error() {
+    let g = TopoGraph::from_plan(ring()).unwrap();
+    let (from, to) = ([1.5, 1.5], [4.5, 1.5]);
+    assert_eq!(g.door_path(from, to).unwrap().doors, vec![0]);
+    let round = g.door_path_avoiding(from, to, &[0]).unwrap();
+    assert_eq!(round.doors, vec![2, 3, 1]);
+    assert!(round.cost_m > 7.0, "{}", round.cost_m);
+    let e = g.door_path_avoiding(from, to, &[0, 2]).unwrap_err();
+    assert!(matches!(e, TopoError::Unreachable { .. }), "{e}");
+    // A shut door of the goal's room is avoided too.
+    assert_eq!(g.door_path_avoiding(from, to, &[1]).unwrap().doors, vec![0]);
+
+    let params = PlannerParams::default();
+    let (mut p, first) = ShortTermGoalPlanner::new(&g, params, from, to).unwrap();
+    assert_eq!(first.door, Some(0));
+    // Stuck at door 0: the plan goes round through C and D.
+    let g1 = p.mark_shut(0, [2.6, 1.5]).unwrap();
+    assert_eq!((g1.door, g1.branch), (Some(2), Branch::Replan));
+    assert_eq!(p.shut_doors(), &[0]);
+    // Later updates keep to the way round: at door 2 the next is door 3, never door 0 again.
+    assert_eq!(p.update([1.5, 2.0]).unwrap().door, Some(2));
+    let at2 = p.update([1.5, 3.0]).unwrap();
+    assert_eq!(at2.door, Some(3), "{at2:?}");
+    // Shut again on the way round: nothing is left, the error says so and the goal stays.
+    let e = p.mark_shut(3, [1.5, 4.5]).unwrap_err();
+    assert!(matches!(e, TopoError::Unreachable { .. }), "{e}");
+    assert_eq!(p.shut_doors(), &[0, 3]);
+    // In the goal's room a shut door does not matter.
+    let (mut q, _) = ShortTermGoalPlanner::new(&g, params, [4.5, 2.5], to).unwrap();
+    assert_eq!(q.mark_shut(0, [4.5, 2.5]).unwrap().branch, Branch::SameRoom);
+}

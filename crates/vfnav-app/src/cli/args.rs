@@ -139,6 +139,10 @@ pub struct EvalArgs {
     /// benchmark: 20).
     #[arg(long, value_name = "M")]
     pub min_geodesic_m: Option<f64>,
+    /// Shut one door of each episode's path in the world while the plan keeps it open (drawn per
+    /// episode): the robot must find it shut and go round, or report that no way is left.
+    #[arg(long)]
+    pub shut_door: bool,
     /// A TOML file of the navigator's options and the ablation switches (docs/PROTOCOL.md,
     /// fixtures/configs/); every key left out keeps the benchmark's default.
     #[arg(long)]

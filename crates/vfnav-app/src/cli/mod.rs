@@ -473,6 +473,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 max_steps: a.max_steps,
                 max_steps_per_m: a.max_steps_per_m,
                 min_geodesic_m: a.min_geodesic_m,
+                shut_door: a.shut_door,
                 batch: a.batch,
             };
             let r = vfnav_eval::eval(&job)?;
