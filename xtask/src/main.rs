@@ -55,11 +55,13 @@ cargo xtask <command>
           only verify that every committed model and its report are present
   eval [--quick] [--ablations]
           the standard benchmark: all seven methods on 4 unseen generated houses (62 episodes
-          each) and every 30th R2V plan (4 each), localization over 800 shortest-path
-          trajectories, tables and figures into out/eval/ (resumes; --quick: a small run
-          into out/eval-quick/). --ablations: then `vfnav` three times more, without the
-          navigator's watchdog (out/eval/unstick-off/), without door crossing
-          (out/eval/cross-off/) and without replanning off the path (out/eval/replan-off/)
+          each) and every 30th R2V plan (4 each), vfnav, ddppo-gt, astar and dstar-lite on 4
+          generated office floors (30 episodes each, start and goal 20 m or more apart, 3
+          steps per 0.25 m of geodesic), localization over 800 shortest-path trajectories,
+          tables and figures into out/eval/ (resumes; --quick: a small run into
+          out/eval-quick/). --ablations: then `vfnav` again without each of the navigator's
+          additions to the paper: the watchdog, door crossing, replanning off the path,
+          intermediate goals and the check for shut doors (out/eval/<name>-off/)
   help    this text
 ";
 
@@ -248,6 +250,12 @@ const EVAL_EPISODES_PER_HOUSE: usize = 62;
 const EVAL_R2V_EVERY: usize = 30;
 const EVAL_EPISODES_PER_R2V: usize = 4;
 const LOC_TRAJECTORIES_PER_HOUSE: usize = 200;
+/// The buildings set: generated office floors, long episodes with a budget that fits them.
+const EVAL_BUILDINGS: usize = 4;
+const EVAL_EPISODES_PER_BUILDING: usize = 30;
+const BUILDING_ARGS: [&str; 4] = ["--min-geodesic-m", "20", "--max-steps-per-m", "3"];
+/// The methods run on the buildings set.
+const BUILDING_METHODS: [&str; 4] = ["vfnav", "ddppo-gt", "astar", "dstar-lite"];
 const METHODS: [&str; 7] = [
     "vfnav",
     "vfnav-wo-topo",
@@ -274,10 +282,10 @@ fn r2v_files(dir: &Path, out: &mut Vec<PathBuf>) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The standard benchmark: every method on the unseen houses and the R2V slice, localization
-/// along shortest-path trajectories, the tables and figures. Each step resumes (results already
-/// written are kept). `ablations`: afterwards, `vfnav` without the watchdog, without door
-/// crossing and without replanning off the path, each into its own folder.
+/// The standard benchmark: every method on the unseen houses and the R2V slice, four on the
+/// office floors, localization along shortest-path trajectories, the tables and figures. Each
+/// step resumes (results already written are kept). `ablations`: afterwards, `vfnav` without
+/// each of the navigator's additions to the paper, each into its own folder.
 fn eval(root: &Path, quick: bool, ablations: bool) -> anyhow::Result<()> {
     setup(root)?;
     run(cargo().args(["build", "--release", "-p", "vfnav-app"]))?;
@@ -285,11 +293,15 @@ fn eval(root: &Path, quick: bool, ablations: bool) -> anyhow::Result<()> {
     let out = root.join(if quick { "out/eval-quick" } else { "out/eval" });
     let houses = out.join("houses");
     let r2v = out.join("r2v");
+    let buildings = out.join("buildings");
     std::fs::create_dir_all(&r2v).with_context(|| format!("creating {}", r2v.display()))?;
     let start = std::time::Instant::now();
     run(Command::new(&vfnav)
         .args(["generate-houses", "--count", &EVAL_HOUSES.to_string(), "--seed", "1000000", "--out"])
         .arg(&houses))?;
+    run(Command::new(&vfnav)
+        .args(["generate-buildings", "--count", &EVAL_BUILDINGS.to_string(), "--seed", "1000000", "--out"])
+        .arg(&buildings))?;
     let mut files = Vec::new();
     r2v_files(&root.join("fixtures/plans/r2v/plans"), &mut files)?;
     for (k, f) in files.iter().enumerate().filter(|(k, _)| k % EVAL_R2V_EVERY == 0) {
@@ -303,14 +315,27 @@ fn eval(root: &Path, quick: bool, ablations: bool) -> anyhow::Result<()> {
                 .arg(&dst))?;
         }
     }
-    let (per_house, per_r2v, loc_per) = if quick {
-        (4, 1, 8)
+    let (per_house, per_r2v, per_building, loc_per) = if quick {
+        (4, 1, 1, 8)
     } else {
-        (EVAL_EPISODES_PER_HOUSE, EVAL_EPISODES_PER_R2V, LOC_TRAJECTORIES_PER_HOUSE)
+        (
+            EVAL_EPISODES_PER_HOUSE,
+            EVAL_EPISODES_PER_R2V,
+            EVAL_EPISODES_PER_BUILDING,
+            LOC_TRAJECTORIES_PER_HOUSE,
+        )
     };
     // One navigation run into `dir`, kept if its results are there.
     let nav = |dir: &Path, m: &str, extra: &[&std::ffi::OsStr]| -> anyhow::Result<()> {
-        for (set, plans, n) in [("houses", &houses, per_house), ("r2v", &r2v, per_r2v)] {
+        let sets: [(&str, &PathBuf, usize, &[&str]); 3] = [
+            ("houses", &houses, per_house, &[]),
+            ("r2v", &r2v, per_r2v, &[]),
+            ("buildings", &buildings, per_building, &BUILDING_ARGS),
+        ];
+        for (set, plans, n, set_args) in sets {
+            if set == "buildings" && !BUILDING_METHODS.contains(&m) {
+                continue;
+            }
             let res = dir.join(format!("nav-{set}-{m}.json"));
             if res.is_file() {
                 say(&format!("{} exists: kept", res.display()));
@@ -321,6 +346,7 @@ fn eval(root: &Path, quick: bool, ablations: bool) -> anyhow::Result<()> {
                 .args(["eval", "--plans"])
                 .arg(plans)
                 .args(["--method", m, "--episodes-per-plan", &n.to_string()])
+                .args(set_args)
                 .args(extra)
                 .args(["--seed", "0", "--out"])
                 .arg(&res))?;
@@ -365,16 +391,14 @@ fn eval(root: &Path, quick: bool, ablations: bool) -> anyhow::Result<()> {
         // The full method again without each of the navigator's three additions to the paper.
         let t0 = std::time::Instant::now();
         // Each switch is a config file of fixtures/configs/.
-        for name in ["unstick-off", "cross-off", "replan-off"] {
+        for name in ["unstick-off", "cross-off", "replan-off", "waypoints-off", "doors-off"] {
             let config = root.join("fixtures/configs").join(format!("{name}.toml"));
             nav(&out.join(name), "vfnav", &["--config".as_ref(), config.as_os_str()])?;
         }
         say(&format!(
-            "ablations done in {:.0} s: {}, {} and {}",
+            "ablations done in {:.0} s: {}/{{unstick,cross,replan,waypoints,doors}}-off",
             t0.elapsed().as_secs_f64(),
-            out.join("unstick-off").display(),
-            out.join("cross-off").display(),
-            out.join("replan-off").display()
+            out.display()
         ));
     }
     Ok(())

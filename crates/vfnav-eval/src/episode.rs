@@ -184,7 +184,8 @@ fn observation(env: &Env, odometry: vfnav_core::Odometry, collided: bool) -> Obs
 }
 
 /// The world an episode runs in: the plan's, or (with `shut_door`) a copy with one door of the
-/// plan's door path from start to goal closed, drawn from `seed`. Returns the door shut.
+/// plan's door path from start to goal closed, drawn from `seed` among those whose leaf leaves
+/// the start and the goal free. Returns the door shut.
 fn episode_world(
     ctx: &PlanContext,
     episode: &Episode,
@@ -199,9 +200,17 @@ fn episode_world(
     if doors.is_empty() {
         return Ok((Arc::clone(&ctx.world), None));
     }
-    let d = doors[(stable_hash(&seed.to_le_bytes()) % doors.len() as u64) as usize];
-    let world = ctx.world.with_doors_shut(&[d]).with_context(|| format!("shutting door {d}"))?;
-    Ok((Arc::new(world), Some(d)))
+    // The drawn door, or the next on the path whose leaf leaves start and goal free (a start in
+    // a doorway would stand inside the shut leaf).
+    let first = (stable_hash(&seed.to_le_bytes()) % doors.len() as u64) as usize;
+    for k in 0..doors.len() {
+        let d = doors[(first + k) % doors.len()];
+        let world = ctx.world.with_doors_shut(&[d]).with_context(|| format!("shutting door {d}"))?;
+        if world.nav().is_free(start) && world.nav().is_free(episode.goal) {
+            return Ok((Arc::new(world), Some(d)));
+        }
+    }
+    Ok((Arc::clone(&ctx.world), None))
 }
 
 /// [`run_episode`] with its networks in `nets`.

@@ -417,8 +417,13 @@ fn a_door_shut_at_run_time_is_one_of_the_path_and_episodes_without_a_way_count_a
     let plan = FloorPlan::read(plans.join("r2v-test.json")).unwrap();
     let ctx = PlanContext::new(&plan, j.seed, None, None).unwrap();
     for rec in &r.per_episode {
-        let ep = vfnav_sim::sample_episode(&ctx.world, j.seed, rec.episode, &vfnav_sim::EpisodeParams::evaluation())
-            .unwrap();
+        let ep = vfnav_sim::sample_episode(
+            &ctx.world,
+            j.seed,
+            rec.episode,
+            &vfnav_sim::EpisodeParams::evaluation(),
+        )
+        .unwrap();
         let start = [ep.start.x, ep.start.y];
         let path = ctx.map.topo().door_path(start, ep.goal).unwrap();
         let d = rec.shut_door.expect("every episode crosses a door (different rooms)");

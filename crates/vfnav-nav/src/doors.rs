@@ -1,9 +1,10 @@
 //! Doors found shut (docs/PLANNING.md): a door the plan marks open may be closed in the world.
-//! The robot notices from what it can sense on its own (forward moves blocked near the door, or
-//! many steps spent near it without getting through) and the planner marks the door shut and
-//! replans round it over the topological graph, or reports that no other way exists.
+//! The robot notices from what it senses on its own: forward moves blocked in the door's mouth
+//! while facing through it (an open doorway does not block a robot square in it), or many steps
+//! spent at the door without getting through. The planner then marks the door shut and replans
+//! round it over the topological graph, or reports that no other way exists.
 
-use vfnav_core::{Action, Point};
+use vfnav_core::{Action, Point, Pose};
 use vfnav_floorplan::dist;
 
 use crate::modules::Feedback;
@@ -15,59 +16,115 @@ pub struct DoorCheckParams {
     /// Whether doors are checked at all (off: a shut door is kept as the goal until the step
     /// limit, as in the paper).
     pub enabled: bool,
-    /// The robot counts as at the door within this distance of its centre (estimate), metres.
-    pub near_m: f64,
-    /// Blocked forward moves at the door after which it counts as shut.
+    /// Blocked forward moves in the door's mouth, facing through it, after which it counts as
+    /// shut. The mouth: within `mouth_m` of the door line, at least `jamb_m` inside either
+    /// jamb, heading within 35° of the door's normal.
     pub blocked: u32,
-    /// Steps at the door, while it is the goal, after which it counts as shut (the policy may
-    /// see the leaf and turn away rather than press into it).
+    /// Depth of the mouth on either side of the door line, metres.
+    pub mouth_m: f64,
+    /// Clearance from the jambs, metres (the robot's radius and some estimate error).
+    pub jamb_m: f64,
+    /// Steps with the door the goal (or the one just before it) and the estimate within
+    /// `near_m` of its centre, after which it counts as shut: the policy may see the leaf and
+    /// stay in the room rather than press into it.
     pub stall_steps: u32,
+    /// The radius of "at the door" for `stall_steps`, metres.
+    pub near_m: f64,
 }
 
 impl Default for DoorCheckParams {
     fn default() -> Self {
-        Self { enabled: true, near_m: 0.8, blocked: 6, stall_steps: 60 }
+        Self { enabled: true, blocked: 3, mouth_m: 0.5, jamb_m: 0.2, stall_steps: 100, near_m: 2.0 }
     }
 }
 
-/// The evidence on the current door, counted while it stays the goal.
-#[derive(Clone, Copy, Debug, Default)]
+/// A door as the check sees it: plan index and its two ends.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DoorSpan {
+    /// Plan door index.
+    pub door: usize,
+    /// One end.
+    pub a: Point,
+    /// The other end.
+    pub b: Point,
+}
+
+impl DoorSpan {
+    fn center(&self) -> Point {
+        [(self.a[0] + self.b[0]) / 2.0, (self.a[1] + self.b[1]) / 2.0]
+    }
+
+    /// Whether `pose` stands in the door's mouth facing through it.
+    fn in_mouth_facing(&self, p: &DoorCheckParams, pose: Pose) -> bool {
+        let c = self.center();
+        let (dx, dy) = (self.b[0] - self.a[0], self.b[1] - self.a[1]);
+        let len = dx.hypot(dy);
+        if len < 1e-9 {
+            return false;
+        }
+        let (u, n) = ([dx / len, dy / len], [-dy / len, dx / len]);
+        let (rx, ry) = (pose.x - c[0], pose.y - c[1]);
+        let (s, t) = (u[0] * rx + u[1] * ry, n[0] * rx + n[1] * ry);
+        if s.abs() > len / 2.0 - p.jamb_m || t.abs() > p.mouth_m {
+            return false;
+        }
+        // Facing the door line: along −n on the +n side, along +n on the other.
+        let along_n = pose.yaw.cos() * n[0] + pose.yaw.sin() * n[1];
+        let towards = if t >= 0.0 { -along_n } else { along_n };
+        towards >= 35f64.to_radians().cos()
+    }
+}
+
+/// The evidence per door, counted while the robot is at it.
+#[derive(Clone, Debug, Default)]
 pub(crate) struct DoorWatch {
-    door: Option<usize>,
-    blocked: u32,
-    near: u32,
+    /// (door, blocked moves in the mouth, steps near).
+    seen: Vec<(usize, u32, u32)>,
 }
 
 impl DoorWatch {
-    /// One step with `door` (centre `center`) the short-term goal, the estimate at `est`, the
-    /// last action's outcome `last`. Whether the door now counts as shut.
+    /// One step at `est` after an action with outcome `last`, among `doors` (the plan's open
+    /// doors between rooms), the doors in `goals` being the robot's goals (steps near count for
+    /// those only). The doors that now count as shut.
     pub(crate) fn observe(
         &mut self,
         params: &DoorCheckParams,
-        door: Option<(usize, Point)>,
-        est: Point,
+        doors: &[DoorSpan],
+        goals: &[usize],
+        est: Pose,
         last: Feedback,
-    ) -> bool {
-        let Some((d, center)) = door.filter(|_| params.enabled) else {
-            *self = Self::default();
-            return false;
-        };
-        if self.door != Some(d) {
-            *self = Self { door: Some(d), ..Self::default() };
+    ) -> Vec<usize> {
+        if !params.enabled {
+            return Vec::new();
         }
-        if dist(est, center) > params.near_m {
-            return false;
+        let blocked = last.collided && last.action == Action::Forward;
+        let mut out = Vec::new();
+        for span in doors {
+            let near = goals.contains(&span.door) && dist([est.x, est.y], span.center()) <= params.near_m;
+            let mouth = blocked && span.in_mouth_facing(params, est);
+            if !near && !mouth {
+                continue;
+            }
+            let k = match self.seen.iter().position(|s| s.0 == span.door) {
+                Some(k) => k,
+                None => {
+                    self.seen.push((span.door, 0, 0));
+                    self.seen.len() - 1
+                }
+            };
+            let e = &mut self.seen[k];
+            e.1 += u32::from(mouth);
+            e.2 += u32::from(near);
+            if e.1 >= params.blocked || e.2 >= params.stall_steps {
+                out.push(span.door);
+            }
         }
-        self.near += 1;
-        if last.collided && last.action == Action::Forward {
-            self.blocked += 1;
-        }
-        self.blocked >= params.blocked || self.near >= params.stall_steps
+        out
     }
 
-    /// Forget the evidence (the door was marked shut).
-    pub(crate) fn clear(&mut self) {
-        *self = Self::default();
+    /// Forget the evidence on `door` (it was marked shut, or it is not on the way).
+    pub(crate) fn clear(&mut self, door: usize) {
+        self.seen.retain(|s| s.0 != door);
     }
 }
 
@@ -79,31 +136,50 @@ mod tests {
         Feedback { action, collided }
     }
 
+    /// A door 0.9 m wide across x = 0, from y = −0.45 to 0.45.
+    const DOOR: DoorSpan = DoorSpan { door: 3, a: [0.0, -0.45], b: [0.0, 0.45] };
+
+    fn pose(x: f64, y: f64, yaw_deg: f64) -> Pose {
+        Pose { x, y, yaw: yaw_deg.to_radians() }
+    }
+
     #[test]
-    fn blocked_moves_or_a_stall_at_the_door_count_far_ones_do_not() {
+    fn only_blocked_moves_square_in_the_doorway_count_and_a_long_stay_does() {
         let p = DoorCheckParams::default();
-        let door = Some((3, [0.0, 0.0]));
         let mut w = DoorWatch::default();
-        // Blocked far from the door: nothing.
-        for _ in 0..20 {
-            assert!(!w.observe(&p, door, [2.0, 0.0], fb(Action::Forward, true)));
+        let blocked = fb(Action::Forward, true);
+        // A bump at the jamb (0.35 m off the centre line), or facing along the wall: nothing.
+        for _ in 0..10 {
+            assert!(w.observe(&p, &[DOOR], &[3], pose(-0.3, 0.35, 0.0), blocked).is_empty());
+            assert!(w.observe(&p, &[DOOR], &[3], pose(-0.3, 0.0, 90.0), blocked).is_empty());
         }
-        // At the door: the sixth blocked move says shut.
-        for k in 1..=p.blocked {
-            let shut = w.observe(&p, door, [0.3, 0.0], fb(Action::Forward, true));
-            assert_eq!(shut, k == p.blocked, "{k}");
-        }
-        // A new door starts afresh, and turns are not blocked moves.
+        // Square in the doorway, facing through it from either side: the third says shut.
         let mut w = DoorWatch::default();
-        for k in 1..=p.stall_steps {
-            let shut = w.observe(&p, Some((4, [0.0, 0.0])), [0.2, 0.1], fb(Action::Left, false));
-            assert_eq!(shut, k == p.stall_steps, "{k}");
+        assert!(w.observe(&p, &[DOOR], &[3], pose(-0.25, 0.1, 10.0), blocked).is_empty());
+        assert!(w.observe(&p, &[DOOR], &[3], pose(0.25, -0.1, 175.0), blocked).is_empty());
+        assert_eq!(w.observe(&p, &[DOOR], &[3], pose(-0.2, 0.0, 0.0), blocked), vec![3]);
+        // Moves that were not blocked are no evidence; far away nothing counts.
+        let mut w = DoorWatch::default();
+        assert!((0..5).all(|_| {
+            w.observe(&p, &[DOOR], &[3], pose(-0.2, 0.0, 0.0), fb(Action::Forward, false)).is_empty()
+        }));
+        assert!((0..200).all(|_| w.observe(&p, &[DOOR], &[3], pose(-2.5, 0.0, 0.0), blocked).is_empty()));
+        // Near a door that is not a goal: no stall.
+        assert!(
+            (0..200).all(|_| w
+                .observe(&p, &[DOOR], &[], pose(-0.6, 0.3, 0.0), fb(Action::Left, false))
+                .is_empty())
+        );
+        // A long stay at the door: shut on the 100th step near it (5 counted already).
+        for k in 6..=p.stall_steps {
+            let shut = w.observe(&p, &[DOOR], &[3], pose(-0.6, 0.3, 0.0), fb(Action::Left, false));
+            assert_eq!(!shut.is_empty(), k == p.stall_steps, "{k}");
         }
-        w.clear();
-        assert!(!w.observe(&p, Some((4, [0.0, 0.0])), [0.2, 0.1], fb(Action::Forward, true)));
+        w.clear(3);
+        assert!(w.observe(&p, &[DOOR], &[3], pose(-0.6, 0.3, 0.0), fb(Action::Left, false)).is_empty());
         // Off: never.
         let off = DoorCheckParams { enabled: false, ..p };
         let mut w = DoorWatch::default();
-        assert!((0..100).all(|_| !w.observe(&off, door, [0.0, 0.0], fb(Action::Forward, true))));
+        assert!((0..200).all(|_| w.observe(&off, &[DOOR], &[3], pose(-0.2, 0.0, 0.0), blocked).is_empty()));
     }
 }

@@ -9,7 +9,7 @@ use vfnav_topo::{
     ShortTermGoalPlanner, astar, line_of_sight,
 };
 
-use crate::doors::{DoorCheckParams, DoorWatch};
+use crate::doors::{DoorCheckParams, DoorSpan, DoorWatch};
 use crate::map::NavMap;
 use crate::modules::{Feedback, GoalPlanner, GoalStep, StopRule};
 
@@ -63,7 +63,10 @@ pub struct TopoPlanner<'m> {
     field: Option<RoomField>,
     on_waypoint: bool,
     doors: DoorCheckParams,
+    spans: Vec<DoorSpan>,
     watch: DoorWatch,
+    /// The doors handed over as goals so far, latest last (at most a few).
+    recent: Vec<usize>,
     no_way: bool,
 }
 
@@ -84,7 +87,9 @@ impl<'m> TopoPlanner<'m> {
             field: None,
             on_waypoint: false,
             doors: DoorCheckParams { enabled: false, ..DoorCheckParams::default() },
+            spans: Vec::new(),
             watch: DoorWatch::default(),
+            recent: Vec::new(),
             no_way: false,
         }
     }
@@ -92,7 +97,36 @@ impl<'m> TopoPlanner<'m> {
     /// The planner checking for doors found shut as `doors` says ([`crate::doors`]).
     #[must_use]
     pub fn with_door_check(self, doors: DoorCheckParams) -> Self {
-        Self { doors, ..self }
+        let plan = self.map.building().plan();
+        let spans = self.map.topo().doors().map(|e| DoorSpan {
+            door: e.id,
+            a: plan.doors[e.id].a,
+            b: plan.doors[e.id].b,
+        });
+        Self { doors, spans: spans.collect(), ..self }
+    }
+
+    /// The doors the watch says are shut this step that are on the robot's way: the current
+    /// door, one handed over before it (the robot may be pressed against a door the plan counts
+    /// as passed), or one the plan from the estimate goes through. Evidence on others is dropped.
+    fn shut_on_the_way(&mut self, est: Pose, last: Feedback) -> Vec<usize> {
+        let Some((p, cur)) = self.state.as_ref() else { return Vec::new() };
+        let mut out = Vec::new();
+        let goals: Vec<usize> =
+            cur.door.into_iter().chain(self.recent.iter().rev().take(2).copied()).collect();
+        for d in self.watch.observe(&self.doors, &self.spans, &goals, est, last) {
+            let on_path = || {
+                self.map
+                    .topo()
+                    .door_path_avoiding(xy(est), p.goal(), p.shut_doors())
+                    .is_ok_and(|path| path.doors.contains(&d))
+            };
+            self.watch.clear(d);
+            if cur.door == Some(d) || self.recent.contains(&d) || on_path() {
+                out.push(d);
+            }
+        }
+        out
     }
 
     /// Whether the last update handed over an intermediate goal rather than Algorithm 1's.
@@ -156,19 +190,28 @@ impl GoalPlanner for TopoPlanner<'_> {
         if let Ok(g) = p.update(xy(est)) {
             *cur = g;
         }
-        let door = cur.door.and_then(|d| self.map.topo().edge(d).map(|e| (d, e.center)));
-        if !self.no_way
-            && let Some((d, _)) = door
-            && self.watch.observe(&self.doors, door, xy(est), last)
+        if let Some(d) = cur.door
+            && self.recent.last() != Some(&d)
         {
-            // The door is shut: round it, or nowhere.
-            self.watch.clear();
-            match p.mark_shut(d, xy(est)) {
-                Ok(g) => *cur = g,
-                Err(vfnav_topo::TopoError::Unreachable { .. }) => self.no_way = true,
-                Err(e) => return Err(e.into()),
+            self.recent.push(d);
+            if self.recent.len() > 3 {
+                self.recent.remove(0);
             }
         }
+        if !self.no_way {
+            for d in self.shut_on_the_way(est, last) {
+                // The door is shut: round it, or nowhere.
+                let Some((p, cur)) = self.state.as_mut() else { break };
+                match p.mark_shut(d, xy(est)) {
+                    Ok(g) => *cur = g,
+                    Err(vfnav_topo::TopoError::Unreachable { .. }) => self.no_way = true,
+                    Err(e) => return Err(e.into()),
+                }
+            }
+        }
+        let Some((_, cur)) = self.state.as_mut() else {
+            return Err("the topological planner was not started".into());
+        };
         // A new short-term goal starts a new point-goal task for the policy.
         let new_task = cur.door != self.last_door || cur.branch == Branch::Cross;
         self.last_door = cur.door;
