@@ -2,7 +2,8 @@
 //! The robot notices from what it senses on its own: forward moves blocked in the door's mouth
 //! while facing through it (an open doorway does not block a robot square in it), or many steps
 //! spent at the door without getting through. The planner then marks the door shut and replans
-//! round it over the topological graph, or reports that no other way exists.
+//! round it over the topological graph, or reports that no other way exists. A door found shut
+//! by staying alone is weak evidence: before reporting, the robot tries such doors once more.
 
 use vfnav_core::{Action, Point, Pose};
 use vfnav_floorplan::dist;
@@ -85,7 +86,8 @@ pub(crate) struct DoorWatch {
 impl DoorWatch {
     /// One step at `est` after an action with outcome `last`, among `doors` (the plan's open
     /// doors between rooms), the doors in `goals` being the robot's goals (steps near count for
-    /// those only). The doors that now count as shut.
+    /// those only). The doors that now count as shut, each with whether the robot pressed
+    /// into it (strong evidence) rather than stayed at it.
     pub(crate) fn observe(
         &mut self,
         params: &DoorCheckParams,
@@ -93,7 +95,7 @@ impl DoorWatch {
         goals: &[usize],
         est: Pose,
         last: Feedback,
-    ) -> Vec<usize> {
+    ) -> Vec<(usize, bool)> {
         if !params.enabled {
             return Vec::new();
         }
@@ -116,7 +118,7 @@ impl DoorWatch {
             e.1 += u32::from(mouth);
             e.2 += u32::from(near);
             if e.1 >= params.blocked || e.2 >= params.stall_steps {
-                out.push(span.door);
+                out.push((span.door, e.1 >= params.blocked));
             }
         }
         out
@@ -157,7 +159,7 @@ mod tests {
         let mut w = DoorWatch::default();
         assert!(w.observe(&p, &[DOOR], &[3], pose(-0.25, 0.1, 10.0), blocked).is_empty());
         assert!(w.observe(&p, &[DOOR], &[3], pose(0.25, -0.1, 175.0), blocked).is_empty());
-        assert_eq!(w.observe(&p, &[DOOR], &[3], pose(-0.2, 0.0, 0.0), blocked), vec![3]);
+        assert_eq!(w.observe(&p, &[DOOR], &[3], pose(-0.2, 0.0, 0.0), blocked), vec![(3, true)]);
         // Moves that were not blocked are no evidence; far away nothing counts.
         let mut w = DoorWatch::default();
         assert!((0..5).all(|_| {
@@ -173,7 +175,7 @@ mod tests {
         // A long stay at the door: shut on the 100th step near it (5 counted already).
         for k in 6..=p.stall_steps {
             let shut = w.observe(&p, &[DOOR], &[3], pose(-0.6, 0.3, 0.0), fb(Action::Left, false));
-            assert_eq!(!shut.is_empty(), k == p.stall_steps, "{k}");
+            assert_eq!(shut, if k == p.stall_steps { vec![(3, false)] } else { vec![] }, "{k}");
         }
         w.clear(3);
         assert!(w.observe(&p, &[DOOR], &[3], pose(-0.6, 0.3, 0.0), fb(Action::Left, false)).is_empty());

@@ -67,6 +67,10 @@ pub struct TopoPlanner<'m> {
     watch: DoorWatch,
     /// The doors handed over as goals so far, latest last (at most a few).
     recent: Vec<usize>,
+    /// Doors found shut by staying at them only (not by pressing), and whether they were
+    /// reopened once already.
+    stayed: Vec<usize>,
+    retried: bool,
     no_way: bool,
 }
 
@@ -90,6 +94,8 @@ impl<'m> TopoPlanner<'m> {
             spans: Vec::new(),
             watch: DoorWatch::default(),
             recent: Vec::new(),
+            stayed: Vec::new(),
+            retried: false,
             no_way: false,
         }
     }
@@ -109,12 +115,12 @@ impl<'m> TopoPlanner<'m> {
     /// The doors the watch says are shut this step that are on the robot's way: the current
     /// door, one handed over before it (the robot may be pressed against a door the plan counts
     /// as passed), or one the plan from the estimate goes through. Evidence on others is dropped.
-    fn shut_on_the_way(&mut self, est: Pose, last: Feedback) -> Vec<usize> {
+    fn shut_on_the_way(&mut self, est: Pose, last: Feedback) -> Vec<(usize, bool)> {
         let Some((p, cur)) = self.state.as_ref() else { return Vec::new() };
         let mut out = Vec::new();
         let goals: Vec<usize> =
             cur.door.into_iter().chain(self.recent.iter().rev().take(2).copied()).collect();
-        for d in self.watch.observe(&self.doors, &self.spans, &goals, est, last) {
+        for (d, pressed) in self.watch.observe(&self.doors, &self.spans, &goals, est, last) {
             let on_path = || {
                 self.map
                     .topo()
@@ -123,7 +129,7 @@ impl<'m> TopoPlanner<'m> {
             };
             self.watch.clear(d);
             if cur.door == Some(d) || self.recent.contains(&d) || on_path() {
-                out.push(d);
+                out.push((d, pressed));
             }
         }
         out
@@ -199,11 +205,26 @@ impl GoalPlanner for TopoPlanner<'_> {
             }
         }
         if !self.no_way {
-            for d in self.shut_on_the_way(est, last) {
+            for (d, pressed) in self.shut_on_the_way(est, last) {
                 // The door is shut: round it, or nowhere.
                 let Some((p, cur)) = self.state.as_mut() else { break };
+                if !pressed {
+                    self.stayed.push(d);
+                }
                 match p.mark_shut(d, xy(est)) {
                     Ok(g) => *cur = g,
+                    Err(vfnav_topo::TopoError::Unreachable { .. })
+                        if !self.retried && !self.stayed.is_empty() =>
+                    {
+                        // No way left, but some doors only looked shut: try them once more.
+                        self.retried = true;
+                        let stayed = std::mem::take(&mut self.stayed);
+                        match p.reopen(&stayed, xy(est)) {
+                            Ok(g) => *cur = g,
+                            Err(vfnav_topo::TopoError::Unreachable { .. }) => self.no_way = true,
+                            Err(e) => return Err(e.into()),
+                        }
+                    }
                     Err(vfnav_topo::TopoError::Unreachable { .. }) => self.no_way = true,
                     Err(e) => return Err(e.into()),
                 }

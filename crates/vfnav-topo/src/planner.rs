@@ -193,6 +193,24 @@ impl<'g> ShortTermGoalPlanner<'g> {
         Ok(self.after_door(&path, false))
     }
 
+    /// Doors `doors` count as open again (the evidence that they were shut was weak and no way is
+    /// left without them): the short-term goal is replanned from `x` as in
+    /// [`ShortTermGoalPlanner::mark_shut`].
+    pub fn reopen(&mut self, doors: &[usize], x: Point) -> Result<ShortTermGoal> {
+        finite("position", x)?;
+        self.shut.retain(|d| !doors.contains(d));
+        let vx = self.graph.l2t(x)?;
+        if vx == self.goal_room {
+            self.current = (self.goal, None, None);
+            self.crossing = None;
+            return Ok(self.emit(Branch::SameRoom));
+        }
+        let path = self.graph.door_path_avoiding(x, self.goal, &self.shut)?;
+        self.crossing = None;
+        self.off_path = 0;
+        Ok(self.after_door(&path, false))
+    }
+
     /// The doors found shut so far (plan door indices, in the order found).
     pub fn shut_doors(&self) -> &[usize] {
         &self.shut

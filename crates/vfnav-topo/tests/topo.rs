@@ -396,6 +396,10 @@ fn a_door_found_shut_is_planned_round_and_no_other_way_is_an_error() {
     let e = p.mark_shut(3, [1.5, 4.5]).unwrap_err();
     assert!(matches!(e, TopoError::Unreachable { .. }), "{e}");
     assert_eq!(p.shut_doors(), &[0, 3]);
+    // Reopened (the evidence was weak): door 0 is the way again.
+    let back = p.reopen(&[0, 3], [1.5, 1.5]).unwrap();
+    assert_eq!(back.door, Some(0));
+    assert!(p.shut_doors().is_empty());
     // In the goal's room a shut door does not matter.
     let (mut q, _) = ShortTermGoalPlanner::new(&g, params, [4.5, 2.5], to).unwrap();
     assert_eq!(q.mark_shut(0, [4.5, 2.5]).unwrap().branch, Branch::SameRoom);
