@@ -62,6 +62,8 @@ pub struct TopoPlanner<'m> {
     last_door: Option<usize>,
     field: Option<RoomField>,
     on_waypoint: bool,
+    /// The intermediate goal held (with the goal it leads to) until reached or out of sight.
+    held: Option<(Point, Point)>,
     doors: DoorCheckParams,
     spans: Vec<DoorSpan>,
     watch: DoorWatch,
@@ -90,6 +92,7 @@ impl<'m> TopoPlanner<'m> {
             last_door: None,
             field: None,
             on_waypoint: false,
+            held: None,
             doors: DoorCheckParams { enabled: false, ..DoorCheckParams::default() },
             spans: Vec::new(),
             watch: DoorWatch::default(),
@@ -245,8 +248,26 @@ impl GoalPlanner for TopoPlanner<'_> {
             && !self.no_way
             && let Some(w) = self.waypoint(xy(est), point)
         {
-            step.point = w;
+            // An intermediate goal is a point-goal task of its own, as the policy was trained:
+            // held until within `reach_m` of it or out of sight, then the next (memory cleared).
+            let grid = self.map.occupancy();
+            let keep = self.held.filter(|&(h, to)| {
+                dist(to, point) < 1e-9
+                    && dist(xy(est), h) > self.params.reach_m.max(0.5)
+                    && grid.nearest_free(xy(est), 1.0).is_some_and(|c| line_of_sight(grid, grid.center(c), h))
+            });
+            step.point = match keep {
+                Some((h, _)) => h,
+                None => {
+                    self.held = Some((w, point));
+                    step.new_task = true;
+                    w
+                }
+            };
             self.on_waypoint = true;
+        } else if self.held.take().is_some() {
+            // From the last intermediate goal to the door itself: a new task too.
+            step.new_task = true;
         }
         Ok(step)
     }
