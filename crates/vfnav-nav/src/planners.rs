@@ -33,7 +33,8 @@ pub struct WaypointParams {
     /// of the estimate and in its line of sight on the plan, metres.
     pub max_goal_m: f64,
     /// Otherwise the goal is the point this far along the plan-only shortest path to it inside
-    /// the estimate's room, re-chosen every step, metres.
+    /// the estimate's room (the farthest point of it in sight), held until reached or out of
+    /// sight, metres.
     pub lookahead_m: f64,
 }
 
