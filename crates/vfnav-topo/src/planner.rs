@@ -181,16 +181,7 @@ impl<'g> ShortTermGoalPlanner<'g> {
         if !self.shut.contains(&door) {
             self.shut.push(door);
         }
-        let vx = self.graph.l2t(x)?;
-        if vx == self.goal_room {
-            self.current = (self.goal, None, None);
-            self.crossing = None;
-            return Ok(self.emit(Branch::SameRoom));
-        }
-        let path = self.graph.door_path_avoiding(x, self.goal, &self.shut)?;
-        self.crossing = None;
-        self.off_path = 0;
-        Ok(self.after_door(&path, false))
+        self.replan_round_shut(x)
     }
 
     /// Doors `doors` count as open again (the evidence that they were shut was weak and no way is
@@ -199,6 +190,12 @@ impl<'g> ShortTermGoalPlanner<'g> {
     pub fn reopen(&mut self, doors: &[usize], x: Point) -> Result<ShortTermGoal> {
         finite("position", x)?;
         self.shut.retain(|d| !doors.contains(d));
+        self.replan_round_shut(x)
+    }
+
+    /// The short-term goal from `x` after the set of shut doors changed: g_f in the goal's room,
+    /// else the first door of a plan round the doors found shut.
+    fn replan_round_shut(&mut self, x: Point) -> Result<ShortTermGoal> {
         let vx = self.graph.l2t(x)?;
         if vx == self.goal_room {
             self.current = (self.goal, None, None);
