@@ -19,6 +19,8 @@ use vfnav_nav::{
 use vfnav_policy::TorchController;
 use vfnav_sim::{Action, Env, EnvConfig, Episode, Pose, World, stable_hash};
 
+use crate::perturb::Perturbation;
+
 /// How the policy's action is chosen each step.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -56,6 +58,9 @@ pub struct EpisodeOptions {
     /// Carry the robot, unknown to it, to a random free place in another room once it has
     /// driven half the episode's geodesic (`vfnav eval --kidnap`).
     pub kidnap: bool,
+    /// The robot's noise and the camera's effects (`vfnav eval --perturb`; a map error or a
+    /// furniture density is the plan context's, [`PlanContext::perturbed`]).
+    pub perturb: Perturbation,
 }
 
 impl Default for EpisodeOptions {
@@ -70,6 +75,7 @@ impl Default for EpisodeOptions {
             temperature: 1.0,
             shut_door: false,
             kidnap: false,
+            perturb: Perturbation::None,
         }
     }
 }
@@ -105,6 +111,36 @@ impl PlanContext {
         let world =
             Arc::new(World::furnished(plan, seed).with_context(|| format!("furnishing plan {}", plan.name))?);
         Self::from_world(world, encoders, cache)
+    }
+
+    /// The context of `plan` under a map error or a furniture density (`vfnav eval --perturb`):
+    /// the world is furnished from the factor's world plan, the navigator's map (graph, grid and
+    /// descriptors) is built from its map plan. Other factors give [`PlanContext::new`]'s context.
+    pub fn perturbed(
+        plan: &FloorPlan,
+        seed: u64,
+        perturb: &Perturbation,
+        encoders: Option<&Encoders>,
+        cache: Option<&Path>,
+    ) -> anyhow::Result<Self> {
+        let plans = perturb.plans(plan, seed)?;
+        let world = Arc::new(
+            World::furnished_with(&plans.world, &perturb.furnish(), seed)
+                .with_context(|| format!("furnishing plan {}", plan.name))?,
+        );
+        if plans.map == plans.world {
+            return Self::from_world(world, encoders, cache);
+        }
+        let building = vfnav_floorplan::Building::new(plans.map, vfnav_floorplan::BuildingParams::default())
+            .with_context(|| format!("the perturbed map of {}", plan.name))?;
+        let mut map = NavMap::from_building(building)?;
+        if let Some(e) = encoders {
+            let d = e
+                .map_descriptors(map.building(), cache)
+                .with_context(|| format!("map descriptors of the perturbed map of {}", plan.name))?;
+            map = map.with_descriptors(d);
+        }
+        Ok(Self { world, map })
     }
 
     /// The context of a world already made (a scene read from a file, say).
@@ -255,6 +291,8 @@ pub fn run_episode_with(
         forward: Some((s, s)),
         max_steps: opts.max_steps,
         jitter: false,
+        robot: opts.perturb.robot(EnvConfig::default().robot),
+        effects: opts.perturb.effects(env_seed ^ 0xcafe_f00d),
         ..EnvConfig::default()
     };
     let goal = episode.goal;

@@ -26,6 +26,7 @@
 //!     min_geodesic_m: None,
 //!     shut_door: false,
 //!     kidnap: false,
+//!     perturb: vfnav_eval::Perturbation::None,
 //!     config: RunConfig::default(),
 //! };
 //! let results = eval(&job)?;
@@ -40,7 +41,9 @@ pub mod files;
 mod loc_eval;
 mod nav_eval;
 mod navigate;
+pub mod perturb;
 pub mod plot;
+pub mod robustness;
 mod work;
 
 pub use files::{collect_plans, ensure_parent, read_plan, write_atomic};
@@ -50,3 +53,5 @@ pub use nav_eval::{
     merge, parse_shard, step_budget, summary_line, trajectory_csv,
 };
 pub use navigate::{NavigateJob, Navigated, navigate};
+pub use perturb::Perturbation;
+pub use robustness::{RobustnessJob, RowResult, RowSpec, robustness, row_line, rows};

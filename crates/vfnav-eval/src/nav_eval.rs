@@ -16,6 +16,7 @@ use vfnav_sim::{EpisodeParams, sample_episode, stable_hash};
 use crate::config::RunConfig;
 use crate::episode::{EpisodeOptions, Nets, PlanContext, draw_episode, run_episode_with};
 use crate::files::{collect_plans, open_partial, partial_path, read_partial, write_atomic};
+use crate::perturb::Perturbation;
 use crate::work::{bar, work_queue};
 use vfnav_models::Batcher;
 use vfnav_models::ModelPaths;
@@ -55,8 +56,15 @@ pub struct EvalOptions {
     /// Whether the robot was carried elsewhere halfway (`--kidnap`).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub kidnap: bool,
+    /// The robustness factor (`--perturb`), when one is applied.
+    #[serde(default, skip_serializing_if = "is_none")]
+    pub perturb: Perturbation,
     /// The navigator's options and the research knobs.
     pub config: RunConfig,
+}
+
+fn is_none(p: &Perturbation) -> bool {
+    *p == Perturbation::None
 }
 
 /// The step limit of an episode of geodesic length `geodesic_m` (see [`EvalJob::max_steps_per_m`]).
@@ -101,6 +109,7 @@ fn provenance(job: &EvalJob, plans: &[FloorPlan], models: &Path) -> anyhow::Resu
         min_geodesic_m: job.min_geodesic_m,
         shut_door: job.shut_door,
         kidnap: job.kidnap,
+        perturb: job.perturb,
         config: job.config.clone(),
     };
     Ok(Provenance {
@@ -111,6 +120,11 @@ fn provenance(job: &EvalJob, plans: &[FloorPlan], models: &Path) -> anyhow::Resu
         models: model_hashes,
         options: serde_json::to_value(&options)?,
     })
+}
+
+/// The provenance `job` would record (what its results file must hold to be the same run).
+pub(crate) fn provenance_of(job: &EvalJob) -> anyhow::Result<Provenance> {
+    provenance(job, &collect_plans(&job.plans)?, &job.models)
 }
 
 /// Parses `I/N`.
@@ -171,6 +185,8 @@ pub struct EvalJob {
     /// Carry the robot, unknown to it, to a random place in another room once it has driven half
     /// the episode's geodesic (`--kidnap`).
     pub kidnap: bool,
+    /// One robustness factor applied to every episode (`--perturb`).
+    pub perturb: Perturbation,
     /// Episodes run side by side per core, their image-encoder and policy calls batched (1: one
     /// episode per core, every call on its own; see `crate::batch`). Results depend on it.
     pub batch: usize,
@@ -284,6 +300,7 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
         temperature: job.config.temperature,
         shut_door: job.shut_door,
         kidnap: job.kidnap,
+        perturb: job.perturb,
     };
     let cache = default_cache_dir();
     let started = std::time::Instant::now();
@@ -294,7 +311,19 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
     for (pi, plan) in plans.iter().enumerate() {
         contexts.push(if todo.iter().any(|(p, _)| *p == pi) {
             pb.set_message(format!("preparing {}", plan.name));
-            Some(PlanContext::new(plan, job.seed, visual.then_some(&main_enc), Some(&cache))?)
+            {
+                let ctx = PlanContext::perturbed(
+                    plan,
+                    job.seed,
+                    &job.perturb,
+                    visual.then_some(&main_enc),
+                    Some(&cache),
+                )?;
+                if let Some(change) = job.perturb.plans(plan, job.seed)?.change {
+                    pb.println(format!("{}: {change}", plan.name));
+                }
+                Some(ctx)
+            }
         } else {
             None
         });

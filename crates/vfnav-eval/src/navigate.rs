@@ -145,6 +145,7 @@ pub fn navigate(job: &NavigateJob) -> anyhow::Result<Navigated> {
         temperature: job.config.temperature,
         shut_door: false,
         kidnap: false,
+        perturb: crate::perturb::Perturbation::None,
     };
     let env_seed = episode_env_seed(&name, job.seed, 0);
     let log = run_episode_with(

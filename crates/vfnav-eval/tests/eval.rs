@@ -71,6 +71,7 @@ fn job(plans: &Path, models: &Path, out: PathBuf, method: Method, shard: Option<
         min_geodesic_m: None,
         shut_door: false,
         kidnap: false,
+        perturb: vfnav_eval::Perturbation::None,
         batch: 1,
     }
 }

@@ -56,7 +56,12 @@ impl World {
 
     /// Furnishes `plan` from `seed` with default parameters and prepares it.
     pub fn furnished(plan: &FloorPlan, seed: u64) -> Result<Self> {
-        let scene = furnish(plan, &FurnishParams::default(), seed)?;
+        Self::furnished_with(plan, &FurnishParams::default(), seed)
+    }
+
+    /// Furnishes `plan` from `seed` with `params` (a furniture density, say) and prepares it.
+    pub fn furnished_with(plan: &FloorPlan, params: &FurnishParams, seed: u64) -> Result<Self> {
+        let scene = furnish(plan, params, seed)?;
         Self::new(scene, NavParams::default(), CameraParams::default())
     }
 
@@ -327,6 +332,9 @@ pub struct EnvConfig {
     /// Whether [`Env::reset`] accepts a goal the start cannot reach (a door shut on the only
     /// way, `vfnav eval --shut-door`): distances to the goal are then infinite, rewards 0.
     pub unreachable_goals: bool,
+    /// What a real camera does to every picture (panorama and forward image), drawn anew each
+    /// step from the effects' seed and the step (`vfnav eval --perturb exposure=…|blur=…|pixel-noise=…`).
+    pub effects: Option<crate::photo::CameraEffects>,
 }
 
 impl Default for EnvConfig {
@@ -341,6 +349,7 @@ impl Default for EnvConfig {
             success_reward: 2.5,
             jitter: false,
             unreachable_goals: false,
+            effects: None,
         }
     }
 }
@@ -435,13 +444,28 @@ impl Env {
 
     fn render(&mut self) {
         let pose = self.obs.pose;
+        // The sensor noise differs from step to step, the rest of the effects stay.
+        let effects = self.config.effects.map(|e| crate::photo::CameraEffects {
+            seed: stable_hash(&[e.seed.to_le_bytes(), (self.obs.steps as u64).to_le_bytes()].concat()),
+            ..e
+        });
+        let vfov = match self.world.renderer().camera().projection {
+            crate::render::Projection::Equirect { vfov_deg } => vfov_deg,
+            _ => 90.0,
+        };
         if let Some(img) = self.obs.panorama.as_mut() {
             self.world.renderer().panorama(pose, img.width, img.height, img);
             self.photometric.apply(img);
+            if let Some(e) = &effects {
+                e.apply(img, vfov);
+            }
         }
         if let Some(img) = self.obs.forward.as_mut() {
             self.world.renderer().forward(pose, img.width, img.height, img);
             self.photometric.apply(img);
+            if let Some(e) = &effects {
+                e.apply(img, 90.0);
+            }
         }
     }
 
@@ -649,6 +673,46 @@ mod tests {
             sample_episode(&w, 7, 0, &EpisodeParams::evaluation()).unwrap(),
             sample_episode(&w, 8, 0, &EpisodeParams::evaluation()).unwrap()
         );
+    }
+
+    #[test]
+    fn camera_effects_reach_both_pictures_and_change_with_the_step() {
+        let w = world(4);
+        let e = sample_episode(&w, 1, 0, &EpisodeParams::evaluation()).unwrap();
+        // No actuation noise: a turn left and back is the same pose again.
+        let robot = RobotParams {
+            actuation_rot_sigma_rad: 0.0,
+            actuation_dist_sigma_m: 0.0,
+            ..RobotParams::default()
+        };
+        let cfg =
+            EnvConfig { panorama: Some((64, 16)), forward: Some((16, 16)), robot, ..EnvConfig::default() };
+        let pics = |effects| {
+            let mut env = Env::new(w.clone(), EnvConfig { effects, ..cfg }, 0);
+            env.reset(e.clone()).unwrap();
+            let o = env.observation().clone();
+            env.step(Action::Left).unwrap();
+            env.step(Action::Right).unwrap();
+            (o, env.observation().clone())
+        };
+        let mean = |i: &Image| i.data.iter().map(|&v| v as f64).sum::<f64>() / i.data.len() as f64;
+        let (plain, plain_again) = pics(None);
+        assert_eq!(plain.pose, plain_again.pose);
+        assert_eq!(plain.panorama, plain_again.panorama);
+        let (none, _) = pics(Some(crate::photo::CameraEffects::none()));
+        assert_eq!(none, plain, "no effect leaves the pictures alone");
+        let dark = crate::photo::CameraEffects { exposure: 0.5, ..crate::photo::CameraEffects::none() };
+        let (d, _) = pics(Some(dark));
+        for (a, b) in [(&d.panorama, &plain.panorama), (&d.forward, &plain.forward)] {
+            let (a, b) = (a.as_ref().unwrap(), b.as_ref().unwrap());
+            assert!(mean(a) < 0.6 * mean(b), "{} vs {}", mean(a), mean(b));
+        }
+        // Sensor noise is drawn anew each step: back at the same pose, other pixels.
+        let noisy =
+            crate::photo::CameraEffects { noise: 8.0, seed: 3, ..crate::photo::CameraEffects::none() };
+        let (first, again) = pics(Some(noisy));
+        assert_eq!(first.pose, again.pose);
+        assert_ne!(first.panorama, again.panorama);
     }
 
     #[test]

@@ -155,7 +155,7 @@ pub struct CameraEffects {
     pub white: [f32; 3],
     /// Sensor noise, grey levels (σ).
     pub noise: f32,
-    /// Box blur radius, pixels (0: none).
+    /// Passes of a 3 × 3 box blur (0: none).
     pub blur: usize,
     /// Vignetting towards the top and bottom rows, in [0, 1].
     pub vignette: f32,
@@ -169,6 +169,22 @@ pub struct CameraEffects {
 }
 
 impl CameraEffects {
+    /// No effect at all: pictures pass unchanged (a start for a fixed effect, as
+    /// `CameraEffects { exposure: 0.5, ..CameraEffects::none() }`).
+    pub fn none() -> Self {
+        Self {
+            exposure: 1.0,
+            gamma: 1.0,
+            white: [1.0; 3],
+            noise: 0.0,
+            blur: 0,
+            vignette: 0.0,
+            seam: None,
+            tilt: [0.0, 0.0],
+            seed: 0,
+        }
+    }
+
     /// Random effects: exposure 0.6–1.5, gamma 0.8–1.25, white balance ±12 %, noise 0–6 levels,
     /// blur in a third of the images, vignetting, a seam in a quarter, tilt up to `tilt_deg`.
     pub fn random(rng: &mut impl Rng, width: usize, tilt_deg: f32) -> Self {
@@ -213,7 +229,7 @@ impl CameraEffects {
                 }
             }
         }
-        if self.blur > 0 {
+        for _ in 0..self.blur {
             let src = img.data.clone();
             for v in 0..h {
                 for c in 0..w {

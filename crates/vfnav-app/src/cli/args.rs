@@ -226,6 +226,12 @@ pub struct EvalArgs {
     /// the episode's geodesic: the localizer must notice and find the pose again.
     #[arg(long)]
     pub kidnap: bool,
+    /// One robustness factor for every episode: `noise=K` (odometry and actuation noise × K),
+    /// `wall-shift=M` (the map's walls off by M m), `door-missing` (the building has a door the map
+    /// lacks), `extra-wall` (the map has a wall the building lacks), `furniture=K` (density × K),
+    /// `exposure=G`, `blur=N`, `pixel-noise=S` (the camera's pictures).
+    #[arg(long, value_name = "FACTOR[=VALUE]")]
+    pub perturb: Option<vfnav_eval::Perturbation>,
     /// A TOML file of the navigator's options and the ablation switches (docs/PROTOCOL.md,
     /// fixtures/configs/); every key left out keeps the benchmark's default.
     #[arg(long)]
@@ -233,6 +239,40 @@ pub struct EvalArgs {
     /// Episodes run side by side per core, their image-encoder and policy calls in batches of
     /// this size (faster; the results depend on it, not on timing or sharding); 1 = one episode
     /// per core, every call on its own.
+    #[arg(long, default_value_t = vfnav_eval::DEFAULT_BATCH)]
+    pub batch: usize,
+}
+
+/// `vfnav robustness`.
+#[derive(Debug, clap::Args)]
+pub struct RobustnessArgs {
+    /// Plans: `vfnav-floorplan/1` files or folders of them (the benchmark's).
+    #[arg(long, num_args = 1.., required = true)]
+    pub plans: Vec<PathBuf>,
+    /// Output folder: NAME.json per row, robustness.md, robustness.json, robustness.png.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Method.
+    #[arg(long, value_enum, default_value_t = vfnav_nav::Method::Vfnav)]
+    pub method: vfnav_nav::Method,
+    /// Episodes per plan and row.
+    #[arg(long, default_value_t = 10)]
+    pub episodes_per_plan: u64,
+    /// Seed (the same episodes in every row).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Models folder
+    #[arg(long, default_value_os_t = vfnav_models::default_models_dir())]
+    pub models: PathBuf,
+    /// A TOML file of the navigator's options (every row; the kidnap row also relocalizes after
+    /// a known start).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Only these rows, comma-separated (baseline, noise-2, …; `vfnav robustness --help` of the
+    /// docs lists them all).
+    #[arg(long, value_delimiter = ',')]
+    pub rows: Vec<String>,
+    /// Batched episodes per core (as `vfnav eval --batch`).
     #[arg(long, default_value_t = vfnav_eval::DEFAULT_BATCH)]
     pub batch: usize,
 }

@@ -7,7 +7,7 @@ use clap::{Parser, Subcommand};
 mod args;
 pub use args::{
     BenchCmd, BenchPlanArgs, EvalArgs, ExportCmd, ImportCmd, ImportIo, LocEvalArgs, NavigateArgs,
-    OutlineArgs, ZindLayoutArg,
+    OutlineArgs, RobustnessArgs, ZindLayoutArg,
 };
 
 /// vfnav: visual floor-plan-based point-goal navigation.
@@ -269,6 +269,10 @@ pub enum Command {
     /// Evaluate a navigation method on plans (docs/PROTOCOL.md): results.json with SR, SPL, SoftSPL, d_G,
     /// localization, and every episode. Resumable; shardable.
     Eval(EvalArgs),
+    /// The benchmark's plans under one factor at a time (noise, a wrong map, a shut door,
+    /// furniture, camera effects, a kidnap, an unknown start): one results file per factor, a
+    /// table, and a picture of success, SPL and localization against the factors.
+    Robustness(RobustnessArgs),
     /// Evaluate a localization method along shortest-path trajectories (Table 3).
     LocEval(LocEvalArgs),
     /// Merge the results.json of shards (`eval --shard I/N`) into one.
@@ -481,11 +485,36 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 min_geodesic_m: a.min_geodesic_m,
                 shut_door: a.shut_door,
                 kidnap: a.kidnap,
+                perturb: a.perturb.unwrap_or_default(),
                 batch: a.batch,
             };
             let r = vfnav_eval::eval(&job)?;
             println!("{}", vfnav_eval::summary_line(&r));
             println!("wrote {}", job.out.display());
+            Ok(())
+        }
+        Command::Robustness(a) => {
+            let job = vfnav_eval::RobustnessJob {
+                plans: a.plans,
+                out: a.out,
+                method: a.method,
+                episodes_per_plan: a.episodes_per_plan,
+                seed: a.seed,
+                models: a.models,
+                config: match &a.config {
+                    Some(path) => vfnav_eval::config::RunConfig::read(path)?,
+                    None => vfnav_eval::config::RunConfig::default(),
+                },
+                batch: a.batch,
+                only: a.rows,
+            };
+            if job.episodes_per_plan == 0 {
+                anyhow::bail!("--episodes-per-plan must be at least 1");
+            }
+            vfnav_eval::robustness(&job)?;
+            for f in ["robustness.md", "robustness.json", "robustness.png"] {
+                println!("wrote {}", job.out.join(f).display());
+            }
             Ok(())
         }
         Command::LocEval(a) => {
