@@ -48,8 +48,9 @@ cargo xtask <command>
 
   setup   install what the project needs on a fresh machine (idempotent): a Python venv in
           .venv with torch==2.15.0 from PyPI, and the .libtorch link that tch builds against
-  test    setup, then cargo fmt --check, clippy -D warnings, every test, and the check that
-          the libtorch-free crates do not link libtorch
+  test    setup, Debian's chromium for the replay page's browser test (apt-get when missing),
+          then cargo fmt --check, clippy -D warnings, every test, and the check that the
+          libtorch-free crates do not link libtorch
   demo    setup, build the release binary, and run the main job; writes out/demo/
   fixtures [--check]
           train and export the committed models into fixtures/models/ (resumable: rerun
@@ -203,8 +204,44 @@ fn setup(root: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Chromium for the replay page's browser test: Debian's `chromium`, installed with apt-get when
+/// missing (as root, or through `sudo -n`); nothing to do when `$VFNAV_CHROMIUM` or `chromium`
+/// answers.
+fn setup_browser() -> anyhow::Result<()> {
+    let exe = std::env::var_os("VFNAV_CHROMIUM").unwrap_or_else(|| "chromium".into());
+    let answers =
+        |exe: &std::ffi::OsStr| Command::new(exe).arg("--version").output().is_ok_and(|o| o.status.success());
+    if answers(&exe) {
+        say(&format!("{} ready for the browser test", exe.to_string_lossy()));
+        return Ok(());
+    }
+    let root_user = output(Command::new("id").arg("-u")).is_ok_and(|u| u.trim() == "0");
+    let apt = |args: &[&str]| -> anyhow::Result<()> {
+        let mut cmd = if root_user {
+            Command::new("apt-get")
+        } else {
+            let mut c = Command::new("sudo");
+            c.args(["-n", "apt-get"]);
+            c
+        };
+        run(cmd.env("DEBIAN_FRONTEND", "noninteractive").args(args))
+    };
+    say("installing Debian's chromium for the replay page's browser test (apt-get, a few minutes)");
+    if apt(&["install", "-y", "--no-install-recommends", "chromium"]).is_err() {
+        apt(&["update"])?;
+        apt(&["install", "-y", "--no-install-recommends", "chromium"])?;
+    }
+    if !answers(std::ffi::OsStr::new("chromium")) {
+        bail!(
+            "chromium was installed but `chromium --version` fails; set VFNAV_CHROMIUM to a working Chromium"
+        );
+    }
+    Ok(())
+}
+
 fn test(root: &Path) -> anyhow::Result<()> {
     setup(root)?;
+    setup_browser()?;
     run(cargo().args(["fmt", "--all", "--check"]))?;
     run(cargo().args(["clippy", "--workspace", "--all-targets", "--", "-D", "warnings"]))?;
     run(cargo().args(["test", "--workspace"]))?;

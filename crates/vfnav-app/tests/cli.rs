@@ -349,3 +349,42 @@ fn topo_warns_of_a_door_that_leads_into_no_room() {
         assert_eq!(text.contains("warning: 1 door leads into no room"), warned, "{text}");
     }
 }
+
+/// `vfnav replay` and `vfnav robustness` refuse what they cannot use in one line, writing nothing.
+#[test]
+fn replay_and_robustness_refuse_bad_input_in_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let page = dir.path().join("episode.html");
+    let o =
+        vfnav().args(["replay"]).arg(dir.path().join("nothing")).arg("--out").arg(&page).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("no such file or folder"), "{err}");
+    let o = vfnav().args(["replay"]).arg(dir.path()).arg("--out").arg(&page).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("no replay.json"), "{err}");
+    let bad = dir.path().join("bad.replay.json");
+    std::fs::write(&bad, r#"{"format":"vfnav-floorplan/1"}"#).unwrap();
+    let o = vfnav().args(["replay"]).arg(&bad).arg("--out").arg(&page).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("expected `vfnav-replay/1`"), "{err}");
+    assert!(!page.exists());
+    let o = vfnav()
+        .args(["robustness", "--plans"])
+        .arg(dir.path())
+        .arg("--out")
+        .arg(dir.path().join("rob"))
+        .args(["--rows", "baseline,rain"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("no row `rain`") && err.contains("noise-3"), "{err}");
+    let o = vfnav()
+        .args(["eval", "--plans"])
+        .arg(dir.path())
+        .args(["--method", "vfnav", "--perturb", "wall-shift=3", "--out"])
+        .arg(dir.path().join("r.json"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("wall-shift=3: must be in [0, 1]"), "{err}");
+}

@@ -45,6 +45,9 @@ pub struct EpisodeOptions {
     pub init: Init,
     /// Keep the trajectory for plots.
     pub record_trajectory: bool,
+    /// Keep the per-step record of a replay page ([`crate::replay::Replay`]: poses, short-term
+    /// goals, actions, pictures, score map and activity; `vfnav navigate`, `vfnav eval --plots`).
+    pub record_replay: bool,
     /// Step limit (docs/PROTOCOL.md: 500).
     pub max_steps: usize,
     /// How the policy's actions are chosen.
@@ -70,6 +73,7 @@ impl Default for EpisodeOptions {
             pose_gt: false,
             init: Init::Known,
             record_trajectory: false,
+            record_replay: false,
             max_steps: 500,
             actions: Actions::Sample,
             temperature: 1.0,
@@ -188,6 +192,38 @@ pub struct EpisodeLog {
     /// Forward passes of the policy network: one per step it chose the action, two on a step
     /// where a new short-term goal replaced the one it stopped at.
     pub policy_calls: u64,
+    /// The replay record (with [`EpisodeOptions::record_replay`]).
+    pub replay: Option<crate::replay::Replay>,
+}
+
+/// One replay row of the state `env` and `nav` are in now (the action is filled in when taken).
+fn replay_step(
+    env: &Env,
+    nav: &Navigator<'_>,
+    odo: [f64; 3],
+    heat: &mut Option<crate::replay::HeatGrid>,
+) -> anyhow::Result<crate::replay::ReplayStep> {
+    use crate::replay::{heat_grid, png_data_url, pooled};
+    let o = env.observation();
+    let (mut scores, mut activity) = (None, None);
+    if let Some(s) = nav.snapshot() {
+        let (g, f) = heat_grid(&s);
+        heat.get_or_insert(g);
+        scores = s.scores.as_ref().map(|v| pooled(v, &s, f, false));
+        activity = s.activity.as_ref().map(|v| pooled(v, &s, f, true));
+    }
+    Ok(crate::replay::ReplayStep {
+        truth: arr(o.pose),
+        est: arr(nav.estimate()),
+        odo,
+        target: None,
+        action: None,
+        trusted: nav.trusted(),
+        scores,
+        activity,
+        panorama: o.panorama.as_ref().map(png_data_url).transpose()?,
+        forward: o.forward.as_ref().map(png_data_url).transpose()?,
+    })
 }
 
 fn arr(p: Pose) -> [f64; 3] {
@@ -343,6 +379,13 @@ pub fn run_episode_with(
     if opts.record_trajectory {
         trajectory.push(TrajPoint { truth: arr(start), est: arr(nav.estimate()), odo: arr(dead) });
     }
+    let mut replay = opts.record_replay.then(|| {
+        crate::replay::Replay::new(env.world().building(), method.name(), goal, topo_points.clone())
+    });
+    let mut heat = None;
+    if let Some(r) = replay.as_mut() {
+        r.steps.push(replay_step(&env, &nav, arr(dead), &mut heat)?);
+    }
     let mut sim_ms = 0.0;
     let mut success = false;
     let mut no_way = false;
@@ -370,6 +413,10 @@ pub fn run_episode_with(
         let forward = env.observation().forward.as_ref().context("no forward image")?;
         let decision = nav.decide(forward)?;
         let action = decision.action;
+        if let Some(last) = replay.as_mut().and_then(|r| r.steps.last_mut()) {
+            last.action = Some(format!("{action:?}").to_lowercase());
+            last.target = Some(decision.goal);
+        }
         no_way = decision.plan.no_way && action == Action::Stop;
         let t0 = Instant::now();
         let r = env.step(action)?;
@@ -403,6 +450,12 @@ pub fn run_episode_with(
         if opts.record_trajectory {
             trajectory.push(TrajPoint { truth, est, odo: arr(dead) });
         }
+        if let Some(r) = replay.as_mut() {
+            r.steps.push(replay_step(&env, &nav, arr(dead), &mut heat)?);
+        }
+    }
+    if let Some(r) = replay.as_mut() {
+        r.heat = heat;
     }
     let obs = env.observation();
     // Without a way, the distance left is measured in the plan's world (the door open).
@@ -440,6 +493,7 @@ pub fn run_episode_with(
         topo_points,
         times,
         policy_calls: nav.policy_calls(),
+        replay,
     })
 }
 

@@ -43,6 +43,7 @@ mod nav_eval;
 mod navigate;
 pub mod perturb;
 pub mod plot;
+pub mod replay;
 pub mod robustness;
 mod work;
 

@@ -295,6 +295,7 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
         pose_gt: job.config.true_pose,
         init: job.init,
         record_trajectory: job.plots.is_some(),
+        record_replay: job.plots.is_some(),
         max_steps: job.max_steps,
         actions: job.config.actions,
         temperature: job.config.temperature,
@@ -352,6 +353,10 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
             crate::plot::with_caption_and_key(draw_episode(ctx, &log, goal).image(), &caption, &key)
                 .save(&f)?;
             write_atomic(&f.with_extension("csv"), &trajectory_csv(&log.trajectory))?;
+            if let Some(mut r) = log.replay.clone() {
+                r.caption = episode_caption(&log);
+                write_atomic(&f.with_extension("replay.json"), &serde_json::to_string(&r)?)?;
+            }
         }
         let line = PartialLine { record: log.record, loc: log.loc };
         if let Ok(mut w) = writer.lock() {

@@ -140,6 +140,7 @@ pub fn navigate(job: &NavigateJob) -> anyhow::Result<Navigated> {
         pose_gt: job.config.true_pose,
         init: job.init,
         record_trajectory: true,
+        record_replay: true,
         max_steps: step_budget(job.max_steps, job.max_steps_per_m, geodesic_m),
         actions: job.config.actions,
         temperature: job.config.temperature,
@@ -172,6 +173,11 @@ pub fn navigate(job: &NavigateJob) -> anyhow::Result<Navigated> {
     .save(&png)
     .with_context(|| format!("writing {}", png.display()))?;
     write_atomic(&csv, &trajectory_csv(&log.trajectory))?;
+    let replay = job.out.join("replay.json");
+    if let Some(r) = &log.replay {
+        let r = crate::replay::Replay { caption: caption.clone(), ..r.clone() };
+        write_atomic(&replay, &serde_json::to_string(&r)?)?;
+    }
     let options = serde_json::json!({
         "from": [job.from.x, job.from.y, job.from.yaw.to_degrees()],
         "to": job.to,
@@ -191,5 +197,5 @@ pub fn navigate(job: &NavigateJob) -> anyhow::Result<Navigated> {
     let record = log.record.clone();
     let res = NavResults::aggregate(job.method.name(), vec![log.record], log.loc).with_provenance(provenance);
     write_atomic(&json, &(res.to_json() + "\n"))?;
-    Ok(Navigated { record, files: vec![png, csv, json], caption })
+    Ok(Navigated { record, files: vec![png, csv, json, replay], caption })
 }

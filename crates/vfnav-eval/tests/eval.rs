@@ -533,3 +533,156 @@ fn loc_eval_resumes_to_the_byte_and_refuses_another_configuration() {
     }
     assert!(!partial.exists());
 }
+
+/// Chromium, as `cargo xtask test` installs it (`$VFNAV_CHROMIUM` or `chromium` on `PATH`).
+fn chromium() -> PathBuf {
+    let exe = std::env::var_os("VFNAV_CHROMIUM").map_or_else(|| PathBuf::from("chromium"), PathBuf::from);
+    let ok = std::process::Command::new(&exe).arg("--version").output().is_ok_and(|o| o.status.success());
+    assert!(
+        ok,
+        "no Chromium at {}: `cargo xtask test` installs it (Debian's chromium), or set VFNAV_CHROMIUM",
+        exe.display()
+    );
+    exe
+}
+
+/// Chromium headless on `url` with `args` (a fresh profile, no network chatter).
+fn headless(url: &str, args: &[&str], profile: &Path) -> std::process::Output {
+    let mut cmd = std::process::Command::new(chromium());
+    cmd.args([
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--hide-scrollbars",
+        "--enable-logging=stderr",
+        "--v=0",
+    ]);
+    cmd.arg(format!("--user-data-dir={}", profile.display()));
+    cmd.args(args).arg(url);
+    cmd.output().unwrap()
+}
+
+#[test]
+fn the_replay_page_opens_in_chromium_draws_each_step_and_shows_the_episode() {
+    use vfnav_eval::replay::{Replay, page};
+    let dir = tempfile::tempdir().unwrap();
+    let plans = plan(dir.path());
+    let plan_file = plans.join("r2v-test.json");
+    let world = vfnav_sim::World::furnished(&FloorPlan::read(&plan_file).unwrap(), 0).unwrap();
+    let ep = vfnav_sim::sample_episode(&world, 0, 1, &vfnav_sim::EpisodeParams::evaluation()).unwrap();
+    let out = dir.path().join("nav");
+    let job = vfnav_eval::NavigateJob {
+        plan: Some(plan_file),
+        scene: None,
+        from: ep.start,
+        to: ep.goal,
+        method: Method::Vfnav,
+        init: Init::Known,
+        models: models(),
+        seed: 0,
+        max_steps: 40,
+        max_steps_per_m: None,
+        config: RunConfig::default(),
+        out: out.clone(),
+    };
+    let done = vfnav_eval::navigate(&job).unwrap();
+    // The record: one row per state (start and after each action), every row but the last with
+    // its action and short-term goal, pictures and both heat maps on each.
+    let r = Replay::read(&out.join("replay.json")).unwrap();
+    assert_eq!(r.steps.len() as u64, done.record.steps + 1);
+    let heat = r.heat.unwrap();
+    for (k, s) in r.steps.iter().enumerate() {
+        let last = k + 1 == r.steps.len();
+        assert_eq!(s.action.is_none(), last, "step {k}");
+        assert_eq!(s.target.is_none(), last, "step {k}");
+        assert!(s.panorama.as_deref().is_some_and(|p| p.starts_with("data:image/png;base64,")));
+        assert!(s.forward.is_some());
+        for m in [&s.scores, &s.activity] {
+            assert_eq!(m.as_ref().unwrap().len(), (heat.nx * heat.ny).div_ceil(3) * 4, "step {k}");
+        }
+    }
+    let csv = std::fs::read_to_string(out.join("steps.csv")).unwrap();
+    let row1: Vec<f64> = csv.lines().nth(2).unwrap().split(',').skip(1).map(|v| v.parse().unwrap()).collect();
+    assert!((row1[0] - r.steps[1].truth[0]).abs() < 1e-3 && (row1[3] - r.steps[1].est[0]).abs() < 1e-3);
+
+    // The command line: a navigate folder gives its page.
+    let html = dir.path().join("episode.html");
+    vfnav_eval::replay::write_page(&out, None, &html).unwrap();
+    let text = std::fs::read_to_string(&html).unwrap();
+    assert!(!text.contains("src=\"http") && !text.contains("href=\"http"), "the page loads nothing");
+
+    // 500 steps (this episode's rows over and over, so with real pictures and heat maps): every
+    // step drawn once inside Chromium, each change timed with the layout it forces.
+    let mut long = r.clone();
+    long.steps = (0..500).map(|k| r.steps[k % r.steps.len()].clone()).collect();
+    for s in long.steps.iter_mut().take(499) {
+        s.action = s.action.clone().or(Some("forward".into()));
+        s.target = s.target.or(Some(r.goal));
+    }
+    let long_html = dir.path().join("long.html");
+    std::fs::write(&long_html, page(&long).unwrap()).unwrap();
+    let o = headless(
+        &format!("file://{}#selftest", long_html.display()),
+        &["--dump-dom", "--virtual-time-budget=60000"],
+        &dir.path().join("profile-a"),
+    );
+    let dom = String::from_utf8_lossy(&o.stdout);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(dom.contains("data-status=\"ok\""), "the page did not finish: {dom:.2000}\n{stderr:.2000}");
+    assert!(!stderr.contains("Uncaught") && !stderr.contains("CONSOLE("), "console messages: {stderr:.3000}");
+    let status = dom.split("selftest ok ").nth(1).unwrap_or_else(|| panic!("no selftest line: {dom:.2000}"));
+    assert!(status.starts_with("steps=500 "), "{status:.80}");
+    let max_ms: f64 = status.split("max_ms=").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
+    assert!(max_ms < 1000.0, "a step change took {max_ms} ms");
+
+    // A screenshot at a middle step (where each part is comes from the page itself, laid out at
+    // the same window size): the plan's walls, the estimate's red path and robot, the heat maps'
+    // colour ramp and the panorama are all on it.
+    let k = r.steps.len() / 2;
+    let url = format!("file://{}#step={k}", html.display());
+    let o = headless(&url, &["--dump-dom", "--window-size=1280,1000"], &dir.path().join("profile-b"));
+    let dom = String::from_utf8_lossy(&o.stdout);
+    let shown = dom.split("shown ").nth(1).unwrap_or_else(|| panic!("no layout line: {dom:.2000}"));
+    assert!(shown.starts_with(&format!("step={k} ")), "{shown:.80}");
+    let rect = |name: &str| -> [u32; 4] {
+        let v = shown.split(&format!("{name}=")).nth(1).unwrap().split([' ', '<']).next().unwrap();
+        let n: Vec<u32> = v.split(',').map(|x| x.parse().unwrap()).collect();
+        [n[0], n[1], n[2], n[3]]
+    };
+    let shot = dir.path().join("shot.png");
+    let o = headless(
+        &url,
+        &[&format!("--screenshot={}", shot.display()), "--window-size=1280,1000"],
+        &dir.path().join("profile-c"),
+    );
+    assert!(shot.exists(), "no screenshot: {}", String::from_utf8_lossy(&o.stderr));
+    let img = image::open(&shot).unwrap().to_rgb8();
+    let pixels = |r: [u32; 4]| -> Vec<[u8; 3]> {
+        (r[1]..(r[1] + r[3]).min(img.height()))
+            .flat_map(|y| (r[0]..(r[0] + r[2]).min(img.width())).map(move |x| (x, y)))
+            .map(|(x, y)| img.get_pixel(x, y).0)
+            .collect()
+    };
+    let near = |c: [u8; 3], t: [u8; 3], d: i32| {
+        c.iter().zip(t).all(|(a, b)| (i32::from(*a) - i32::from(b)).abs() <= d)
+    };
+    let plan_px = pixels(rect("plan"));
+    let walls = plan_px.iter().filter(|c| near(**c, [0x22, 0x22, 0x22], 6)).count();
+    let red = plan_px.iter().filter(|c| near(**c, [0xd0, 0x1c, 0x1c], 30)).count();
+    assert!(walls > 1000, "{walls} wall pixels");
+    assert!(red > 20, "{red} pixels of the estimate");
+    for name in ["scores", "activity"] {
+        let px = pixels(rect(name));
+        let dark = px.iter().filter(|c| near(**c, [13, 8, 135], 25) || near(**c, [84, 2, 163], 25)).count();
+        let bright =
+            px.iter().filter(|c| near(**c, [253, 231, 37], 40) || near(**c, [122, 209, 81], 40)).count();
+        assert!(dark > 500 && bright > 4, "{name}: {dark} dark, {bright} bright pixels");
+    }
+    let colours: std::collections::BTreeSet<[u8; 3]> = pixels(rect("pano")).into_iter().collect();
+    assert!(colours.len() > 100, "{} colours in the panorama", colours.len());
+}

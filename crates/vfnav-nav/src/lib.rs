@@ -60,7 +60,9 @@ pub use error::{NavError, Result};
 pub use localize::{Init, MapLocalizer, RelocParams, TruePose};
 pub use map::{GRID_RES_M, NavMap, ROBOT_RADIUS_M};
 pub use methods::{Localization, Method, Planning, goal_planner, pose_source};
-pub use modules::{Feedback, GoalPlanner, GoalStep, ImageDescriber, PoseInput, PoseSource, StopRule};
+pub use modules::{
+    Feedback, GoalPlanner, GoalStep, ImageDescriber, LocSnapshot, PoseInput, PoseSource, StopRule,
+};
 pub use navigator::{
     ARRIVE_M, CROSS_M, Decision, EXPLORE_AHEAD_M, Modules, NavOptions, Navigator, Observation,
     REPLAN_OFF_PATH,

@@ -107,6 +107,8 @@ pub struct MapLocalizer<'m> {
     last: Option<(vfnav_descriptor::Descriptor, Pose)>,
     /// Started from a known pose.
     known_start: bool,
+    /// The cells scored in the last step (`None`: the whole map, or none yet).
+    scored: Option<CellRect>,
 }
 
 impl std::fmt::Debug for MapLocalizer<'_> {
@@ -154,6 +156,7 @@ impl<'m> MapLocalizer<'m> {
             restarts: 0,
             last: None,
             known_start: init == Init::Known,
+            scored: None,
         })
     }
 
@@ -314,6 +317,7 @@ impl<'m> MapLocalizer<'m> {
                         j1: spec.ny,
                     });
                     map.score_window(desc, w.i0, w.i1, w.j0, w.j1, &mut self.scores)?;
+                    self.scored = Some(w);
                 }
             }
             times.score_ms += t0.elapsed().as_secs_f64() * 1e3;
@@ -365,6 +369,27 @@ impl PoseSource for MapLocalizer<'_> {
 
     fn update(&mut self, input: &PoseInput<'_>, times: &mut StepTimes) -> Result<Option<Pose>, ModuleError> {
         Ok(Some(self.step(input, times)?))
+    }
+
+    fn snapshot(&self) -> Option<crate::LocSnapshot> {
+        let g = *self.loc.grid();
+        // Matching scores only around its best cells (`best_window`): no map to show.
+        let full = self.loc.params().mode == Mode::Cann;
+        let scores = (full && self.scores.spec.nx == g.nx && self.scores.spec.ny == g.ny).then(|| {
+            let mut s = self.scores.grid_scores();
+            if let Some(w) = self.scored {
+                for (k, v) in s.iter_mut().enumerate() {
+                    let (i, j) = (k % g.nx, k / g.nx);
+                    if !(w.i0..w.i1).contains(&i) || !(w.j0..w.j1).contains(&j) {
+                        *v = 0.0;
+                    }
+                }
+            }
+            s
+        });
+        let activity =
+            (self.loc.params().mode == Mode::Cann).then(|| self.loc.grid_cells().activity().to_vec());
+        Some(crate::LocSnapshot { x0: g.x0, y0: g.y0, res_m: g.res_m, nx: g.nx, ny: g.ny, scores, activity })
     }
 }
 

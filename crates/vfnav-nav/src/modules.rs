@@ -52,6 +52,32 @@ pub trait PoseSource: Send {
     fn verify(&mut self) -> Result<bool, ModuleError> {
         Ok(true)
     }
+    /// What the source holds this step, for a replay of the episode: its score map and its
+    /// activity over the plan's cells. `None` (the default): nothing to show.
+    fn snapshot(&self) -> Option<LocSnapshot> {
+        None
+    }
+}
+
+/// A pose source's view of the plan at one step ([`PoseSource::snapshot`]): per cell of a grid
+/// (row-major, row 0 at the south edge `y0`), the best image-descriptor score over headings and
+/// the attractor network's activity summed over headings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LocSnapshot {
+    /// West edge, metres.
+    pub x0: f64,
+    /// South edge, metres.
+    pub y0: f64,
+    /// Cell size, metres.
+    pub res_m: f64,
+    /// Cells along x.
+    pub nx: usize,
+    /// Cells along y.
+    pub ny: usize,
+    /// The score map's best score per cell (only the cells scored this step: the rest 0).
+    pub scores: Option<Vec<f32>>,
+    /// The position cells' activity per cell (non-negative, summing to 1).
+    pub activity: Option<Vec<f32>>,
 }
 
 /// What the last action did, as the robot knows it.

@@ -339,6 +339,12 @@ impl<'a> Navigator<'a> {
         Ok(Decision { action, estimate: est, goal: target, plan, overridden: forced.is_some() })
     }
 
+    /// The pose source's score map and activity this step (for a replay; `None` for a source
+    /// without them).
+    pub fn snapshot(&self) -> Option<crate::LocSnapshot> {
+        self.m.pose.snapshot()
+    }
+
     /// The current pose estimate.
     pub fn estimate(&self) -> Pose {
         self.est

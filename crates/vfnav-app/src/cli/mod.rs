@@ -273,6 +273,21 @@ pub enum Command {
     /// furniture, camera effects, a kidnap, an unknown start): one results file per factor, a
     /// table, and a picture of success, SPL and localization against the factors.
     Robustness(RobustnessArgs),
+    /// One self-contained HTML page replaying an episode (from `vfnav navigate --out DIR` or
+    /// `vfnav eval --plots DIR`): the plan, a slider and a play button over the steps, truth,
+    /// estimate, odometry, the topological path, the cameras, the score map and the activity.
+    Replay {
+        /// A navigate folder, a plots folder (with --episode when it holds several), or a
+        /// `*.replay.json` file.
+        input: PathBuf,
+        /// Which episode of a plots folder (its file name without `.replay.json`, as
+        /// `vfnav-house-1000003-004`).
+        #[arg(long)]
+        episode: Option<String>,
+        /// The page to write.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Evaluate a localization method along shortest-path trajectories (Table 3).
     LocEval(LocEvalArgs),
     /// Merge the results.json of shards (`eval --shard I/N`) into one.
@@ -491,6 +506,11 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             let r = vfnav_eval::eval(&job)?;
             println!("{}", vfnav_eval::summary_line(&r));
             println!("wrote {}", job.out.display());
+            Ok(())
+        }
+        Command::Replay { input, episode, out } => {
+            let (from, steps) = vfnav_eval::replay::write_page(&input, episode.as_deref(), &out)?;
+            println!("{} steps of {} -> {}", steps, from.display(), out.display());
             Ok(())
         }
         Command::Robustness(a) => {
