@@ -299,7 +299,17 @@ pub fn picture(rows: &[RowResult], title: &str) -> image::RgbImage {
     let width = label_w + plot_w + 40 + 8 * 14;
     let height = top + row_h * rows.len().max(1) as u32 + 40;
     let mut img = image::RgbImage::from_pixel(width, height, image::Rgb([255, 255, 255]));
-    let x_of = |v: f64| label_w as i64 + 10 + (v.clamp(0.0, 1.0) * plot_w as f64).round() as i64;
+    // The axis starts at the tick below the lowest figure (at most 0.6): the rows differ by
+    // tenths, not by the whole range.
+    let lowest = rows
+        .iter()
+        .flat_map(|r| [Some(r.success), Some(r.spl), r.recall_1m])
+        .flatten()
+        .fold(1.0f64, f64::min);
+    let lo = ((lowest * 5.0).floor() / 5.0).clamp(0.0, 0.6);
+    let x_of = |v: f64| {
+        label_w as i64 + 10 + (((v - lo) / (1.0 - lo)).clamp(0.0, 1.0) * plot_w as f64).round() as i64
+    };
     text(&mut img, 6, 6, title, [0, 0, 0], 1);
     let put = |img: &mut image::RgbImage, x: i64, y: i64, c: [u8; 3]| {
         if x >= 0 && y >= 0 && (x as u32) < img.width() && (y as u32) < img.height() {
@@ -311,8 +321,9 @@ pub fn picture(rows: &[RowResult], title: &str) -> image::RgbImage {
     for x in x_of(0.0)..=x_of(1.0) {
         put(&mut img, x, axis_y, [0, 0, 0]);
     }
-    for t in 0..=5 {
-        let v = t as f64 / 5.0;
+    let ticks = ((1.0 - lo) * 10.0).round() as usize;
+    for t in 0..=ticks {
+        let v = lo + t as f64 / 10.0;
         let x = x_of(v);
         for y in top as i64 - 4..axis_y {
             if y % 4 == 0 {
@@ -339,6 +350,8 @@ pub fn picture(rows: &[RowResult], title: &str) -> image::RgbImage {
     for (k, r) in rows.iter().enumerate() {
         let y = (top + row_h * k as u32) as i64;
         let label = if r.level.is_empty() { r.factor.clone() } else { format!("{} {}", r.factor, r.level) };
+        // The picture's font is ASCII.
+        let label = label.replace('×', "x").replace('σ', "sigma");
         let label: String = label.chars().take(43).collect();
         text(&mut img, 6, y - 3, &label, [0, 0, 0], 1);
         if let Some(v) = r.recall_1m {
@@ -412,9 +425,16 @@ mod tests {
         // a black dot at its left end; nothing black at the first row's left end.
         let (label_w, plot_w, top, row_h) = (8 * 44, 420, 44, 18);
         let black = |x: u32, y: u32| img.get_pixel(x, y).0 == [0, 0, 0];
+        // The axis runs 0–1 here (a row at 0).
         assert!(black(label_w + 10 + plot_w, top));
         assert!(black(label_w + 10, top + row_h));
         assert!(!black(label_w + 10, top));
+        // Figures all above 0.7: the axis starts at 0.6, so 0.8 sits at a quarter.
+        let high = vec![result("a", 1.0), result("b", 0.875)];
+        let img = picture(&high, "t");
+        let black = |x: u32, y: u32| img.get_pixel(x, y).0 == [0, 0, 0];
+        assert!(black(label_w + 10 + plot_w * 275 / 400, top + row_h));
+        assert!(!black(label_w + 10 + plot_w / 2, top + row_h));
         let t = table(
             &rows,
             &RobustnessJob {

@@ -94,7 +94,19 @@ pub struct PeakIndex {
     n: usize,
     nw: usize,
     norms: Vec<f32>,
+    /// Tiles of `BLOCK_CELLS × BLOCK_CELLS` cells: their points' indices, one run per tile.
+    members: Vec<u32>,
+    /// Per tile, `members[start..end]`.
+    ranges: Vec<(u32, u32)>,
+    /// Per tile the mean of its points' spectra, as a map of one point per tile.
+    centroids: Box<MapDescriptors>,
+    /// Per tile and ω: max over its points of ‖M̂_p[ω] − centroid[ω]‖.
+    radius: Vec<f32>,
 }
+
+/// The side of [`PeakIndex`]'s tiles, cells (0.3 m at 0.1 m cells; measured against 4 with
+/// `vfnav bench score`: docs/BENCHMARKS.md).
+const BLOCK_CELLS: usize = 3;
 
 /// The best cell of a score map, from [`MapDescriptors::best_window`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -116,6 +128,10 @@ const BOUND_LEVELS: &[usize] = &[1, 3];
 /// Points of the highest bounds scored exactly at each level of [`MapDescriptors::best_window`]'s
 /// cascade, for the floor the other bounds must reach.
 const FLOOR_POINTS: usize = 16;
+
+/// Tiles of the highest bounds whose points are scored exactly first, for the floor the other
+/// tiles' bounds must reach.
+const FLOOR_TILES: usize = 2;
 
 /// Points scored per block (keeps the scratch in cache).
 const BLOCK: usize = 1024;
@@ -362,7 +378,74 @@ impl MapDescriptors {
                 sq[p * nw + w] += row.iter().map(|&b| f64::from(widen(b)).powi(2)).sum::<f64>();
             }
         }
-        PeakIndex { n, nw, norms: sq.into_iter().map(|x| x.sqrt() as f32).collect() }
+        let norms: Vec<f32> = sq.into_iter().map(|x| x.sqrt() as f32).collect();
+        let (members, ranges, centroids, radius) = self.tiles(nw);
+        PeakIndex { n, nw, norms, members, ranges, centroids: Box::new(centroids), radius }
+    }
+
+    /// The tiles of [`PeakIndex`]: points grouped by `BLOCK_CELLS`-cell tiles of the grid, the
+    /// mean spectrum of each (rounded to bfloat16 as stored, and the radius measured from that)
+    /// and how far its points are from it per frequency.
+    #[allow(clippy::type_complexity)]
+    fn tiles(&self, nw: usize) -> (Vec<u32>, Vec<(u32, u32)>, MapDescriptors, Vec<f32>) {
+        let (v, d, n) = (self.v, self.d, self.len());
+        let spec = self.spec();
+        let tiles_x = spec.nx.div_ceil(BLOCK_CELLS).max(1);
+        let tile = |p: usize| {
+            let c = self.cells[p] as usize;
+            (c / spec.nx / BLOCK_CELLS) * tiles_x + (c % spec.nx) / BLOCK_CELLS
+        };
+        let mut members: Vec<u32> = (0..n as u32).collect();
+        members.sort_by_key(|&p| (tile(p as usize), p));
+        let mut ranges = Vec::new();
+        let mut start = 0usize;
+        while start < n {
+            let t = tile(members[start] as usize);
+            let mut end = start + 1;
+            while end < n && tile(members[end] as usize) == t {
+                end += 1;
+            }
+            ranges.push((start as u32, end as u32));
+            start = end;
+        }
+        let nt = ranges.len();
+        let rows = spectrum_rows(v);
+        let mut spectrum = vec![bf16::ZERO; v * nt * d];
+        let mut radius = vec![0.0f32; nt * nw];
+        let mut mean = vec![0.0f64; d];
+        for (t, &(a, b)) in ranges.iter().enumerate() {
+            let pts = &members[a as usize..b as usize];
+            let mut sq = vec![0.0f64; pts.len() * nw];
+            for (r, &(w, _)) in rows.iter().enumerate() {
+                mean.iter_mut().for_each(|x| *x = 0.0);
+                for &p in pts {
+                    let row = &self.spectrum[(r * n + p as usize) * d..(r * n + p as usize + 1) * d];
+                    for (m, &x) in mean.iter_mut().zip(row) {
+                        *m += f64::from(widen(x));
+                    }
+                }
+                let c = &mut spectrum[(r * nt + t) * d..(r * nt + t + 1) * d];
+                for (c, m) in c.iter_mut().zip(&mean) {
+                    *c = bf16::from_f64(m / pts.len() as f64);
+                }
+                for (k, &p) in pts.iter().enumerate() {
+                    let row = &self.spectrum[(r * n + p as usize) * d..(r * n + p as usize + 1) * d];
+                    sq[k * nw + w] += row
+                        .iter()
+                        .zip(c.iter())
+                        .map(|(&x, &y)| (f64::from(widen(x)) - f64::from(widen(y))).powi(2))
+                        .sum::<f64>();
+                }
+            }
+            for k in 0..pts.len() {
+                for w in 0..nw {
+                    let r = &mut radius[t * nw + w];
+                    *r = r.max(sq[k * nw + w].sqrt() as f32);
+                }
+            }
+        }
+        let centroids = MapDescriptors { grid: self.grid, v, d, cells: (0..nt as u32).collect(), spectrum };
+        (members, ranges, centroids, radius)
     }
 
     /// Ĉ_p[ω] = ⟨M̂_p[ω], conj F̂[ω]⟩ for ω ≤ `low` into `re[ω]`, `im[ω]` (zeroed first): the
@@ -391,10 +474,13 @@ impl MapDescriptors {
     /// `radius` cells of it (the others 0), equal there to the full map. What matching needs
     /// (the best cell, and Eq. 17's headings around it) without scoring every point: a point's
     /// terms for the lowest frequencies, computed, plus Cauchy–Schwarz on the others,
-    /// Σ_ω ‖M̂_p[ω]‖ ‖F̂[ω]‖, bound its score from above. A cascade (`BOUND_LEVELS`: ω ≤ 1 for
-    /// every point, ω ≤ 3 for those whose first bound reaches the best score found so far), then
-    /// exact scores in order of the last bounds until the next one is below the best score.
-    /// `None` for a map without points.
+    /// Σ_ω ‖M̂_p[ω]‖ ‖F̂[ω]‖, bound its score from above. First per tile of 3 × 3 cells: the
+    /// exact score of the tile's mean spectrum plus Σ_ω ‖M̂_p[ω] − mean[ω]‖ ‖F̂[ω]‖ (the largest
+    /// over its points) bounds all of them, so only the tiles whose bound reaches the best score
+    /// of the two highest tiles' points go on. Then a cascade over their points
+    /// (`BOUND_LEVELS`: ω ≤ 1, then ω ≤ 3 for those whose first bound reaches the best score
+    /// found so far), then exact scores in order of the last bounds until the next one is below
+    /// the best score. `None` for a map without points.
     pub fn best_window(
         &self,
         index: &PeakIndex,
@@ -486,12 +572,41 @@ impl MapDescriptors {
         // A cascade: coarse bounds for every point, finer ones for the points whose coarse bound
         // reaches the best score found so far (the exact score of the point with the highest
         // bound), then exact scores in order of the finest bounds until one falls short.
+        // First, per tile: the centroid's exact best score plus, per frequency, how far any of
+        // its points is from it (Cauchy–Schwarz on the difference) bound every point of the
+        // tile. The points of the tiles with the highest bounds are scored exactly for a floor;
+        // only the tiles whose bound reaches it go on, point by point.
+        let mut tiles: Vec<(f32, u32)> = Vec::with_capacity(index.ranges.len());
+        let mut tile_scratch = Vec::new();
+        index.centroids.score_points_with(&qy, 0, index.ranges.len(), &mut tile_scratch, |t, scores| {
+            let top = scores.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+            let r = &index.radius[t * nw..(t + 1) * nw];
+            let slack: f64 = (0..nw).map(|w| weight[w] * f64::from(r[w]) * nf[w]).sum::<f64>() * inv;
+            let b = f64::from(top) + slack + 2e-4 * (1.0 + f64::from(top.abs()) + slack);
+            tiles.push((b as f32, t as u32));
+        });
+        let k = FLOOR_TILES.min(tiles.len());
+        if k > 0 {
+            tiles.select_nth_unstable_by(k - 1, |a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+            for t in tiles.drain(..k) {
+                let (a, b) = index.ranges[t.1 as usize];
+                for &p in &index.members[a as usize..b as usize] {
+                    score_exactly(p as usize, &mut best);
+                }
+            }
+        }
+        let tile_floor = best.map_or(f32::NEG_INFINITY, |(b, _)| b);
         let mut cand: Vec<(f32, u32)> = Vec::with_capacity(n);
         for (level, &low) in BOUND_LEVELS.iter().enumerate() {
             let low = low.min(nw - 1);
             if level == 0 {
                 debug_assert_eq!(low, low0);
-                cand.extend((0..n).map(|p| (coarse(p), p as u32)));
+                for t in tiles.iter().filter(|t| t.0 >= tile_floor) {
+                    let (a, b) = index.ranges[t.1 as usize];
+                    cand.extend(
+                        index.members[a as usize..b as usize].iter().map(|&p| (coarse(p as usize), p)),
+                    );
+                }
             } else if cand.is_empty() {
                 break;
             } else {
