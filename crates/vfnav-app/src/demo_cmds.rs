@@ -59,7 +59,14 @@ pub fn demo(
     vfnav_models::set_threads(1);
     let log = run_episode(&ctx, Some(&enc), &mut ctl, ep, method, &opts, stable_hash(b"demo"))?;
     let png = out.join("trajectory.png");
-    draw_episode(&ctx, &log, goal).save(&png)?;
+    let caption: Vec<_> = vfnav_eval::episode_caption(&log).into_iter().map(|l| (l, [0, 0, 0])).collect();
+    vfnav_eval::plot::with_caption_and_key(
+        draw_episode(&ctx, &log, goal).image(),
+        &caption,
+        &vfnav_eval::episode::episode_key(),
+    )
+    .save(&png)
+    .with_context(|| format!("writing {}", png.display()))?;
     ctx.map.topo().write_json(&out.join("topo.json"))?;
     let res = NavResults::aggregate(method.name(), vec![log.record.clone()], log.loc.clone());
     write_atomic(&out.join("results.json"), &(res.to_json() + "\n"))?;

@@ -204,8 +204,12 @@ pub fn figures(plan: &Path, models: &Path, episode: u64, seed: u64, out_dir: &Pa
     img.save(&f6).with_context(|| format!("writing {}", f6.display()))?;
     if let Some(log) = fig7 {
         let c = draw_episode(&ctx, &log, goal);
-        let caption = "truth black, CANN estimate red, odometry blue, topo path green";
-        let img = with_legend(c.image(), &[(caption.to_string(), [0, 0, 0])]);
+        let caption: Vec<_> = vfnav_eval::episode_caption(&log)
+            .into_iter()
+            .map(|l| (format!("vfnav: {l}"), [0, 0, 0]))
+            .collect();
+        let img =
+            vfnav_eval::plot::with_caption_and_key(c.image(), &caption, &vfnav_eval::episode::episode_key());
         let f7 = out_dir.join("fig7-localization.png");
         img.save(&f7).with_context(|| format!("writing {}", f7.display()))?;
     }

@@ -350,8 +350,6 @@ pub fn picture(rows: &[RowResult], title: &str) -> image::RgbImage {
     for (k, r) in rows.iter().enumerate() {
         let y = (top + row_h * k as u32) as i64;
         let label = if r.level.is_empty() { r.factor.clone() } else { format!("{} {}", r.factor, r.level) };
-        // The picture's font is ASCII.
-        let label = label.replace('×', "x").replace('σ', "sigma");
         let label: String = label.chars().take(43).collect();
         text(&mut img, 6, y - 3, &label, [0, 0, 0], 1);
         if let Some(v) = r.recall_1m {

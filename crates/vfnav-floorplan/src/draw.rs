@@ -268,17 +268,28 @@ pub fn text_width(text: &str, scale: u32) -> u32 {
     8 * scale * text.chars().count() as u32
 }
 
+/// The 8 × 8 glyph of `ch`: ASCII, Latin-1 (×, °, ±, µ, …) and Greek (σ, θ, ω, …); a dash
+/// for en and em dashes, `?` for anything else.
+fn glyph(ch: char) -> [u8; 8] {
+    use font8x8::legacy::{BASIC_LEGACY, GREEK_LEGACY, LATIN_LEGACY};
+    let code = ch as usize;
+    match code {
+        0..=127 => BASIC_LEGACY[code],
+        0xA0..=0xFF => LATIN_LEGACY[code - 0xA0],
+        0x390..=0x3C9 => GREEK_LEGACY[code - 0x390],
+        0x2013 | 0x2014 | 0x2212 => BASIC_LEGACY[b'-' as usize],
+        0x2026 => [0, 0, 0, 0, 0, 0, 0x2A, 0],
+        _ => BASIC_LEGACY[b'?' as usize],
+    }
+}
+
 /// Draws `text` with its top-left corner at (x, y) in an embedded 8 × 8 bitmap font, each font
-/// pixel `scale` pixels; characters outside ASCII as `?`; clipped to the image.
+/// pixel `scale` pixels (ASCII, Latin-1 and Greek; other characters as `?`); clipped to the
+/// image.
 pub fn text(img: &mut RgbImage, x: i64, y: i64, text: &str, color: Color, scale: u32) {
     let mut cx = x;
     for ch in text.chars() {
-        let code = ch as usize;
-        let glyph = if code < 128 {
-            font8x8::legacy::BASIC_LEGACY[code]
-        } else {
-            font8x8::legacy::BASIC_LEGACY[b'?' as usize]
-        };
+        let glyph = glyph(ch);
         for (row, bits) in glyph.iter().enumerate() {
             for col in 0..8u32 {
                 if bits & (1 << col) != 0 {
@@ -381,6 +392,23 @@ pub fn plan_key() -> Vec<(String, Color)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_font_draws_times_degrees_and_sigma_not_question_marks() {
+        let q = glyph('?');
+        for ch in ['×', '°', 'σ', 'µ', '±'] {
+            assert_ne!(glyph(ch), q, "{ch}");
+            assert_ne!(glyph(ch), [0; 8], "{ch}");
+        }
+        assert_eq!(glyph('–'), glyph('-'));
+        assert_eq!(glyph('\u{4e00}'), q);
+        let draw = |s: &str| {
+            let mut img = RgbImage::from_pixel(16, 8, Rgb([255, 255, 255]));
+            text(&mut img, 0, 0, s, [0, 0, 0], 1);
+            img
+        };
+        assert_ne!(draw("×2"), draw("?2"));
+    }
     use crate::model::{Door, Wall};
 
     #[test]
