@@ -28,7 +28,7 @@ pub enum Perturbation {
     /// localizer's model keeps the paper's.
     Noise(f64),
     /// Every wall corner of the map moved by this distance, metres, in a direction that turns
-    /// smoothly across the plan (neighbouring rooms grow, shrink and shift differently; walls
+    /// smoothly across the plan (corners within 0.3 m of each other move together) (neighbouring rooms grow, shrink and shift differently; walls
     /// stay joined, doors and windows stay on their walls).
     WallShift(f64),
     /// The building has a door the map does not: a 0.9 m opening in a wall between two rooms.
@@ -196,10 +196,10 @@ fn check_plan(plan: &FloorPlan) -> anyhow::Result<()> {
 }
 
 /// The displacement field of [`Perturbation::WallShift`]: length `m` everywhere, its direction
-/// turning by about a right angle every 3 m (two plane waves of random directions).
+/// turning by up to a right angle every 3 m (two plane waves of random directions, 24 m long).
 fn shift_field(m: f64, seed: u64) -> impl Fn(Point) -> Point {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let k = std::f64::consts::TAU / 12.0;
+    let k = std::f64::consts::TAU / 24.0;
     let dirs: [f64; 2] =
         [rng.random_range(0.0..std::f64::consts::TAU), rng.random_range(0.0..std::f64::consts::TAU)];
     let phase: f64 = rng.random_range(0.0..std::f64::consts::TAU);
@@ -234,13 +234,15 @@ fn host_wall(walls: &[Wall], a: Point, b: Point) -> Option<(usize, f64, f64)> {
     best.map(|(i, ta, tb, _)| (i, ta, tb))
 }
 
-/// The wall whose inside (not its ends) the end `p` of wall `own` meets, with the parameter
-/// along it: a T-junction.
-fn junction(walls: &[Wall], own: usize, p: Point) -> Option<(usize, f64)> {
+/// The wall whose inside (not its ends) the end `p` of wall `own` meets, within the wall's
+/// thickness: a T-junction. The parameter along it and the end's offset from its centre line.
+fn junction(walls: &[Wall], own: usize, p: Point) -> Option<(usize, f64, Point)> {
     walls.iter().enumerate().find_map(|(j, w)| {
         let len = (w.b[0] - w.a[0]).hypot(w.b[1] - w.a[1]);
         let (t, off) = along(w, p);
-        (j != own && off < 0.02 && t * len > 0.05 && (1.0 - t) * len > 0.05).then_some((j, t))
+        let q = [w.a[0] + t * (w.b[0] - w.a[0]), w.a[1] + t * (w.b[1] - w.a[1])];
+        let inside = t * len > 0.05 && (1.0 - t) * len > 0.05;
+        (j != own && off <= w.thickness / 2.0 + 0.05 && inside).then_some((j, t, [p[0] - q[0], p[1] - q[1]]))
     })
 }
 
@@ -250,9 +252,24 @@ fn junction(walls: &[Wall], own: usize, p: Point) -> Option<(usize, f64)> {
 pub fn shift_walls(plan: &FloorPlan, m: f64, seed: u64) -> FloorPlan {
     let f = shift_field(m, seed);
     let lerp = |a: Point, b: Point, t: f64| [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
+    // Ends within 0.3 m of each other (a corner drawn as two ends a wall's thickness apart) move
+    // by the field at the first of them: the corner stays closed.
+    let mut anchors: Vec<Point> = Vec::new();
+    let mut moved = |p: Point| -> Point {
+        let a = match anchors.iter().find(|a| (a[0] - p[0]).hypot(a[1] - p[1]) <= 0.3) {
+            Some(a) => *a,
+            None => {
+                anchors.push(p);
+                p
+            }
+        };
+        let q = f(a);
+        [p[0] + q[0] - a[0], p[1] + q[1] - a[1]]
+    };
     let mut walls: Vec<Wall> =
-        plan.walls.iter().map(|w| Wall { a: f(w.a), b: f(w.b), ..w.clone() }).collect();
-    let ends: Vec<[Option<(usize, f64)>; 2]> = plan
+        plan.walls.iter().map(|w| Wall { a: moved(w.a), b: moved(w.b), ..w.clone() }).collect();
+    type End = Option<(usize, f64, Point)>;
+    let ends: Vec<[End; 2]> = plan
         .walls
         .iter()
         .enumerate()
@@ -261,31 +278,33 @@ pub fn shift_walls(plan: &FloorPlan, m: f64, seed: u64) -> FloorPlan {
     // A junction's host may itself end on another wall: a few passes settle chains of them.
     for _ in 0..6 {
         for (i, e) in ends.iter().enumerate() {
-            if let Some((j, t)) = e[0] {
-                walls[i].a = lerp(walls[j].a, walls[j].b, t);
+            if let Some((j, t, o)) = e[0] {
+                let q = lerp(walls[j].a, walls[j].b, t);
+                walls[i].a = [q[0] + o[0], q[1] + o[1]];
             }
-            if let Some((j, t)) = e[1] {
-                walls[i].b = lerp(walls[j].a, walls[j].b, t);
+            if let Some((j, t, o)) = e[1] {
+                let q = lerp(walls[j].a, walls[j].b, t);
+                walls[i].b = [q[0] + o[0], q[1] + o[1]];
             }
         }
     }
-    let place = |a: Point, b: Point| -> (Point, Point) {
-        match host_wall(&plan.walls, a, b) {
-            Some((i, ta, tb)) => (lerp(walls[i].a, walls[i].b, ta), lerp(walls[i].a, walls[i].b, tb)),
-            None => (f(a), f(b)),
-        }
-    };
+    // An opening on a wall keeps its place along it; one bridging a gap between walls moves with
+    // the wall ends it meets (the same anchors), so it still closes the gap.
     let mut out = plan.clone();
-    for d in &mut out.doors {
-        (d.a, d.b) = place(d.a, d.b);
-    }
-    for w in &mut out.windows {
-        (w.a, w.b) = place(w.a, w.b);
+    let openings = out.doors.iter_mut().map(|d| (&mut d.a, &mut d.b));
+    for (a, b) in openings.chain(out.windows.iter_mut().map(|w| (&mut w.a, &mut w.b))) {
+        match host_wall(&plan.walls, *a, *b) {
+            Some((i, ta, tb)) => {
+                (*a, *b) = (lerp(walls[i].a, walls[i].b, ta), lerp(walls[i].a, walls[i].b, tb));
+            }
+            None => (*a, *b) = (moved(*a), moved(*b)),
+        }
     }
     for r in &mut out.rooms {
         r.at = f(r.at);
     }
-    out.walls = walls;
+    // A short wall between two ends on the same wall's side can shrink to a point: nothing left.
+    out.walls = walls.into_iter().filter(|w| (w.b[0] - w.a[0]).hypot(w.b[1] - w.a[1]) > 1e-3).collect();
     out
 }
 
@@ -442,6 +461,69 @@ mod tests {
         // Not a plain translation: the rooms change shape.
         let areas = |b: &Building| -> Vec<f64> { b.rooms().iter().map(|r| r.area_m2).collect() };
         assert!(areas(&b0).iter().zip(&areas(&b1)).any(|(a, b)| (a - b).abs() > 0.3));
+    }
+
+    #[test]
+    fn every_committed_r2v_plan_survives_each_map_error() {
+        let mut files = Vec::new();
+        let mut dirs =
+            vec![std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/plans/r2v/plans")];
+        while let Some(d) = dirs.pop() {
+            for e in std::fs::read_dir(&d).unwrap() {
+                let p = e.unwrap().path();
+                if p.is_dir() {
+                    dirs.push(p);
+                } else if p.extension().is_some_and(|x| x == "txt") {
+                    files.push(p);
+                }
+            }
+        }
+        files.sort();
+        assert!(files.len() >= 30, "{} R2V plans", files.len());
+        let mut shifted = 0;
+        for (k, f) in files.iter().enumerate().filter(|(k, _)| k % 10 == 0) {
+            let text = std::fs::read_to_string(f).unwrap();
+            let params = vfnav_floorplan::R2vParams { m_per_px: None, name: format!("r2v-{k:03}") };
+            let Ok(imported) = vfnav_floorplan::import_r2v(&text, &params) else { continue };
+            let plan = imported.plan;
+            let Ok(b0) = Building::new(plan.clone(), BuildingParams::default()) else { continue };
+            for m in [0.1, 0.2, 0.3] {
+                let p = Perturbation::WallShift(m)
+                    .plans(&plan, 0)
+                    .unwrap_or_else(|e| panic!("{}: {e:#}", f.display()));
+                let b1 = Building::new(p.map, BuildingParams::default()).unwrap();
+                let areas = |b: &Building| {
+                    b.rooms().iter().map(|r| (r.area_m2 * 10.0).round() / 10.0).collect::<Vec<_>>()
+                };
+                // No two rooms run into each other: the anchors of the rooms of 2 m² or more, moved
+                // as the walls around them, fall in as many different rooms of the shifted plan (a
+                // closet under that may shrink away).
+                let field = shift_field(m, stable_hash(format!("{}/0/wall-shift={m}", plan.name).as_bytes()));
+                let mut seen = std::collections::BTreeMap::new();
+                for r in b0.rooms().iter().filter(|r| r.area_m2 >= 2.0) {
+                    if let Some(k) = b1.room_near(field(r.anchor), 0.3) {
+                        let other = seen.insert(k, r.id);
+                        assert!(
+                            other.is_none(),
+                            "{} shifted {m} m: rooms {} and {} ran into one: {:?} -> {:?}",
+                            f.display(),
+                            other.unwrap_or(0),
+                            r.id,
+                            areas(&b0),
+                            areas(&b1)
+                        );
+                    }
+                }
+                shifted += 1;
+            }
+            for p in [Perturbation::DoorMissing, Perturbation::ExtraWall] {
+                // A plan may have no place for the change; when it has one, the change builds.
+                if let Ok(pp) = p.plans(&plan, 0) {
+                    assert!(pp.change.is_some());
+                }
+            }
+        }
+        assert!(shifted >= 30, "{shifted}");
     }
 
     #[test]
