@@ -169,7 +169,7 @@ pub fn line_chart(
     line(&mut img, (left, top), (left, top + ph), black);
     text(&mut img, left as i64, 12, title, black, 2);
     text(&mut img, (left + pw / 2.0) as i64 - 40, h as i64 - 22, x_label, black, 1);
-    for (k, s) in series.iter().enumerate() {
+    for s in series {
         for p in s.points.windows(2) {
             line(&mut img, to_px(p[0].0, p[0].1), to_px(p[1].0, p[1].1), s.color);
         }
@@ -177,12 +177,12 @@ pub fn line_chart(
             let (px, py) = to_px(s.points[0].0, s.points[0].1);
             line(&mut img, (px - 3.0, py), (px + 3.0, py), s.color);
         }
-        let ly = top as i64 + 8 + 14 * k as i64;
-        let lx = (left + pw) as i64 - 220;
-        line(&mut img, (lx as f64, ly as f64 + 4.0), (lx as f64 + 20.0, ly as f64 + 4.0), s.color);
-        text(&mut img, lx + 26, ly, &s.name, black, 1);
     }
-    img.save_with_format(path, image::ImageFormat::Png).with_context(|| format!("writing {}", path.display()))
+    // The key goes in a band above the chart, where no curve can cover it.
+    let key: Vec<(String, [u8; 3])> = series.iter().map(|s| (s.name.clone(), s.color)).collect();
+    with_caption_and_key(&img, &[], &key)
+        .save_with_format(path, image::ImageFormat::Png)
+        .with_context(|| format!("writing {}", path.display()))
 }
 
 #[cfg(test)]
@@ -212,5 +212,9 @@ mod tests {
         assert!(red > 500, "{red} red pixels");
         let black = img.pixels().filter(|px| px.0 == [0, 0, 0]).count();
         assert!(black > 1000, "axes and text: {black}");
+        // The key is in a band above the chart's 520 rows: a swatch of the series' colour there.
+        let band = img.height() - 520;
+        assert!(band > 0);
+        assert!((0..band).any(|y| (0..img.width()).any(|x| img.get_pixel(x, y).0 == [255, 0, 0])));
     }
 }
