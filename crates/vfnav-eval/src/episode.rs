@@ -502,6 +502,15 @@ pub fn run_episode_with(
 pub fn draw_episode(ctx: &PlanContext, log: &EpisodeLog, goal: Point) -> Canvas {
     let mut c = draw_building(ctx.world.building(), 40.0);
     vfnav_sim::draw_furniture(&mut c, ctx.world.scene());
+    // The door shut at run time (`--shut-door`) as the robot met it, and the doors it found shut.
+    let doors = &ctx.world.scene().plan.doors;
+    if let Some(d) = log.record.shut_door.and_then(|d| doors.get(d)) {
+        c.line(d.a, d.b, 6.0, palette::DOOR_CLOSED);
+    }
+    for d in log.record.doors_found_shut.iter().filter_map(|&d| doors.get(d)) {
+        let m = [(d.a[0] + d.b[0]) / 2.0, (d.a[1] + d.b[1]) / 2.0];
+        c.cross(m, 10.0, 2.0, palette::DOOR_CLOSED);
+    }
     let line = |c: &mut Canvas, pts: Vec<Point>, col, w| c.polyline(&pts, w, col);
     if let Some(first) = log.trajectory.first() {
         let mut topo = vec![[first.truth[0], first.truth[1]]];
@@ -531,6 +540,7 @@ pub fn episode_key() -> Vec<(String, [u8; 3])> {
         ("furniture".to_string(), [120, 120, 140]),
     ];
     k.extend(vfnav_floorplan::plan_key());
+    k.push(("x on a door: marked shut by the robot".to_string(), palette::DOOR_CLOSED));
     k
 }
 
