@@ -18,9 +18,9 @@ pub fn layout_model(models: &Path) -> anyhow::Result<LayoutModel> {
 }
 
 /// The camera of a `localize` call: the user's height, and the ceiling from the user, else the
-/// plan (none yet carries one), else estimated.
-fn camera(height_m: f64, ceiling_m: Option<f64>) -> anyhow::Result<Camera> {
-    let c = Camera { height_m, ceiling_m };
+/// plan's `ceiling_m`, else estimated from the panorama.
+fn camera(height_m: f64, ceiling_m: Option<f64>, plan: &FloorPlan) -> anyhow::Result<Camera> {
+    let c = Camera { height_m, ceiling_m: ceiling_m.or(plan.ceiling_m) };
     c.validate()?;
     Ok(c)
 }
@@ -47,8 +47,8 @@ pub fn localize(
     json: bool,
     models: &Path,
 ) -> anyhow::Result<()> {
-    let cam = camera(height_m, ceiling_m)?;
     let plan = vfnav_eval::read_plan(plan_path)?;
+    let cam = camera(height_m, ceiling_m, &plan)?;
     let image = read_panorama(image_path)?;
     if let Some(p) = png {
         vfnav_eval::ensure_parent(p)?;
@@ -83,7 +83,11 @@ pub fn localize(
         println!(
             "ceiling {:.2} m ({})",
             fix.distances.ceiling_height_m,
-            if cam.ceiling_m.is_some() { "given" } else { "estimated" }
+            match (ceiling_m, plan.ceiling_m) {
+                (Some(_), _) => "given",
+                (None, Some(_)) => "the plan's",
+                (None, None) => "estimated",
+            }
         );
         if let Some(p) = png {
             println!("wrote {}", p.display());
@@ -169,8 +173,14 @@ pub fn room_plan(name: &str, poly: &[Point]) -> anyhow::Result<FloorPlan> {
     };
     let corners: Vec<Point> = (0..n).map(corner).collect();
     let walls = (0..n).map(|i| Wall { a: corners[i], b: corners[(i + 1) % n], thickness: t }).collect();
-    let plan =
-        FloorPlan { name: name.into(), walls, doors: Vec::<Door>::new(), windows: vec![], rooms: vec![] };
+    let plan = FloorPlan {
+        name: name.into(),
+        walls,
+        doors: Vec::<Door>::new(),
+        windows: vec![],
+        rooms: vec![],
+        ceiling_m: None,
+    };
     plan.validate().with_context(|| format!("room outline {name}"))?;
     Ok(plan)
 }

@@ -114,6 +114,27 @@ fn localize_prints_json_with_the_documented_keys_and_refuses_bad_input() {
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(!o.status.success() && err.contains(want) && err.lines().count() == 1, "{err}");
     }
+    // A plan that carries its ceiling: used when --ceiling-m is not given, and a camera above it
+    // is refused as above a given one.
+    let mut with = vfnav_floorplan::FloorPlan::read(&plan).unwrap();
+    with.ceiling_m = Some(2.4);
+    let plan_c = dir.path().join("with-ceiling.json");
+    with.write(&plan_c).unwrap();
+    let mut a = base.to_vec();
+    a[2] = plan_c.to_str().unwrap();
+    a.extend(["--camera-height-m", "1.6"]);
+    let o = run(&a);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success() && out.contains("ceiling 2.40 m (the plan's)"),
+        "{out}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let mut a = base.to_vec();
+    a[2] = plan_c.to_str().unwrap();
+    a.extend(["--camera-height-m", "2.5"]);
+    let err = String::from_utf8_lossy(&run(&a).stderr).into_owned();
+    assert!(err.contains("ceiling") && err.lines().count() == 1, "{err}");
     let square = dir.path().join("square.png");
     vfnav_sim::save_png(&vfnav_core::Image::new(64, 64), &square).unwrap();
     let mut a = vec!["localize", "--plan", plan.to_str().unwrap(), "--image", square.to_str().unwrap()];

@@ -16,7 +16,14 @@ fn plan_20m() -> FloorPlan {
         walls.push(Wall { a: [c, 0.0], b: [c, 20.0], thickness: 0.1 });
         walls.push(Wall { a: [0.0, c], b: [20.0, c], thickness: 0.1 });
     }
-    FloorPlan { name: "grid-20m".into(), walls, doors: vec![], windows: vec![], rooms: vec![] }
+    FloorPlan {
+        name: "grid-20m".into(),
+        walls,
+        doors: vec![],
+        windows: vec![],
+        rooms: vec![],
+        ceiling_m: None,
+    }
 }
 
 fn bench(c: &mut Criterion) {

@@ -69,6 +69,7 @@ mod tests {
             doors: vec![Door { a: [4.0, 1.5], b: [4.0, 2.5], open: true }],
             windows: vec![],
             rooms: vec![],
+            ceiling_m: None,
         };
         let rc = RayCaster::new(&plan);
         let mut out = vec![0.0; RAYS * RAY_FEATURES];

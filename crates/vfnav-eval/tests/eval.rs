@@ -318,6 +318,7 @@ fn bad_input_gives_clear_errors() {
         doors: vec![],
         windows: vec![],
         rooms: vec![],
+        ceiling_m: None,
     };
     let d = dir.path().join("one");
     std::fs::create_dir_all(&d).unwrap();

@@ -10,7 +10,14 @@ fn lattice_20m() -> FloorPlan {
         walls.push(Wall { a: [c, 0.0], b: [c, 20.0], thickness: 0.1 });
         walls.push(Wall { a: [0.0, c], b: [20.0, c], thickness: 0.1 });
     }
-    FloorPlan { name: "lattice".into(), walls, doors: vec![], windows: vec![], rooms: vec![] }
+    FloorPlan {
+        name: "lattice".into(),
+        walls,
+        doors: vec![],
+        windows: vec![],
+        rooms: vec![],
+        ceiling_m: None,
+    }
 }
 
 fn bench(c: &mut Criterion) {

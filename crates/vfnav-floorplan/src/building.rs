@@ -386,6 +386,7 @@ mod tests {
                 RoomLabel { label: "west".into(), at: [2.0, 2.0] },
                 RoomLabel { label: "east".into(), at: [6.0, 2.0] },
             ],
+            ceiling_m: None,
         }
     }
 
@@ -438,6 +439,7 @@ mod tests {
             ],
             windows: vec![],
             rooms: vec![],
+            ceiling_m: None,
         };
         let b = build(plan);
         assert_eq!(b.rooms().len(), 3);
@@ -469,6 +471,7 @@ mod tests {
             doors: vec![Door { a: [4.0, 1.5], b: [4.0, 2.4], open: true }],
             windows: vec![],
             rooms: vec![],
+            ceiling_m: None,
         };
         let b = build(plan);
         assert_eq!(b.rooms().len(), 1, "only the closed west room is a room");

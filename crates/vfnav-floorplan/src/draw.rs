@@ -419,6 +419,7 @@ mod tests {
             doors: vec![Door { a: [0.5, 0.0], b: [1.0, 0.0], open: true }],
             windows: vec![],
             rooms: vec![],
+            ceiling_m: None,
         };
         let mut c = Canvas::for_plan(&plan, 50.0, 0.5);
         c.plan(&plan);
@@ -462,6 +463,7 @@ mod tests {
             doors: vec![],
             windows: vec![],
             rooms: vec![],
+            ceiling_m: None,
         };
         let mut c = Canvas::for_plan(&plan, 50.0, 0.5);
         let big = 1.0e7;

@@ -44,7 +44,8 @@ pub use draw::{Canvas, Color, draw_building, palette, plan_key, scale_bar_m, tex
 pub use error::{FloorPlanError, Result};
 pub use geom::{Point, add_scaled, cross, dist, dist_to_segment, dot, midpoint, sub};
 pub use model::{
-    DEFAULT_WALL_THICKNESS_M, Door, FORMAT, FloorPlan, MAX_EXTENT_M, RoomLabel, Wall, Window, other_format,
+    CEILING_RANGE_M, DEFAULT_WALL_THICKNESS_M, Door, FORMAT, FloorPlan, MAX_EXTENT_M, RoomLabel, Wall,
+    Window, other_format,
 };
 pub use r2v::{
     ASSUMED_DOOR_WIDTH_M, FALLBACK_M_PER_PX, R2vImport, R2vParams, ROOM_CATEGORIES, estimate_m_per_px,

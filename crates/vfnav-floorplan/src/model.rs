@@ -79,7 +79,13 @@ pub struct FloorPlan {
     pub windows: Vec<Window>,
     /// Room labels.
     pub rooms: Vec<RoomLabel>,
+    /// Floor-to-ceiling height, metres, when the plan knows it (optional; written only when
+    /// set). What `vfnav localize` uses when not told, and what the simulator builds walls to.
+    pub ceiling_m: Option<f64>,
 }
+
+/// Plausible ceiling heights of [`FloorPlan::ceiling_m`], metres.
+pub const CEILING_RANGE_M: (f64, f64) = (1.5, 20.0);
 
 /// The document as it is on disk; `format` is checked before anything else.
 #[derive(Deserialize)]
@@ -93,6 +99,8 @@ struct Document {
     windows: Vec<Window>,
     #[serde(default)]
     rooms: Vec<RoomLabel>,
+    #[serde(default)]
+    ceiling_m: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -156,6 +164,7 @@ impl FloorPlan {
             doors: doc.doors,
             windows: doc.windows,
             rooms: doc.rooms,
+            ceiling_m: doc.ceiling_m,
         };
         plan.validate()?;
         Ok(plan)
@@ -188,6 +197,9 @@ impl FloorPlan {
         let mut out = String::from("{\n");
         out.push_str(&format!("  \"format\": \"{FORMAT}\",\n"));
         out.push_str(&format!("  \"name\": {},\n", serde_json::to_string(&self.name).unwrap_or_default()));
+        if let Some(c) = self.ceiling_m {
+            out.push_str(&format!("  \"ceiling_m\": {},\n", serde_json::to_string(&c).unwrap_or_default()));
+        }
         list(&mut out, "walls", &self.walls, false);
         list(&mut out, "doors", &self.doors, false);
         list(&mut out, "windows", &self.windows, false);
@@ -249,6 +261,14 @@ impl FloorPlan {
                 });
             }
         }
+        if let Some(c) = self.ceiling_m
+            && !(c.is_finite() && (CEILING_RANGE_M.0..=CEILING_RANGE_M.1).contains(&c))
+        {
+            return Err(FloorPlanError::Invalid {
+                field: "ceiling_m".into(),
+                reason: format!("is {c}; it must be in [{}, {}] m", CEILING_RANGE_M.0, CEILING_RANGE_M.1),
+            });
+        }
         let (lo, hi) = self.bounds();
         let extent_m = (hi[0] - lo[0]).max(hi[1] - lo[1]);
         if extent_m > MAX_EXTENT_M {
@@ -302,6 +322,28 @@ mod tests {
         assert_eq!(plan.walls.len(), 1);
         assert_eq!(plan.doors[0].b, [2.9, 0.0]);
         assert_eq!(plan.rooms[0].label, "kitchen");
+    }
+
+    #[test]
+    fn a_ceiling_height_is_optional_read_written_only_when_set_and_checked() {
+        let plain = FloorPlan::from_json(SAMPLE).unwrap();
+        assert_eq!(plain.ceiling_m, None);
+        assert!(!plain.to_json().contains("ceiling_m"), "old files keep their bytes");
+        let with =
+            SAMPLE.replace("\"name\": \"house-017\",", "\"name\": \"house-017\",\n  \"ceiling_m\": 2.45,");
+        let plan = FloorPlan::from_json(&with).unwrap();
+        assert_eq!(plan.ceiling_m, Some(2.45));
+        let again = FloorPlan::from_json(&plan.to_json()).unwrap();
+        assert_eq!(again, plan);
+        assert_eq!(again.to_json(), plan.to_json());
+        for bad in ["0.4", "-2", "1e9"] {
+            let text = SAMPLE
+                .replace("\"name\": \"house-017\",", &format!("\"name\": \"h\", \"ceiling_m\": {bad},"));
+            let e = FloorPlan::from_json(&text).unwrap_err().to_string();
+            assert!(e.contains("ceiling_m") && e.contains("[1.5, 20] m"), "{bad}: {e}");
+        }
+        let text = SAMPLE.replace("\"name\": \"house-017\",", "\"name\": \"h\", \"ceiling_m\": \"high\",");
+        assert!(FloorPlan::from_json(&text).unwrap_err().to_string().contains("ceiling_m"));
     }
 
     #[test]

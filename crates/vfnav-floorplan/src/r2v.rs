@@ -189,6 +189,7 @@ pub fn import_r2v(text: &str, params: &R2vParams) -> Result<R2vImport> {
         doors: snapped.iter().map(|&(p, q)| Door { a: to_m(p), b: to_m(q), open: true }).collect(),
         windows: Vec::new(),
         rooms: labels_px.into_iter().map(|(label, at)| RoomLabel { label, at: to_m(at) }).collect(),
+        ceiling_m: None,
     };
     plan.validate()?;
     Ok(R2vImport { plan, m_per_px, estimated_scale, dropped, doors_off_walls })

@@ -205,6 +205,7 @@ mod tests {
             doors: vec![Door { a: [0.5, 0.0], b: [1.5, 0.0], open: true }],
             windows: vec![],
             rooms: vec![],
+            ceiling_m: None,
         };
         let r = Raster::new(&plan, 0.1).unwrap();
         let s = *r.spec();
@@ -231,6 +232,7 @@ mod tests {
             doors: vec![],
             windows: vec![],
             rooms: vec![],
+            ceiling_m: None,
         };
         assert!(Raster::new(&plan, 0.0).is_err());
         assert!(Raster::new(&plan, f64::NAN).is_err());

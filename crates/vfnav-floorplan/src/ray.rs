@@ -364,6 +364,7 @@ mod tests {
             doors: vec![Door { a: [4.0, 1.0], b: [4.0, 2.0], open: true }],
             windows: vec![Window { a: [1.0, 4.0], b: [3.0, 4.0] }],
             rooms: vec![],
+            ceiling_m: None,
         }
     }
 

@@ -96,6 +96,7 @@ mod tests {
             doors: vec![Door { a: [3.0, 1.0], b: [3.0, 2.0], open: true }],
             windows: vec![],
             rooms: vec![],
+            ceiling_m: None,
         };
         let b = Building::new(plan, BuildingParams::default()).unwrap();
         let m = RosMap::of(&b);

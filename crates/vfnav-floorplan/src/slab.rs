@@ -175,6 +175,7 @@ mod tests {
             doors: vec![Door { a: [2.0, 0.0], b: [2.9, 0.0], open: true }],
             windows: vec![],
             rooms: vec![],
+            ceiling_m: None,
         }
     }
 

@@ -30,6 +30,7 @@ pub fn floor_plan() -> impl Strategy<Value = FloorPlan> {
             doors: doors.into_iter().map(|((a, b), open)| Door { a, b, open }).collect(),
             windows: windows.into_iter().map(|(a, b)| Window { a, b }).collect(),
             rooms: rooms.into_iter().map(|(label, x, y)| RoomLabel { label, at: [x, y] }).collect(),
+            ceiling_m: None,
         })
 }
 
@@ -69,7 +70,14 @@ pub fn lattice_plan() -> impl Strategy<Value = FloorPlan> {
                     k += 1;
                 }
             }
-            FloorPlan { name: "lattice".into(), walls, doors: plan_doors, windows: vec![], rooms: vec![] }
+            FloorPlan {
+                name: "lattice".into(),
+                walls,
+                doors: plan_doors,
+                windows: vec![],
+                rooms: vec![],
+                ceiling_m: None,
+            }
         },
     )
 }

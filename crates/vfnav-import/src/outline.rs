@@ -656,8 +656,14 @@ pub fn build(
         let u = pc.unit();
         (m(add_scaled(pc.a, t0, u)), m(add_scaled(pc.a, t1, u)))
     };
-    let mut plan =
-        FloorPlan { name: name.to_string(), walls: vec![], doors: vec![], windows: vec![], rooms: vec![] };
+    let mut plan = FloorPlan {
+        name: name.to_string(),
+        walls: vec![],
+        doors: vec![],
+        windows: vec![],
+        rooms: vec![],
+        ceiling_m: None,
+    };
     let mut openings = 0;
     for pc in &pieces {
         match pc.kind {

@@ -20,6 +20,7 @@
 //!     doors: vec![],
 //!     windows: vec![],
 //!     rooms: vec![],
+//!     ceiling_m: None,
 //! };
 //! let building = Building::new(plan, BuildingParams::default())?;
 //! let camera = Camera { height_m: 1.5, ceiling_m: Some(2.5) };

@@ -22,6 +22,7 @@ fn plan() -> FloorPlan {
         doors: vec![Door { a: [5.0, 1.5], b: [5.0, 2.4], open: true }],
         windows: vec![],
         rooms: vec![],
+        ceiling_m: None,
     }
 }
 

@@ -31,6 +31,7 @@ fn two_rooms() -> FloorPlan {
         doors: vec![Door { a: [4.0, 1.1], b: [4.0, 1.9], open: true }],
         windows: vec![],
         rooms: vec![],
+        ceiling_m: None,
     }
 }
 
@@ -246,6 +247,7 @@ fn long_corridor() -> FloorPlan {
         doors: vec![Door { a: [18.5, 20.0], b: [19.5, 20.0], open: true }],
         windows: vec![],
         rooms: vec![],
+        ceiling_m: None,
     }
 }
 
@@ -311,6 +313,7 @@ fn ring() -> FloorPlan {
         ],
         windows: vec![],
         rooms: vec![],
+        ceiling_m: None,
     }
 }
 

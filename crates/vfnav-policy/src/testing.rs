@@ -17,6 +17,7 @@ pub(crate) fn empty_room() -> NavGrid {
         doors: vec![],
         windows: vec![],
         rooms: vec![],
+        ceiling_m: None,
     };
     NavGrid::new(&plan, &[], vfnav_sim::NavParams::default()).expect("an empty room has free space")
 }

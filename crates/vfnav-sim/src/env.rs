@@ -62,7 +62,7 @@ impl World {
     /// Furnishes `plan` from `seed` with `params` (a furniture density, say) and prepares it.
     pub fn furnished_with(plan: &FloorPlan, params: &FurnishParams, seed: u64) -> Result<Self> {
         let scene = furnish(plan, params, seed)?;
-        Self::new(scene, NavParams::default(), CameraParams::default())
+        Self::new(scene, NavParams::default(), CameraParams::for_plan(plan))
     }
 
     /// This world with the plan's doors `doors` (indices) closed, as a robot may find them: a
@@ -673,6 +673,27 @@ mod tests {
             sample_episode(&w, 7, 0, &EpisodeParams::evaluation()).unwrap(),
             sample_episode(&w, 8, 0, &EpisodeParams::evaluation()).unwrap()
         );
+    }
+
+    #[test]
+    fn a_plan_with_a_ceiling_is_built_and_rendered_that_high() {
+        let mut plan = generate_house(&HouseParams::default(), 4).unwrap();
+        let low = World::furnished(&plan, 4).unwrap();
+        assert_eq!(low.renderer().camera().wall_height_m, CameraParams::default().wall_height_m);
+        plan.ceiling_m = Some(3.2);
+        let high = World::furnished(&plan, 4).unwrap();
+        assert_eq!(high.renderer().camera().wall_height_m, 3.2);
+        // A higher ceiling shows more wall above the camera: the panoramas differ.
+        let e = sample_episode(&high, 1, 0, &EpisodeParams::evaluation()).unwrap();
+        let pano = |w: &Arc<World>| {
+            let cfg = EnvConfig { panorama: Some((64, 32)), forward: None, ..EnvConfig::default() };
+            let mut env = Env::new(w.clone(), cfg, 0);
+            env.reset(e.clone()).unwrap().panorama.clone().unwrap()
+        };
+        assert_ne!(pano(&Arc::new(low)), pano(&Arc::new(high)));
+        plan.ceiling_m = Some(1.6);
+        let cam = CameraParams::for_plan(&plan);
+        assert!(cam.door_height_m < 1.6 && cam.window_m[1] < 1.6 && cam.window_m[0] < cam.window_m[1]);
     }
 
     #[test]

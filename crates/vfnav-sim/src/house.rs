@@ -387,7 +387,14 @@ pub fn generate_house(params: &HouseParams, seed: u64) -> Result<FloorPlan> {
         .zip(labels)
         .map(|(r, label)| RoomLabel { label, at: [dm(r.x0 + r.x1) / 2.0, dm(r.y0 + r.y1) / 2.0] })
         .collect();
-    let plan = FloorPlan { name: format!("house-{seed}"), walls, doors, windows, rooms: rooms_labels };
+    let plan = FloorPlan {
+        name: format!("house-{seed}"),
+        walls,
+        doors,
+        windows,
+        rooms: rooms_labels,
+        ceiling_m: None,
+    };
     plan.validate()?;
     Ok(plan)
 }

@@ -448,6 +448,7 @@ mod tests {
             doors: vec![],
             windows: vec![],
             rooms: vec![],
+            ceiling_m: None,
         }
     }
 

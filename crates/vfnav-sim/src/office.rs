@@ -233,7 +233,7 @@ pub fn generate_office(params: &OfficeParams, seed: u64) -> Result<FloorPlan> {
             RoomLabel { label, at: [dm(r.x0 + r.x1) / 2.0, dm(r.y0 + r.y1) / 2.0] }
         })
         .collect();
-    let plan = FloorPlan { name: format!("office-{seed}"), walls, doors, windows, rooms };
+    let plan = FloorPlan { name: format!("office-{seed}"), walls, doors, windows, rooms, ceiling_m: None };
     plan.validate()?;
     Ok(plan)
 }

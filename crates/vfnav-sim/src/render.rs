@@ -86,6 +86,23 @@ impl Default for CameraParams {
     }
 }
 
+impl CameraParams {
+    /// The default camera in a building of `plan`'s ceiling height, when the plan gives one
+    /// (walls that high; doors and windows kept below it).
+    pub fn for_plan(plan: &vfnav_floorplan::FloorPlan) -> Self {
+        let d = Self::default();
+        match plan.ceiling_m {
+            Some(c) => Self {
+                wall_height_m: c,
+                door_height_m: d.door_height_m.min(c - 0.1),
+                window_m: [d.window_m[0].min(c - 0.4), d.window_m[1].min(c - 0.1)],
+                ..d
+            },
+            None => d,
+        }
+    }
+}
+
 /// Writes `img` as a PNG.
 pub fn save_png(img: &Image, path: impl AsRef<Path>) -> Result<()> {
     let path = path.as_ref();
@@ -575,6 +592,7 @@ mod tests {
                 doors: vec![],
                 windows: vec![],
                 rooms: vec![],
+                ceiling_m: None,
             },
             furniture: vec![],
             materials: Materials {

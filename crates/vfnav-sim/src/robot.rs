@@ -144,6 +144,7 @@ mod tests {
             doors: vec![],
             windows: vec![],
             rooms: vec![],
+            ceiling_m: None,
         };
         NavGrid::new(&plan, &[], NavParams::default()).unwrap()
     }

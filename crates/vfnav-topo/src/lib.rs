@@ -18,6 +18,7 @@
 //!     doors: vec![Door { a: [3.0, 1.1], b: [3.0, 1.9], open: true }],
 //!     windows: vec![],
 //!     rooms: vec![],
+//!     ceiling_m: None,
 //! };
 //! let graph = TopoGraph::from_plan(plan)?;
 //! assert_eq!(graph.graph().node_count(), 2);

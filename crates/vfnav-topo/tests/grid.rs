@@ -130,6 +130,7 @@ fn the_plan_grid_blocks_walls_and_closed_doors_and_inflates() {
         doors: vec![Door { a: [3.0, 1.1], b: [3.0, 1.9], open: true }],
         windows: vec![],
         rooms: vec![],
+        ceiling_m: None,
     };
     let g = OccupancyGrid::from_plan(&plan, 0.05, 0.15).unwrap();
     let at = |x: f64, y: f64| g.is_blocked(g.cell_of([x, y]).unwrap());

@@ -32,6 +32,7 @@ fn row() -> FloorPlan {
         ],
         windows: vec![],
         rooms: vec![],
+        ceiling_m: None,
     }
 }
 
@@ -365,6 +366,7 @@ fn ring() -> FloorPlan {
         ],
         windows: vec![],
         rooms: vec![],
+        ceiling_m: None,
     }
 }
 
