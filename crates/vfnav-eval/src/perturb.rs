@@ -338,15 +338,22 @@ fn clear_walls(plan: &FloorPlan, min_len: f64, clear: f64) -> Vec<(usize, f64, P
 pub fn with_extra_door(plan: &FloorPlan, seed: u64) -> anyhow::Result<(FloorPlan, Point)> {
     let building = Building::new(plan.clone(), BuildingParams::default())?;
     let mut candidates = Vec::new();
-    for (i, _, u, n) in clear_walls(plan, 1.8, 1.6) {
-        let w = &plan.walls[i];
-        let mid = [(w.a[0] + w.b[0]) / 2.0, (w.a[1] + w.b[1]) / 2.0];
-        let off = w.thickness / 2.0 + 0.3;
-        let side = |s: f64| building.room_at([mid[0] + s * off * n[0], mid[1] + s * off * n[1]]);
-        if let (Some(r1), Some(r2)) = (side(1.0), side(-1.0))
-            && r1 != r2
-        {
-            candidates.push((mid, u));
+    // Walls of 1.8 m with 1.6 m clear first; in small apartments 1.2 m with 1.0 m clear, and
+    // looking 0.6 m past the wall (a partition drawn as two walls side by side).
+    for (min_len, clear, past) in [(1.8, 1.6, 0.3), (1.2, 1.0, 0.3), (1.2, 1.0, 0.6)] {
+        for (i, _, u, n) in clear_walls(plan, min_len, clear) {
+            let w = &plan.walls[i];
+            let mid = [(w.a[0] + w.b[0]) / 2.0, (w.a[1] + w.b[1]) / 2.0];
+            let off = w.thickness / 2.0 + past;
+            let side = |s: f64| building.room_at([mid[0] + s * off * n[0], mid[1] + s * off * n[1]]);
+            if let (Some(r1), Some(r2)) = (side(1.0), side(-1.0))
+                && r1 != r2
+            {
+                candidates.push((mid, u));
+            }
+        }
+        if !candidates.is_empty() {
+            break;
         }
     }
     if candidates.is_empty() {
@@ -362,21 +369,51 @@ pub fn with_extra_door(plan: &FloorPlan, seed: u64) -> anyhow::Result<(FloorPlan
     Ok((out, mid))
 }
 
-/// `plan` with a 1 m wall standing out of the middle of one of its walls into a room, drawn
-/// from `seed` among the walls where it stays inside one room; and the wall.
+/// `plan` with a 1 m wall standing out of one of its walls into a room (from its middle, or a
+/// third along), drawn from `seed` among the places where it stays inside one room; and the
+/// wall.
 pub fn with_extra_wall(plan: &FloorPlan, seed: u64) -> anyhow::Result<(FloorPlan, Wall)> {
     let building = Building::new(plan.clone(), BuildingParams::default())?;
+    let openings: Vec<(Point, Point)> =
+        plan.doors.iter().map(|d| (d.a, d.b)).chain(plan.windows.iter().map(|w| (w.a, w.b))).collect();
     let mut candidates = Vec::new();
-    for (i, _, _, n) in clear_walls(plan, 2.0, 0.4) {
-        let w = &plan.walls[i];
-        let mid = [(w.a[0] + w.b[0]) / 2.0, (w.a[1] + w.b[1]) / 2.0];
-        for s in [1.0, -1.0] {
-            let at = |d: f64| [mid[0] + s * d * n[0], mid[1] + s * d * n[1]];
-            let room = building.room_at(at(w.thickness / 2.0 + 0.15));
-            // The stub's far end and a robot's width beyond it stay in the same room.
-            if room.is_some() && building.room_at(at(1.0)) == room && building.room_at(at(1.6)) == room {
-                candidates.push(Wall { a: mid, b: at(1.0), thickness: w.thickness });
+    // From the middle, a third or two thirds along a wall of 1 m or more, away from its
+    // openings; the stub's far end and 0.6 m beyond it (0.3 m in small apartments) in the same
+    // room as its foot.
+    for beyond in [0.6, 0.3] {
+        for w in &plan.walls {
+            let len = (w.b[0] - w.a[0]).hypot(w.b[1] - w.a[1]);
+            if len < 1.0 {
+                continue;
             }
+            let n = [-(w.b[1] - w.a[1]) / len, (w.b[0] - w.a[0]) / len];
+            for t in [0.5, 1.0 / 3.0, 2.0 / 3.0] {
+                let foot = [w.a[0] + t * (w.b[0] - w.a[0]), w.a[1] + t * (w.b[1] - w.a[1])];
+                let near_opening = openings.iter().any(|&(a, b)| {
+                    let (ta, da) = along(w, a);
+                    let (tb, db) = along(w, b);
+                    let margin = 0.3 / len;
+                    da.max(db) <= w.thickness / 2.0 + 0.05
+                        && ta.max(tb) > t - margin
+                        && ta.min(tb) < t + margin
+                });
+                if near_opening {
+                    continue;
+                }
+                for s in [1.0, -1.0] {
+                    let at = |d: f64| [foot[0] + s * d * n[0], foot[1] + s * d * n[1]];
+                    let room = building.room_at(at(w.thickness / 2.0 + 0.15));
+                    if room.is_some()
+                        && building.room_at(at(1.0)) == room
+                        && building.room_at(at(1.0 + beyond)) == room
+                    {
+                        candidates.push(Wall { a: foot, b: at(1.0), thickness: w.thickness });
+                    }
+                }
+            }
+        }
+        if !candidates.is_empty() {
+            break;
         }
     }
     if candidates.is_empty() {
@@ -517,10 +554,8 @@ mod tests {
                 shifted += 1;
             }
             for p in [Perturbation::DoorMissing, Perturbation::ExtraWall] {
-                // A plan may have no place for the change; when it has one, the change builds.
-                if let Ok(pp) = p.plans(&plan, 0) {
-                    assert!(pp.change.is_some());
-                }
+                let pp = p.plans(&plan, 0).unwrap_or_else(|e| panic!("{}: {p}: {e:#}", f.display()));
+                assert!(pp.change.is_some());
             }
         }
         assert!(shifted >= 30, "{shifted}");
