@@ -240,10 +240,9 @@ fn opt(v: Option<f64>, digits: usize) -> String {
 
 /// A row as one line.
 pub fn row_line(r: &RowResult) -> String {
+    let what = if r.level.is_empty() { r.factor.clone() } else { format!("{} {}", r.factor, r.level) };
     let mut s = format!(
-        "{} {}: success {:.3}, SPL {:.3}, pose error {} m, recall@1m {}",
-        r.factor,
-        r.level,
+        "{what}: success {:.3}, SPL {:.3}, pose error {} m, recall@1m {}",
         r.success,
         r.spl,
         opt(r.t_error_m, 2),
