@@ -64,7 +64,9 @@ cargo xtask <command>
           tables and figures into out/eval/ (resumes; --quick: a small run into
           out/eval-quick/). --ablations: then `vfnav` again without each of the navigator's
           additions to the paper: the watchdog, door crossing, replanning off the path,
-          intermediate goals and the check for shut doors (out/eval/<name>-off/)
+          intermediate goals and the check for shut doors (out/eval/<name>-off/).
+          --robustness: then `vfnav robustness` on the houses (10 episodes each) and the R2V
+          plans (3 each), one factor at a time, into out/eval/robustness/{houses,r2v}/
   fuzz [--runs N]
           setup, then a mutation fuzzer over every reader (plans, scenes, results files, run
           configurations, the R2V, IndoorGML, OSM and ZInD importers, the models folder):
@@ -83,10 +85,12 @@ fn main() -> anyhow::Result<()> {
         Some("demo") => demo(&root),
         Some("eval") => {
             let flag = |f: &str| args.iter().any(|a| a == f);
-            if let Some(a) = args[1..].iter().find(|a| !matches!(a.as_str(), "--quick" | "--ablations")) {
+            if let Some(a) =
+                args[1..].iter().find(|a| !matches!(a.as_str(), "--quick" | "--ablations" | "--robustness"))
+            {
                 bail!("unknown option `{a}` of `cargo xtask eval`\n\n{HELP}");
             }
-            eval(&root, flag("--quick"), flag("--ablations"))
+            eval(&root, flag("--quick"), flag("--ablations"), flag("--robustness"))
         }
         Some("fixtures") => fixtures(&root, args.iter().any(|a| a == "--check")),
         Some("fuzz") => {
@@ -356,7 +360,7 @@ fn r2v_files(dir: &Path, out: &mut Vec<PathBuf>) -> anyhow::Result<()> {
 /// office floors, localization along shortest-path trajectories, the tables and figures. Each
 /// step resumes (results already written are kept). `ablations`: afterwards, `vfnav` without
 /// each of the navigator's additions to the paper, each into its own folder.
-fn eval(root: &Path, quick: bool, ablations: bool) -> anyhow::Result<()> {
+fn eval(root: &Path, quick: bool, ablations: bool, robustness: bool) -> anyhow::Result<()> {
     setup(root)?;
     run(cargo().args(["build", "--release", "-p", "vfnav-app"]))?;
     let vfnav = root.join("target/release/vfnav");
@@ -467,6 +471,24 @@ fn eval(root: &Path, quick: bool, ablations: bool) -> anyhow::Result<()> {
         }
         say(&format!(
             "ablations done in {:.0} s: {}/{{unstick,cross,replan,waypoints,doors}}-off",
+            t0.elapsed().as_secs_f64(),
+            out.display()
+        ));
+    }
+    if robustness {
+        // One factor at a time over the houses and the R2V plans (docs/PROTOCOL.md).
+        let t0 = std::time::Instant::now();
+        let (h, r) = if quick { (1, 1) } else { (10, 3) };
+        for (set, plans, n) in [("houses", &houses, h), ("r2v", &r2v, r)] {
+            run(Command::new(&vfnav)
+                .args(["robustness", "--plans"])
+                .arg(plans)
+                .arg("--out")
+                .arg(out.join("robustness").join(set))
+                .args(["--episodes-per-plan", &n.to_string(), "--seed", "0"]))?;
+        }
+        say(&format!(
+            "robustness done in {:.0} s: {}/robustness/{{houses,r2v}}/robustness.md",
             t0.elapsed().as_secs_f64(),
             out.display()
         ));
