@@ -148,6 +148,11 @@ fn same_level(a: &str, b: &str) -> bool {
 
 /// A width tag in metres: `0.9`, `0.9 m`, `90 cm`, `900 mm`.
 fn width_m(v: &str) -> Option<f64> {
+    width_m_any(v).filter(|w| (0.2..=10.0).contains(w))
+}
+
+/// A length in metres, `cm` or `mm`; any finite value.
+fn width_m_any(v: &str) -> Option<f64> {
     let v = v.trim();
     let (num, scale) = if let Some(s) = v.strip_suffix("cm") {
         (s, 0.01)
@@ -158,7 +163,7 @@ fn width_m(v: &str) -> Option<f64> {
     } else {
         (v, 1.0)
     };
-    num.trim().parse::<f64>().ok().map(|w| w * scale).filter(|w| w.is_finite() && (0.2..=10.0).contains(w))
+    num.trim().parse::<f64>().ok().map(|w| w * scale).filter(|w| w.is_finite())
 }
 
 /// Joins ways (node id lists) into closed rings; the ones that do not close are returned apart.
@@ -194,6 +199,14 @@ struct RawSpace {
     open: bool,
     levels: Vec<String>,
     source: String,
+    /// Its `height` tag (floor to ceiling), metres.
+    height_m: Option<f64>,
+}
+
+/// A `height` tag in metres (`2.6`, `2.6 m`, `260 cm`): a plausible ceiling or nothing.
+fn height_m(v: &str) -> Option<f64> {
+    let (lo, hi) = vfnav_floorplan::CEILING_RANGE_M;
+    width_m_any(v).filter(|h| (lo..=hi).contains(h))
 }
 
 fn label_of(t: &Tags<'_>, kind: &str) -> String {
@@ -315,6 +328,7 @@ pub fn import_osm(text: &str, params: &OsmParams) -> Result<OsmImport> {
             open,
             levels,
             source: format!("way {}", w.id),
+            height_m: w.tags.get("height").and_then(|v| height_m(v)),
         });
     }
     for r in relations.iter().filter(|r| r.tags.get("type") == Some(&"multipolygon")) {
@@ -347,6 +361,7 @@ pub fn import_osm(text: &str, params: &OsmParams) -> Result<OsmImport> {
             open,
             levels: r.tags.get("level").map(|v| levels_in(v)).unwrap_or_default(),
             source: format!("relation {}", r.id),
+            height_m: r.tags.get("height").and_then(|v| height_m(v)),
         });
     }
     let scheme = scheme.ok_or_else(|| {
@@ -512,6 +527,19 @@ pub fn import_osm(text: &str, params: &OsmParams) -> Result<OsmImport> {
             }
         }
     }
+    // The ceiling: the median `height` of the level's rooms (corridors and halls are often
+    // taller), else of all its spaces, when any carries one.
+    let heights = |rooms_only: bool| -> Vec<f64> {
+        let mut h: Vec<f64> =
+            chosen.iter().filter(|s| !rooms_only || !s.open).filter_map(|s| s.height_m).collect();
+        h.sort_by(f64::total_cmp);
+        h
+    };
+    let mut h = heights(true);
+    if h.is_empty() {
+        h = heights(false);
+    }
+    outlined.plan.ceiling_m = h.get(h.len() / 2).copied();
     outlined.plan.validate()?;
     warnings.append(&mut outlined.warnings);
     outlined.warnings = warnings;

@@ -170,6 +170,33 @@ fn osm_indoorosm_wall_gaps_doors_on_one_or_both_outlines_and_openings() {
 }
 
 #[test]
+fn osm_room_heights_give_the_plan_its_ceiling() {
+    // The file gives every way `height=3`. Set the corridor 3.6 m, the hall 4.0, rooms 001 and
+    // 002 (level 0) 2.7 m and 290 cm, room 101 (level 1) 3.1 m: level 0's ceiling is its rooms'
+    // median (the upper of two; corridors and halls are often taller), level 1's its one room.
+    let values = ["3.6 m", "4.0", "2.7", "290 cm", "3.1", "3"];
+    let pieces: Vec<&str> = IOSM.split(r#"<tag k="height" v="3"/>"#).collect();
+    assert_eq!(pieces.len(), values.len() + 1);
+    let mut text = pieces[0].to_string();
+    for (v, rest) in values.iter().zip(&pieces[1..]) {
+        text += &format!(r#"<tag k="height" v="{v}"/>{rest}"#);
+    }
+    let at = |text: &str, level: &str| {
+        import_osm(text, &OsmParams { level: Some(level.into()), ..Default::default() })
+            .expect(level)
+            .outlined
+            .plan
+            .ceiling_m
+    };
+    assert_eq!(at(&text, "0"), Some(2.9));
+    assert_eq!(at(&text, "1"), Some(3.1));
+    assert_eq!(at(IOSM, "0"), Some(3.0));
+    // Without heights, none; a height that is no ceiling (90 m) is left out.
+    assert_eq!(at(&IOSM.replace(r#"<tag k="height" v="3"/>"#, ""), "0"), None);
+    assert_eq!(at(&text.replace(r#"v="3.1""#, r#"v="90""#), "1"), None);
+}
+
+#[test]
 fn imported_plans_read_back_as_written() {
     let imp =
         import_osm(IOSM, &OsmParams { level: Some("0".into()), ..Default::default() }).expect("level 0");
