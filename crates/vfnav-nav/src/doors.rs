@@ -34,7 +34,7 @@ pub struct DoorCheckParams {
     /// Count a step near only for the nearest of the goal doors within `near_m` (off: for each
     /// of them, so that in a small room the open door before a shut one may reach
     /// `stall_steps` first). Off by default; measured in docs/PLANNING.md.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub nearest_only: bool,
 }
 
