@@ -31,24 +31,11 @@ pub struct DoorCheckParams {
     pub stall_steps: u32,
     /// The radius of "at the door" for `stall_steps`, metres.
     pub near_m: f64,
-    /// Count a step near only for the nearest of the goal doors within `near_m` (off: for each
-    /// of them, so that in a small room the open door before a shut one may reach
-    /// `stall_steps` first). Off by default; measured in docs/PLANNING.md.
-    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
-    pub nearest_only: bool,
 }
 
 impl Default for DoorCheckParams {
     fn default() -> Self {
-        Self {
-            enabled: true,
-            blocked: 3,
-            mouth_m: 0.5,
-            jamb_m: 0.2,
-            stall_steps: 100,
-            near_m: 2.0,
-            nearest_only: false,
-        }
+        Self { enabled: true, blocked: 3, mouth_m: 0.5, jamb_m: 0.2, stall_steps: 100, near_m: 2.0 }
     }
 }
 
@@ -113,16 +100,9 @@ impl DoorWatch {
             return Vec::new();
         }
         let blocked = last.collided && last.action == Action::Forward;
-        let here = [est.x, est.y];
-        let is_near = |s: &DoorSpan| goals.contains(&s.door) && dist(here, s.center()) <= params.near_m;
-        let nearest = doors
-            .iter()
-            .filter(|s| is_near(s))
-            .min_by(|a, b| dist(here, a.center()).total_cmp(&dist(here, b.center())))
-            .map(|s| s.door);
         let mut out = Vec::new();
         for span in doors {
-            let near = is_near(span) && (!params.nearest_only || nearest == Some(span.door));
+            let near = goals.contains(&span.door) && dist([est.x, est.y], span.center()) <= params.near_m;
             let mouth = blocked && span.in_mouth_facing(params, est);
             if !near && !mouth {
                 continue;
@@ -199,19 +179,6 @@ mod tests {
         }
         w.clear(3);
         assert!(w.observe(&p, &[DOOR], &[3], pose(-0.6, 0.3, 0.0), fb(Action::Left, false)).is_empty());
-        // Two goal doors near: both count, unless only the nearest is to.
-        const OTHER: DoorSpan = DoorSpan { door: 4, a: [1.2, -0.45], b: [1.2, 0.45] };
-        let at = pose(-0.6, 0.0, 0.0);
-        let stay = fb(Action::Left, false);
-        let mut w = DoorWatch::default();
-        let both: Vec<_> =
-            (0..p.stall_steps).flat_map(|_| w.observe(&p, &[DOOR, OTHER], &[3, 4], at, stay)).collect();
-        assert_eq!(both, vec![(3, false), (4, false)]);
-        let q = DoorCheckParams { nearest_only: true, ..p };
-        let mut w = DoorWatch::default();
-        let one: Vec<_> =
-            (0..p.stall_steps).flat_map(|_| w.observe(&q, &[DOOR, OTHER], &[3, 4], at, stay)).collect();
-        assert_eq!(one, vec![(3, false)]);
         // Off: never.
         let off = DoorCheckParams { enabled: false, ..p };
         let mut w = DoorWatch::default();
