@@ -221,10 +221,7 @@ pub fn navigate(a: crate::cli::NavigateArgs) -> anyhow::Result<()> {
         seed: a.seed,
         max_steps: a.max_steps,
         max_steps_per_m: a.max_steps_per_m,
-        config: match &a.config {
-            Some(path) => vfnav_eval::config::RunConfig::read(path)?,
-            None => vfnav_eval::config::RunConfig::default(),
-        },
+        config: vfnav_eval::config::RunConfig::read_or_default(a.config.as_deref())?,
         out: a.out,
     };
     let done = vfnav_eval::navigate(&job)?;

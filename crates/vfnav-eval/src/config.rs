@@ -43,6 +43,11 @@ impl RunConfig {
         Self::from_toml(&text).with_context(|| format!("config {}", path.display()))
     }
 
+    /// [`RunConfig::read`] of `path` when one is given (`--config`), else the defaults.
+    pub fn read_or_default(path: Option<&Path>) -> anyhow::Result<Self> {
+        path.map_or_else(|| Ok(Self::default()), Self::read)
+    }
+
     /// Parses TOML text over the defaults.
     pub fn from_toml(text: &str) -> anyhow::Result<Self> {
         let user: toml::Table =

@@ -491,10 +491,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 models: a.models,
                 plots: a.plots,
                 shard: a.shard.as_deref().map(vfnav_eval::parse_shard).transpose()?,
-                config: match &a.config {
-                    Some(path) => vfnav_eval::config::RunConfig::read(path)?,
-                    None => vfnav_eval::config::RunConfig::default(),
-                },
+                config: vfnav_eval::config::RunConfig::read_or_default(a.config.as_deref())?,
                 max_steps: a.max_steps,
                 max_steps_per_m: a.max_steps_per_m,
                 min_geodesic_m: a.min_geodesic_m,
@@ -521,10 +518,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 episodes_per_plan: a.episodes_per_plan,
                 seed: a.seed,
                 models: a.models,
-                config: match &a.config {
-                    Some(path) => vfnav_eval::config::RunConfig::read(path)?,
-                    None => vfnav_eval::config::RunConfig::default(),
-                },
+                config: vfnav_eval::config::RunConfig::read_or_default(a.config.as_deref())?,
                 batch: a.batch,
                 only: a.rows,
             };
