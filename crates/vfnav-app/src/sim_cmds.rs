@@ -4,10 +4,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, bail};
-use vfnav_sim::{
-    CameraParams, FurnishParams, HouseParams, Image, NavParams, Pose, Renderer, Scene, World, furnish,
-    generate_house,
-};
+use vfnav_sim::{FurnishParams, HouseParams, Image, Pose, Renderer, Scene, World, furnish, generate_house};
 
 use vfnav_eval::read_plan;
 
@@ -108,7 +105,7 @@ pub fn render(
     out: &Path,
     forward: Option<PathBuf>,
 ) -> anyhow::Result<()> {
-    let world = World::new(scene, NavParams::default(), CameraParams::default())?;
+    let world = World::from_scene(scene)?;
     if world.building().room_near([pose.x, pose.y], 0.3).is_none() {
         bail!("pose ({:.2}, {:.2}) is not inside the building", pose.x, pose.y);
     }

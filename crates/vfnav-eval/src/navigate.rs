@@ -10,7 +10,7 @@ use vfnav_floorplan::Point;
 use vfnav_metrics::{EpisodeRecord, NavResults, Provenance, hash_hex};
 use vfnav_models::ModelPaths;
 use vfnav_nav::{Init, Method};
-use vfnav_sim::{CameraParams, Episode, NavParams, Pose, Scene, World};
+use vfnav_sim::{Episode, NavParams, Pose, Scene, World};
 
 use crate::config::RunConfig;
 use crate::episode::{EpisodeOptions, Nets, PlanContext, draw_episode, run_episode_with};
@@ -95,7 +95,7 @@ pub fn navigate(job: &NavigateJob) -> anyhow::Result<Navigated> {
         (Some(s), _) => {
             let scene = Scene::read(s).with_context(|| format!("reading scene {}", s.display()))?;
             let bytes = scene.plan.to_json();
-            (World::new(scene, NavParams::default(), CameraParams::default())?, bytes)
+            (World::from_scene(scene)?, bytes)
         }
         (None, Some(p)) => {
             let plan = read_plan(p)?;

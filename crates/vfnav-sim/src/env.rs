@@ -61,8 +61,14 @@ impl World {
 
     /// Furnishes `plan` from `seed` with `params` (a furniture density, say) and prepares it.
     pub fn furnished_with(plan: &FloorPlan, params: &FurnishParams, seed: u64) -> Result<Self> {
-        let scene = furnish(plan, params, seed)?;
-        Self::new(scene, NavParams::default(), CameraParams::for_plan(plan))
+        Self::from_scene(furnish(plan, params, seed)?)
+    }
+
+    /// `scene` with the default robot and camera, its walls as high as its plan's ceiling
+    /// (`CameraParams::for_plan`).
+    pub fn from_scene(scene: Scene) -> Result<Self> {
+        let cam = CameraParams::for_plan(&scene.plan);
+        Self::new(scene, NavParams::default(), cam)
     }
 
     /// This world with the plan's doors `doors` (indices) closed, as a robot may find them: a
@@ -683,6 +689,9 @@ mod tests {
         plan.ceiling_m = Some(3.2);
         let high = World::furnished(&plan, 4).unwrap();
         assert_eq!(high.renderer().camera().wall_height_m, 3.2);
+        // A scene (as read from a file) carries its plan's ceiling into its world too.
+        let again = World::from_scene(high.scene().clone()).unwrap();
+        assert_eq!(again.renderer().camera().wall_height_m, 3.2);
         // A higher ceiling shows more wall above the camera: the panoramas differ.
         let e = sample_episode(&high, 1, 0, &EpisodeParams::evaluation()).unwrap();
         let pano = |w: &Arc<World>| {
