@@ -119,32 +119,29 @@ impl PlanContext {
 
     /// The context of `plan` under a map error or a furniture density (`vfnav eval --perturb`):
     /// the world is furnished from the factor's world plan, the navigator's map (graph, grid and
-    /// descriptors) is built from its map plan. Other factors give [`PlanContext::new`]'s context.
+    /// descriptors) is built from its map plan; and what the factor changed, for the log. Other
+    /// factors give [`PlanContext::new`]'s context.
     pub fn perturbed(
         plan: &FloorPlan,
         seed: u64,
         perturb: &Perturbation,
         encoders: Option<&Encoders>,
         cache: Option<&Path>,
-    ) -> anyhow::Result<Self> {
+    ) -> anyhow::Result<(Self, Option<String>)> {
         let plans = perturb.plans(plan, seed)?;
         let world = Arc::new(
             World::furnished_with(&plans.world, &perturb.furnish(), seed)
                 .with_context(|| format!("furnishing plan {}", plan.name))?,
         );
-        if plans.map == plans.world {
-            return Self::from_world(world, encoders, cache);
-        }
-        let building = vfnav_floorplan::Building::new(plans.map, vfnav_floorplan::BuildingParams::default())
-            .with_context(|| format!("the perturbed map of {}", plan.name))?;
-        let mut map = NavMap::from_building(building)?;
-        if let Some(e) = encoders {
-            let d = e
-                .map_descriptors(map.building(), cache)
-                .with_context(|| format!("map descriptors of the perturbed map of {}", plan.name))?;
-            map = map.with_descriptors(d);
-        }
-        Ok(Self { world, map })
+        let ctx = if plans.map == plans.world {
+            Self::from_world(world, encoders, cache)?
+        } else {
+            let building =
+                vfnav_floorplan::Building::new(plans.map, vfnav_floorplan::BuildingParams::default())
+                    .with_context(|| format!("the perturbed map of {}", plan.name))?;
+            Self::with_map(world, building, &format!("the perturbed map of {}", plan.name), encoders, cache)?
+        };
+        Ok((ctx, plans.change))
     }
 
     /// The context of a world already made (a scene read from a file, say).
@@ -153,13 +150,25 @@ impl PlanContext {
         encoders: Option<&Encoders>,
         cache: Option<&Path>,
     ) -> anyhow::Result<Self> {
-        let mut map = NavMap::from_building(world.building().clone())?;
+        let (building, name) = (world.building().clone(), world.scene().plan.name.clone());
+        Self::with_map(world, building, &name, encoders, cache)
+    }
+
+    /// `world` with the navigator's map of `building` (`what`, for messages): graph, grid and,
+    /// with `encoders`, the map descriptors.
+    fn with_map(
+        world: Arc<World>,
+        building: vfnav_floorplan::Building,
+        what: &str,
+        encoders: Option<&Encoders>,
+        cache: Option<&Path>,
+    ) -> anyhow::Result<Self> {
+        let mut map = NavMap::from_building(building)?;
         if let Some(e) = encoders {
-            let name = &world.scene().plan.name;
-            map = map.with_descriptors(
-                e.map_descriptors(world.building(), cache)
-                    .with_context(|| format!("map descriptors of {name}"))?,
-            );
+            let d = e
+                .map_descriptors(map.building(), cache)
+                .with_context(|| format!("map descriptors of {what}"))?;
+            map = map.with_descriptors(d);
         }
         Ok(Self { world, map })
     }

@@ -312,19 +312,19 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
     for (pi, plan) in plans.iter().enumerate() {
         contexts.push(if todo.iter().any(|(p, _)| *p == pi) {
             pb.set_message(format!("preparing {}", plan.name));
-            {
-                let ctx = PlanContext::perturbed(
-                    plan,
-                    job.seed,
-                    &job.perturb,
-                    visual.then_some(&main_enc),
-                    Some(&cache),
-                )?;
-                if let Some(change) = job.perturb.plans(plan, job.seed)?.change {
-                    pb.println(format!("{}: {change}", plan.name));
-                }
-                Some(ctx)
+            let (ctx, change) = PlanContext::perturbed(
+                plan,
+                job.seed,
+                &job.perturb,
+                visual.then_some(&main_enc),
+                Some(&cache),
+            )?;
+            if let Some(change) = change {
+                // Above the bar on a terminal; a plain line in a log (a hidden bar prints nothing).
+                let line = format!("{}: {change}", plan.name);
+                if pb.is_hidden() { println!("{line}") } else { pb.println(line) }
             }
+            Some(ctx)
         } else {
             None
         });
