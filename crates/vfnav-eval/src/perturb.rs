@@ -308,27 +308,34 @@ pub fn shift_walls(plan: &FloorPlan, m: f64, seed: u64) -> FloorPlan {
     out
 }
 
+/// The doors' and windows' spans of `plan`.
+fn openings(plan: &FloorPlan) -> Vec<(Point, Point)> {
+    plan.doors.iter().map(|d| (d.a, d.b)).chain(plan.windows.iter().map(|w| (w.a, w.b))).collect()
+}
+
+/// Whether a door or window of `openings` lies on wall `w` within `half_m` metres of the point
+/// at parameter `t` along it.
+fn opening_near(openings: &[(Point, Point)], w: &Wall, t: f64, half_m: f64) -> bool {
+    let half = half_m / (w.b[0] - w.a[0]).hypot(w.b[1] - w.a[1]);
+    openings.iter().any(|&(a, b)| {
+        let (ta, da) = along(w, a);
+        let (tb, db) = along(w, b);
+        da.max(db) <= w.thickness / 2.0 + 0.05 && ta.max(tb) > t - half && ta.min(tb) < t + half
+    })
+}
+
 /// Walls of `plan` at least `min_len` long whose middle `clear` metres hold no door or window,
 /// with their length, unit direction and unit normal.
 fn clear_walls(plan: &FloorPlan, min_len: f64, clear: f64) -> Vec<(usize, f64, Point, Point)> {
-    let openings: Vec<(Point, Point)> =
-        plan.doors.iter().map(|d| (d.a, d.b)).chain(plan.windows.iter().map(|w| (w.a, w.b))).collect();
+    let openings = openings(plan);
     let mut out = Vec::new();
     for (i, w) in plan.walls.iter().enumerate() {
         let len = (w.b[0] - w.a[0]).hypot(w.b[1] - w.a[1]);
-        if len < min_len {
+        if len < min_len || opening_near(&openings, w, 0.5, clear / 2.0) {
             continue;
         }
         let u = [(w.b[0] - w.a[0]) / len, (w.b[1] - w.a[1]) / len];
-        let half = clear / 2.0 / len;
-        let blocked = openings.iter().any(|&(a, b)| {
-            let (ta, da) = along(w, a);
-            let (tb, db) = along(w, b);
-            da.max(db) <= w.thickness / 2.0 + 0.05 && ta.max(tb) > 0.5 - half && ta.min(tb) < 0.5 + half
-        });
-        if !blocked {
-            out.push((i, len, u, [-u[1], u[0]]));
-        }
+        out.push((i, len, u, [-u[1], u[0]]));
     }
     out
 }
@@ -374,8 +381,7 @@ pub fn with_extra_door(plan: &FloorPlan, seed: u64) -> anyhow::Result<(FloorPlan
 /// wall.
 pub fn with_extra_wall(plan: &FloorPlan, seed: u64) -> anyhow::Result<(FloorPlan, Wall)> {
     let building = Building::new(plan.clone(), BuildingParams::default())?;
-    let openings: Vec<(Point, Point)> =
-        plan.doors.iter().map(|d| (d.a, d.b)).chain(plan.windows.iter().map(|w| (w.a, w.b))).collect();
+    let openings = openings(plan);
     let mut candidates = Vec::new();
     // From the middle, a third or two thirds along a wall of 1 m or more, away from its
     // openings; the stub's far end and 0.6 m beyond it (0.3 m in small apartments) in the same
@@ -389,15 +395,7 @@ pub fn with_extra_wall(plan: &FloorPlan, seed: u64) -> anyhow::Result<(FloorPlan
             let n = [-(w.b[1] - w.a[1]) / len, (w.b[0] - w.a[0]) / len];
             for t in [0.5, 1.0 / 3.0, 2.0 / 3.0] {
                 let foot = [w.a[0] + t * (w.b[0] - w.a[0]), w.a[1] + t * (w.b[1] - w.a[1])];
-                let near_opening = openings.iter().any(|&(a, b)| {
-                    let (ta, da) = along(w, a);
-                    let (tb, db) = along(w, b);
-                    let margin = 0.3 / len;
-                    da.max(db) <= w.thickness / 2.0 + 0.05
-                        && ta.max(tb) > t - margin
-                        && ta.min(tb) < t + margin
-                });
-                if near_opening {
+                if opening_near(&openings, w, t, 0.3) {
                     continue;
                 }
                 for s in [1.0, -1.0] {
