@@ -407,18 +407,22 @@ fn a_door_found_shut_is_gone_round_or_reported() {
 }
 
 /// The true pose, but untrusted on the steps `lost` (as a localizer that lost track and is
-/// finding the pose again), with a wrong estimate meanwhile.
-struct Flaky {
+/// finding the pose again, one restart counted from then), and `wrong_at` instead on the steps
+/// `wrong` (trusted or not); `first_fix`: whether it needs a fix before the first move.
+struct Scripted {
     step: usize,
     lost: std::ops::Range<usize>,
+    wrong: std::ops::Range<usize>,
+    wrong_at: [f64; 2],
+    first_fix: bool,
 }
 
-impl vfnav_nav::PoseSource for Flaky {
+impl vfnav_nav::PoseSource for Scripted {
     fn needs_descriptor(&self) -> bool {
         false
     }
     fn needs_first_fix(&self) -> bool {
-        false
+        self.first_fix
     }
     fn update(
         &mut self,
@@ -427,13 +431,14 @@ impl vfnav_nav::PoseSource for Flaky {
     ) -> Result<Option<Pose>, ModuleError> {
         self.step += 1;
         let t = input.truth.ok_or("needs the truth")?;
-        Ok(Some(if self.lost.contains(&self.step) { Pose { x: 7.5, y: 0.5, ..t } } else { t }))
+        let [x, y] = self.wrong_at;
+        Ok(Some(if self.wrong.contains(&self.step) { Pose { x, y, ..t } } else { t }))
     }
     fn trusted(&self) -> bool {
         !self.lost.contains(&self.step)
     }
     fn restarts(&self) -> u32 {
-        u32::from(self.step >= self.lost.start)
+        u32::from(!self.lost.is_empty() && self.step >= self.lost.start)
     }
 }
 
@@ -444,7 +449,13 @@ fn an_untrusted_pose_is_not_planned_on_and_the_plan_restarts_when_trust_returns(
     let opts = NavOptions::default();
     let modules = Modules {
         describer: None,
-        pose: Box::new(Flaky { step: 0, lost: 5..12 }),
+        pose: Box::new(Scripted {
+            step: 0,
+            lost: 5..12,
+            wrong: 5..12,
+            wrong_at: [7.5, 0.5],
+            first_fix: false,
+        }),
         planner: Box::new(TopoPlanner::new(&map, opts.planner)),
         controller: Box::new(Steer { log: Arc::clone(&log) }),
     };
@@ -596,36 +607,6 @@ fn a_kidnapped_localizer_notices_restarts_and_finds_the_pose() {
     assert!((e.x - 2.5).hypot(e.y - 2.0) < 1.0, "found: {e:?}");
 }
 
-/// The true pose; untrusted on the steps `lost`, then trusted but wrong (in a closed room) on
-/// the steps `wrong`.
-struct WrongFix {
-    step: usize,
-    lost: std::ops::Range<usize>,
-    wrong: std::ops::Range<usize>,
-    first_fix: bool,
-}
-
-impl vfnav_nav::PoseSource for WrongFix {
-    fn needs_descriptor(&self) -> bool {
-        false
-    }
-    fn needs_first_fix(&self) -> bool {
-        self.first_fix
-    }
-    fn update(
-        &mut self,
-        input: &vfnav_nav::PoseInput<'_>,
-        _: &mut vfnav_nav::StepTimes,
-    ) -> Result<Option<Pose>, ModuleError> {
-        self.step += 1;
-        let t = input.truth.ok_or("needs the truth")?;
-        Ok(Some(if self.wrong.contains(&self.step) { Pose { x: 9.0, y: 1.5, ..t } } else { t }))
-    }
-    fn trusted(&self) -> bool {
-        !self.lost.contains(&self.step)
-    }
-}
-
 #[test]
 fn a_trusted_estimate_the_goal_cannot_be_reached_from_is_explored_from_not_an_error() {
     // The two rooms and a closed room beside them (no door).
@@ -642,7 +623,7 @@ fn a_trusted_estimate_the_goal_cannot_be_reached_from_is_explored_from_not_an_er
     for (lost, wrong, first_fix) in [(3..6, 6..12, false), (0..0, 0..8, true)] {
         let modules = Modules {
             describer: None,
-            pose: Box::new(WrongFix { step: 0, lost, wrong, first_fix }),
+            pose: Box::new(Scripted { step: 0, lost, wrong, wrong_at: [9.0, 1.5], first_fix }),
             planner: Box::new(TopoPlanner::new(&map, opts.planner)),
             controller: Box::new(Steer { log: Arc::clone(&log) }),
         };
