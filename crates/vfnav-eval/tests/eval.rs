@@ -445,16 +445,14 @@ fn a_door_shut_at_run_time_is_one_of_the_path_and_episodes_without_a_way_count_a
     assert!(!text.contains("shut_door") && !text.contains("reachable"));
 }
 
-#[test]
-fn navigate_runs_one_episode_between_chosen_points_and_refuses_bad_ones() {
-    let dir = tempfile::tempdir().unwrap();
-    let plans = plan(dir.path());
-    let plan_file = plans.join("r2v-test.json");
+/// `vfnav navigate` of evaluation episode `episode` of the test plan (written into `dir`) with
+/// `max_steps`, into `dir/nav`; and the plan's world.
+fn navigate_job(dir: &Path, episode: u64, max_steps: usize) -> (vfnav_eval::NavigateJob, vfnav_sim::World) {
+    let plan_file = plan(dir).join("r2v-test.json");
     let world = vfnav_sim::World::furnished(&FloorPlan::read(&plan_file).unwrap(), 0).unwrap();
-    let ep = vfnav_sim::sample_episode(&world, 0, 0, &vfnav_sim::EpisodeParams::evaluation()).unwrap();
-    let out = dir.path().join("nav");
+    let ep = vfnav_sim::sample_episode(&world, 0, episode, &vfnav_sim::EpisodeParams::evaluation()).unwrap();
     let job = vfnav_eval::NavigateJob {
-        plan: Some(plan_file.clone()),
+        plan: Some(plan_file),
         scene: None,
         from: ep.start,
         to: ep.goal,
@@ -462,11 +460,19 @@ fn navigate_runs_one_episode_between_chosen_points_and_refuses_bad_ones() {
         init: Init::Known,
         models: models(),
         seed: 0,
-        max_steps: 30,
+        max_steps,
         max_steps_per_m: None,
         config: RunConfig::default(),
-        out: out.clone(),
+        out: dir.join("nav"),
     };
+    (job, world)
+}
+
+#[test]
+fn navigate_runs_one_episode_between_chosen_points_and_refuses_bad_ones() {
+    let dir = tempfile::tempdir().unwrap();
+    let (job, world) = navigate_job(dir.path(), 0, 30);
+    let out = job.out.clone();
     let done = vfnav_eval::navigate(&job).unwrap();
     assert!(done.record.steps >= 1 && done.record.steps <= 30, "{:?}", done.record);
     let csv = std::fs::read_to_string(out.join("steps.csv")).unwrap();
@@ -572,25 +578,8 @@ fn headless(url: &str, args: &[&str], profile: &Path) -> std::process::Output {
 fn the_replay_page_opens_in_chromium_draws_each_step_and_shows_the_episode() {
     use vfnav_eval::replay::{Replay, page};
     let dir = tempfile::tempdir().unwrap();
-    let plans = plan(dir.path());
-    let plan_file = plans.join("r2v-test.json");
-    let world = vfnav_sim::World::furnished(&FloorPlan::read(&plan_file).unwrap(), 0).unwrap();
-    let ep = vfnav_sim::sample_episode(&world, 0, 1, &vfnav_sim::EpisodeParams::evaluation()).unwrap();
-    let out = dir.path().join("nav");
-    let job = vfnav_eval::NavigateJob {
-        plan: Some(plan_file),
-        scene: None,
-        from: ep.start,
-        to: ep.goal,
-        method: Method::Vfnav,
-        init: Init::Known,
-        models: models(),
-        seed: 0,
-        max_steps: 40,
-        max_steps_per_m: None,
-        config: RunConfig::default(),
-        out: out.clone(),
-    };
+    let (job, _) = navigate_job(dir.path(), 1, 40);
+    let out = job.out.clone();
     let done = vfnav_eval::navigate(&job).unwrap();
     // The record: one row per state (start and after each action), every row but the last with
     // its action and short-term goal, pictures and both heat maps on each.
