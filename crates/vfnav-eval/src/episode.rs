@@ -201,7 +201,7 @@ pub struct EpisodeLog {
     /// Forward passes of the policy network: one per step it chose the action, two on a step
     /// where a new short-term goal replaced the one it stopped at.
     pub policy_calls: u64,
-    /// The replay record (with [`EpisodeOptions::record_replay`]).
+    /// The replay record (with [`EpisodeOptions::record_replay`]), captioned as the episode picture.
     pub replay: Option<crate::replay::Replay>,
 }
 
@@ -495,15 +495,19 @@ pub fn run_episode_with(
     };
     let mut times = nav.times();
     times.sim_ms = sim_ms;
-    Ok(EpisodeLog {
+    let mut log = EpisodeLog {
         record,
         loc: (loc != Localization::GroundTruth).then_some(acc),
         trajectory,
         topo_points,
         times,
         policy_calls: nav.policy_calls(),
-        replay,
-    })
+        replay: None,
+    };
+    // The replay's caption is the episode picture's.
+    log.replay =
+        replay.map(|r| crate::replay::Replay { caption: crate::nav_eval::episode_caption(&log), ..r });
+    Ok(log)
 }
 
 /// A picture of an episode: the plan with furniture, the topological path (green), ground truth

@@ -353,9 +353,8 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
             crate::plot::with_caption_and_key(draw_episode(ctx, &log, goal).image(), &caption, &key)
                 .save(&f)?;
             write_atomic(&f.with_extension("csv"), &trajectory_csv(&log.trajectory))?;
-            if let Some(mut r) = log.replay.clone() {
-                r.caption = episode_caption(&log);
-                write_atomic(&f.with_extension("replay.json"), &serde_json::to_string(&r)?)?;
+            if let Some(r) = &log.replay {
+                write_atomic(&f.with_extension("replay.json"), &serde_json::to_string(r)?)?;
             }
         }
         let line = PartialLine { record: log.record, loc: log.loc };

@@ -175,8 +175,7 @@ pub fn navigate(job: &NavigateJob) -> anyhow::Result<Navigated> {
     write_atomic(&csv, &trajectory_csv(&log.trajectory))?;
     let replay = job.out.join("replay.json");
     if let Some(r) = &log.replay {
-        let r = crate::replay::Replay { caption: caption.clone(), ..r.clone() };
-        write_atomic(&replay, &serde_json::to_string(&r)?)?;
+        write_atomic(&replay, &serde_json::to_string(r)?)?;
     }
     let options = serde_json::json!({
         "from": [job.from.x, job.from.y, job.from.yaw.to_degrees()],
