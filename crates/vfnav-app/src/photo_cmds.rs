@@ -213,8 +213,67 @@ fn median(mut v: Vec<f64>) -> f64 {
     if v.is_empty() { f64::NAN } else { v[v.len() / 2] }
 }
 
-/// `vfnav real-rooms DIR`: every `NAME.json` with its photo, as documented in docs/LAYOUT.md.
-pub fn real_rooms(dir: &Path, models: &Path, out: Option<&Path>) -> anyhow::Result<Vec<RealRoomResult>> {
+/// Which rooms of a real-rooms folder to measure: the homes (a name's part before its first
+/// `_`) are sorted, and those at odd places (the 2nd, 4th, …) are validation, the others the
+/// benchmark, so no home has rooms on both sides.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum RoomSet {
+    /// Every room.
+    All,
+    /// The homes at odd places: choose models and settings here.
+    Validation,
+    /// The others: report only.
+    Benchmark,
+}
+
+/// The room files of `files` (sorted) that `set` holds.
+pub fn select_rooms(files: Vec<PathBuf>, set: RoomSet) -> Vec<PathBuf> {
+    let home = |p: &PathBuf| {
+        let stem = p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        stem.split('_').next().unwrap_or_default().to_string()
+    };
+    let mut homes: Vec<String> = files.iter().map(home).collect();
+    homes.sort();
+    homes.dedup();
+    files
+        .into_iter()
+        .filter(|f| {
+            let odd = homes.binary_search(&home(f)).is_ok_and(|i| i % 2 == 1);
+            match set {
+                RoomSet::All => true,
+                RoomSet::Validation => odd,
+                RoomSet::Benchmark => !odd,
+            }
+        })
+        .collect()
+}
+
+/// What `vfnav real-rooms` measures besides its folder.
+#[derive(Clone, Debug)]
+pub struct RealRoomsOptions {
+    /// A folder for one picture per room.
+    pub png_dir: Option<PathBuf>,
+    /// Which rooms.
+    pub set: RoomSet,
+    /// The match's weight of the ceiling boundary.
+    pub ceiling_weight: f32,
+}
+
+impl Default for RealRoomsOptions {
+    fn default() -> Self {
+        Self { png_dir: None, set: RoomSet::All, ceiling_weight: vfnav_layout::CEILING_WEIGHT }
+    }
+}
+
+/// `vfnav real-rooms DIR`: every `NAME.json` with its photo (of `opts.set`), as documented in
+/// docs/LAYOUT.md.
+pub fn real_rooms(
+    dir: &Path,
+    models: &Path,
+    out: Option<&Path>,
+    opts: &RealRoomsOptions,
+) -> anyhow::Result<Vec<RealRoomResult>> {
+    let (png_dir, set) = (opts.png_dir.as_deref(), opts.set);
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
         .with_context(|| format!("reading {}", dir.display()))?
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -224,11 +283,19 @@ pub fn real_rooms(dir: &Path, models: &Path, out: Option<&Path>) -> anyhow::Resu
     if files.is_empty() {
         bail!("{} holds no NAME.json room files", dir.display());
     }
+    let files = select_rooms(files, set);
+    if files.is_empty() {
+        bail!("{} holds no room of the {set:?} set (docs/LAYOUT.md)", dir.display());
+    }
     if let Some(o) = out {
         vfnav_eval::ensure_parent(o)?;
     }
+    if let Some(d) = png_dir {
+        std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
+    }
     vfnav_models::set_threads(1);
-    let loc = PhotoLocalizer::new(layout_model(models)?, None);
+    let params = vfnav_layout::MatchParams { ceiling_weight: opts.ceiling_weight, ..Default::default() };
+    let loc = PhotoLocalizer::new(layout_model(models)?, None).with_params(params);
     let mut rows = Vec::new();
     for f in &files {
         let name = f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
@@ -270,6 +337,15 @@ pub fn real_rooms(dir: &Path, models: &Path, out: Option<&Path>) -> anyhow::Resu
         let mut sim = vfnav_core::Image::new(512, 256);
         r.panorama(vfnav_sim::Pose { x: room.camera_m[0], y: room.camera_m[1], yaw }, 512, 256, &mut sim);
         let sim_fix = loc.localize_detailed(&plan, &sim, &cam, 1)?;
+        if let Some(d) = png_dir {
+            let sim_truth = true_boundaries(&building, room.camera_m, yaw, &cam, room.room_height_m);
+            let pic = boundary_picture(&[
+                (&photo, &truth, Some(&fix.boundaries)),
+                (&sim, &sim_truth, Some(&sim_fix.boundaries)),
+            ]);
+            let path = d.join(format!("{name}.png"));
+            pic.save(&path).with_context(|| format!("writing {}", path.display()))?;
+        }
         let chance = median(
             fix.rays
                 .points
@@ -295,6 +371,59 @@ pub fn real_rooms(dir: &Path, models: &Path, out: Option<&Path>) -> anyhow::Resu
         vfnav_eval::write_atomic(o, &(serde_json::to_string_pretty(&doc)? + "\n"))?;
     }
     Ok(rows)
+}
+
+/// `vfnav train-layout --examples DIR`: `n` training panoramas, four to a picture, with their
+/// labels drawn.
+pub fn layout_examples(dir: &Path, cfg: &vfnav_layout::train::TrainConfig, n: usize) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let ex = vfnav_layout::train::examples(cfg, n)?;
+    for (k, group) in ex.chunks(4).enumerate() {
+        let rows: Vec<_> = group.iter().map(|(img, b)| (img, b, None)).collect();
+        let path = dir.join(format!("examples-{k}.png"));
+        boundary_picture(&rows).save(&path).with_context(|| format!("writing {}", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+/// Panoramas (resampled to 512 × 256) one above the other, each with its true boundaries (green)
+/// and the network's (red) drawn per output column, and a legend.
+fn boundary_picture(
+    rows: &[(&vfnav_core::Image, &vfnav_layout::Boundaries, Option<&vfnav_layout::Boundaries>)],
+) -> image::RgbImage {
+    let (w, h) = (512u32, 256u32);
+    let mut pic = image::RgbImage::new(w, h * rows.len() as u32);
+    for (k, (img, truth, pred)) in rows.iter().enumerate() {
+        let r = vfnav_layout::resample(img, w as usize, h as usize);
+        for y in 0..h {
+            for x in 0..w {
+                let i = ((y * w + x) * 3) as usize;
+                pic.put_pixel(x, k as u32 * h + y, image::Rgb([r.data[i], r.data[i + 1], r.data[i + 2]]));
+            }
+        }
+        let row_of =
+            |e: f32| ((0.5 - e as f64 / std::f64::consts::PI) * h as f64).clamp(0.0, h as f64 - 1.0) as u32;
+        let cols = truth.floor_rad.len();
+        for (b, col) in std::iter::once((*truth, [0u8, 220, 0])).chain(pred.map(|p| (p, [255, 30, 30]))) {
+            for c in 0..cols {
+                for e in [b.floor_rad[c], b.ceiling_rad[c]] {
+                    let y = k as u32 * h + row_of(e);
+                    let x0 = (c as u32 * w) / cols as u32;
+                    for x in x0..(x0 + w / cols as u32).min(w) {
+                        for dy in 0..2 {
+                            pic.put_pixel(x, (y + dy).min(pic.height() - 1), image::Rgb(col));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let mut legend = vec![("true floor and ceiling boundaries".to_string(), [0, 220, 0])];
+    if rows.iter().any(|r| r.2.is_some()) {
+        legend.push(("the layout network's".to_string(), [255, 30, 30]));
+    }
+    vfnav_eval::plot::with_legend(&pic, &legend)
 }
 
 /// Medians over the rooms of every column of [`RealRoomResult`] and the share of photos within

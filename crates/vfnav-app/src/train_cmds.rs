@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::Context;
+use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use vfnav_policy::export::export_policy;
 use vfnav_policy::train::{EvalSpec, checkpoint_dir};
@@ -487,15 +487,40 @@ fn collect_txt(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
+/// Refuses a `--clutter` share outside [0, 1].
+pub fn check_clutter(share: f64) -> anyhow::Result<()> {
+    if !(0.0..=1.0).contains(&share) {
+        bail!("--clutter {share} is not a share: give a number from 0 to 1");
+    }
+    Ok(())
+}
+
+/// How `vfnav train-layout` runs (besides its output).
+#[derive(Clone, Debug, Default)]
+pub struct LayoutRun {
+    /// Optimizer steps in all (default: the trainer's).
+    pub steps: Option<usize>,
+    /// Stop (and export) after this many minutes.
+    pub minutes: Option<f64>,
+    /// Checkpoint folder (default OUT.ckpt).
+    pub ckpt: Option<PathBuf>,
+    /// Start a new run from these weights.
+    pub init_from: Option<PathBuf>,
+    /// Share of panoramas with clutter.
+    pub clutter: f64,
+    /// Furniture pieces in the clutter.
+    pub furniture_clutter: bool,
+    /// Dilations of the network's context blocks.
+    pub context: Vec<i64>,
+    /// A tiny run that proves the code path.
+    pub smoke: bool,
+}
+
 /// `vfnav train-layout`: trains (or continues) the layout network and exports it to `out`.
-pub fn train_layout(
-    out: &Path,
-    steps: Option<usize>,
-    minutes: Option<f64>,
-    ckpt: Option<PathBuf>,
-    smoke: bool,
-) -> anyhow::Result<()> {
+pub fn train_layout(out: &Path, run: &LayoutRun) -> anyhow::Result<()> {
     use vfnav_layout::net::LayoutConfig;
+    let (steps, minutes, ckpt, init_from, smoke) =
+        (run.steps, run.minutes, run.ckpt.clone(), run.init_from.as_deref(), run.smoke);
     use vfnav_layout::train::{TrainConfig, Trainer};
     let mut cfg = if smoke {
         TrainConfig {
@@ -512,9 +537,30 @@ pub fn train_layout(
     if let Some(s) = steps {
         cfg.steps = s;
     }
+    check_clutter(run.clutter)?;
+    if let Some(d) = run.context.iter().find(|&&d| !(1..32).contains(&d)) {
+        bail!("--context {d}: a dilation is a number of columns from 1 to 31");
+    }
+    cfg.clutter = run.clutter;
+    cfg.furniture_clutter = run.furniture_clutter;
+    if !run.context.is_empty() {
+        cfg.net.context = run.context.clone();
+    }
     let ckpt = ckpt.unwrap_or_else(|| out.with_extension("pt.ckpt"));
     let mut t = Trainer::resume_or_new(cfg.clone(), &ckpt)
         .with_context(|| format!("checkpoint {}", ckpt.display()))?;
+    if let Some(w) = init_from
+        && t.progress.steps == 0
+    {
+        let fresh = t.init_from(w)?;
+        println!("started from {}; new variables: {}", w.display(), fresh.len());
+    }
+    if let Some(w) = init_from
+        && t.progress.steps == 0
+    {
+        let fresh = t.init_from(w)?;
+        println!("started from {}; new variables: {}", w.display(), fresh.len());
+    }
     let bar = steps_bar(cfg.steps, t.progress.steps);
     let deadline = minutes.map(|m| std::time::Instant::now() + std::time::Duration::from_secs_f64(m * 60.0));
     let mut recent = Vec::new();

@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use vfnav_app::photo_cmds::{real_rooms, room_plan};
+use vfnav_app::photo_cmds::{RealRoomsOptions, RoomSet, real_rooms, room_plan, select_rooms};
 use vfnav_floorplan::{Building, BuildingParams};
 
 /// A models folder with a smoke layout model, trained once.
@@ -15,8 +15,13 @@ fn models() -> PathBuf {
         let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("photo-models");
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
-        vfnav_app::train_cmds::train_layout(&dir.join("layout.pt"), None, None, Some(dir.join("ckpt")), true)
-            .unwrap();
+        let run = vfnav_app::train_cmds::LayoutRun {
+            ckpt: Some(dir.join("ckpt")),
+            furniture_clutter: true,
+            smoke: true,
+            ..Default::default()
+        };
+        vfnav_app::train_cmds::train_layout(&dir.join("layout.pt"), &run).unwrap();
         dir
     })
     .clone()
@@ -60,7 +65,14 @@ fn real_rooms_measures_photo_and_render_side_by_side() {
     let dir = tempfile::tempdir().unwrap();
     let rooms = stand_in(dir.path());
     let out = dir.path().join("real.json");
-    let rows = real_rooms(&rooms, &models(), Some(&out)).unwrap();
+    let pics = dir.path().join("pics");
+    let rows = real_rooms(
+        &rooms,
+        &models(),
+        Some(&out),
+        &RealRoomsOptions { png_dir: Some(pics.clone()), ..Default::default() },
+    )
+    .unwrap();
     assert_eq!(rows.len(), 1);
     let r = &rows[0];
     assert!((r.area_m2 - 16.0).abs() < 0.8, "{}", r.area_m2);
@@ -71,6 +83,29 @@ fn real_rooms_measures_photo_and_render_side_by_side() {
     assert!(r.photo_error_m < 6.5 && r.sim_error_m < 6.5, "{r:?}");
     let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     assert_eq!(doc["median"]["rooms"], 1);
+    // One picture per room: photo and render (256 rows each) above a legend, both boundaries drawn.
+    let pic = image::open(pics.join("l-room.png")).unwrap().to_rgb8();
+    assert_eq!(pic.width(), 512);
+    assert!(pic.height() > 512, "{}", pic.height());
+    let count = |c: [u8; 3]| pic.pixels().filter(|p| p.0 == c).count();
+    assert!(count([0, 220, 0]) > 400 && count([255, 30, 30]) > 400);
+}
+
+#[test]
+fn the_validation_and_benchmark_rooms_split_by_home() {
+    let files: Vec<PathBuf> = ["b_1.json", "a_2.json", "a_1.json", "c_1.json", "d_1.json", "b_2.json"]
+        .iter()
+        .map(PathBuf::from)
+        .collect();
+    let mut sorted = files.clone();
+    sorted.sort();
+    let names = |set| -> Vec<String> {
+        select_rooms(sorted.clone(), set).iter().map(|p| p.display().to_string()).collect()
+    };
+    // Homes a, b, c, d: b and d (2nd and 4th) are validation.
+    assert_eq!(names(RoomSet::Validation), ["b_1.json", "b_2.json", "d_1.json"]);
+    assert_eq!(names(RoomSet::Benchmark), ["a_1.json", "a_2.json", "c_1.json"]);
+    assert_eq!(names(RoomSet::All).len(), 6);
 }
 
 #[test]

@@ -207,18 +207,40 @@ pub struct PoseHypothesis {
 /// Log-distance errors above this count as this much (an occluded or mispredicted column).
 const ROBUST: f32 = 0.6;
 
+/// How [`match_layout`] weighs and reports.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MatchParams {
+    /// The poses returned are at least this far apart, metres.
+    pub min_sep_m: f64,
+    /// Weight of the ceiling boundary's columns against the floor boundary's (1). On photographs
+    /// the ceiling boundary is the less reliable one (lights, mouldings, exposure).
+    pub ceiling_weight: f32,
+}
+
+impl Default for MatchParams {
+    fn default() -> Self {
+        Self { min_sep_m: 0.5, ceiling_weight: CEILING_WEIGHT }
+    }
+}
+
+/// The default [`MatchParams::ceiling_weight`] (chosen on the validation homes of the real-rooms
+/// photos: docs/LAYOUT.md).
+pub const CEILING_WEIGHT: f32 = 0.25;
+
 /// Scores every place and heading of `rays` against `dist`: per place, the best heading and its
-/// score; the `top` best places at least `min_sep_m` apart, best first.
+/// score; the `top` best places at least `params.min_sep_m` apart, best first.
 pub fn match_layout(
     rays: &PlanRays,
     dist: &ColumnDistances,
     top: usize,
-    min_sep_m: f64,
+    params: &MatchParams,
 ) -> (Vec<f64>, Vec<PoseHypothesis>) {
+    let min_sep_m = params.min_sep_m;
     let step = RAYS / COLUMNS;
     let lf: Vec<f32> = dist.floor_m.iter().map(|d| d.max(0.05).ln() as f32).collect();
     let lc: Vec<f32> = dist.ceiling_m.iter().map(|d| d.max(0.05).ln() as f32).collect();
-    let use_ceiling = lc.len() == COLUMNS;
+    let wc = params.ceiling_weight.max(0.0);
+    let use_ceiling = lc.len() == COLUMNS && wc > 0.0;
     let n = rays.points.len();
     let mut best = vec![(f32::INFINITY, 0usize); n];
     let mut fbuf = vec![0.0f32; 2 * RAYS];
@@ -235,7 +257,7 @@ pub fn match_layout(
             }
             if use_ceiling {
                 for c in 0..COLUMNS {
-                    cost += (lc[c] - cbuf[s + step * c]).abs().min(ROBUST);
+                    cost += wc * (lc[c] - cbuf[s + step * c]).abs().min(ROBUST);
                 }
             }
             if cost < b.0 {
@@ -243,7 +265,7 @@ pub fn match_layout(
             }
         }
     }
-    let terms = if use_ceiling { 2 * COLUMNS } else { COLUMNS } as f64;
+    let terms = COLUMNS as f64 * if use_ceiling { 1.0 + wc as f64 } else { 1.0 };
     let score = |cost: f32| (-(cost as f64 / terms) / 0.25).exp();
     let scores: Vec<f64> = best.iter().map(|b| score(b.0)).collect();
     let mut order: Vec<usize> = (0..n).collect();

@@ -11,7 +11,7 @@
 //!
 //! ```
 //! use vfnav_floorplan::{Building, BuildingParams, FloorPlan, Wall};
-//! use vfnav_layout::{Camera, PlanRays, match_layout, true_boundaries};
+//! use vfnav_layout::{Camera, MatchParams, PlanRays, match_layout, true_boundaries};
 //!
 //! let w = |a: [f64; 2], b: [f64; 2]| Wall { a, b, thickness: 0.1 };
 //! let plan = FloorPlan {
@@ -26,11 +26,13 @@
 //! let camera = Camera { height_m: 1.5, ceiling_m: Some(2.5) };
 //! // What a perfect network would see from (1.2, 1.0), heading 30°.
 //! let seen = true_boundaries(&building, [1.2, 1.0], 30f64.to_radians(), &camera, 2.5);
-//! let (_, best) = match_layout(&PlanRays::new(&building), &seen.distances(&camera), 1, 0.5);
+//! let (_, best) = match_layout(&PlanRays::new(&building), &seen.distances(&camera), 1, &MatchParams::default());
 //! assert!((best[0].x_m - 1.2).hypot(best[0].y_m - 1.0) < 0.15);
 //! # Ok::<(), vfnav_floorplan::FloorPlanError>(())
 //! ```
 
+#[cfg(feature = "train")]
+pub mod clutter;
 mod error;
 mod geometry;
 #[cfg(feature = "torch")]
@@ -43,8 +45,8 @@ pub mod train;
 
 pub use error::{LayoutError, Result};
 pub use geometry::{
-    Boundaries, COLUMNS, Camera, ColumnDistances, MAX_RANGE_M, PlanRays, PoseHypothesis, RAYS, match_layout,
-    true_boundaries,
+    Boundaries, CEILING_WEIGHT, COLUMNS, Camera, ColumnDistances, MAX_RANGE_M, MatchParams, PlanRays,
+    PoseHypothesis, RAYS, match_layout, true_boundaries,
 };
 #[cfg(feature = "torch")]
 pub use model::{LayoutModel, PhotoFix, PhotoLocalizer, first_line, sidecar};

@@ -95,12 +95,18 @@ pub struct PhotoFix {
 pub struct PhotoLocalizer {
     model: LayoutModel,
     cache_dir: Option<PathBuf>,
+    params: crate::geometry::MatchParams,
 }
 
 impl PhotoLocalizer {
     /// With `model`, caching the plans' rays in `cache_dir`.
     pub fn new(model: LayoutModel, cache_dir: Option<PathBuf>) -> Self {
-        Self { model, cache_dir }
+        Self { model, cache_dir, params: crate::geometry::MatchParams::default() }
+    }
+
+    /// With other matching parameters (`min_sep_m`, the ceiling's weight).
+    pub fn with_params(self, params: crate::geometry::MatchParams) -> Self {
+        Self { params, ..self }
     }
 
     /// The network.
@@ -142,7 +148,7 @@ impl PhotoLocalizer {
         }
         let boundaries = self.model.predict(image)?;
         let distances = boundaries.distances(camera);
-        let (scores, poses) = crate::geometry::match_layout(&rays, &distances, top.max(1), 0.5);
+        let (scores, poses) = crate::geometry::match_layout(&rays, &distances, top.max(1), &self.params);
         Ok(PhotoFix { poses, scores, rays, boundaries, distances })
     }
 }

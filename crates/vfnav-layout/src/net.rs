@@ -18,11 +18,21 @@ pub struct LayoutConfig {
     pub channels: Vec<i64>,
     /// Channels of the 1D stages.
     pub hidden: i64,
+    /// Dilations of the residual 1D blocks after them (the room's wider context: each block
+    /// sees `2 × dilation` columns further); none in models made before they existed.
+    #[serde(default)]
+    pub context: Vec<i64>,
 }
 
 impl Default for LayoutConfig {
     fn default() -> Self {
-        Self { width: 4 * COLUMNS as i64, height: 128, channels: vec![24, 48, 64, 96, 128], hidden: 192 }
+        Self {
+            width: 4 * COLUMNS as i64,
+            height: 128,
+            channels: vec![24, 48, 64, 96, 128],
+            hidden: 192,
+            context: vec![],
+        }
     }
 }
 
@@ -38,6 +48,7 @@ pub struct LayoutNet {
     convs: Vec<(nn::Conv2D, nn::GroupNorm, i64)>,
     c1: nn::Conv1D,
     c2: nn::Conv1D,
+    context: Vec<(nn::Conv1D, nn::Conv1D, i64)>,
     out: nn::Conv1D,
     cfg: LayoutConfig,
 }
@@ -78,8 +89,28 @@ impl LayoutNet {
         let flat = cin * rows.max(1);
         let c1 = nn::conv1d(p / "c1", flat, cfg.hidden, 3, Default::default());
         let c2 = nn::conv1d(p / "c2", cfg.hidden, cfg.hidden, 3, Default::default());
+        // Each context block starts as the identity (its second convolution is zero), so a
+        // network trained without them can be loaded into one with them and go on from there.
+        let context = cfg
+            .context
+            .iter()
+            .enumerate()
+            .map(|(k, &d)| {
+                let dilated = nn::ConvConfig { dilation: d, ..Default::default() };
+                let zero = nn::ConvConfig {
+                    ws_init: nn::Init::Const(0.0),
+                    bs_init: nn::Init::Const(0.0),
+                    ..Default::default()
+                };
+                (
+                    nn::conv1d(p / format!("ctx{k}a"), cfg.hidden, cfg.hidden, 3, dilated),
+                    nn::conv1d(p / format!("ctx{k}b"), cfg.hidden, cfg.hidden, 1, zero),
+                    d,
+                )
+            })
+            .collect();
         let out = nn::conv1d(p / "out", cfg.hidden, 2, 1, Default::default());
-        Self { convs, c1, c2, out, cfg: cfg.clone() }
+        Self { convs, c1, c2, context, out, cfg: cfg.clone() }
     }
 
     /// `[B, 3, H, W]` normalized panoramas → `[B, 2, COLUMNS]`: the floor boundary's elevation
@@ -92,7 +123,10 @@ impl LayoutNet {
         let (b, c, h, w) = x.size4().unwrap_or((0, 0, 0, 0));
         let x = x.reshape([b, c * h, w]);
         let x = x.pad([1, 1], "circular", None).apply(&self.c1).relu();
-        let x = x.pad([1, 1], "circular", None).apply(&self.c2).relu();
+        let mut x = x.pad([1, 1], "circular", None).apply(&self.c2).relu();
+        for (a, b, d) in &self.context {
+            x = (&x + x.pad([*d, *d], "circular", None).apply(a).relu().apply(b)).relu();
+        }
         let o = x.apply(&self.out);
         let half_pi = std::f64::consts::FRAC_PI_2;
         let floor = o.select(1, 0).sigmoid() * -half_pi;
@@ -109,5 +143,38 @@ impl LayoutNet {
 impl Module for LayoutNet {
     fn forward(&self, xs: &Tensor) -> Tensor {
         LayoutNet::forward(self, xs)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tch::{Device, Kind, nn};
+
+    #[test]
+    fn a_network_without_context_blocks_loads_into_one_with_them_unchanged() {
+        let small = |context: Vec<i64>| LayoutConfig {
+            width: 4 * COLUMNS as i64,
+            height: 32,
+            channels: vec![8, 8, 8, 8, 8],
+            hidden: 8,
+            context,
+        };
+        tch::manual_seed(1);
+        let old = nn::VarStore::new(Device::Cpu);
+        let old_net = LayoutNet::new(&(old.root() / "layout"), &small(vec![]));
+        let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+        let path = dir.path().join("old.ot");
+        old.save(&path).unwrap_or_else(|e| panic!("{e}"));
+        let mut new = nn::VarStore::new(Device::Cpu);
+        let new_net = LayoutNet::new(&(new.root() / "layout"), &small(vec![2, 4]));
+        let missing = new.load_partial(&path).unwrap_or_else(|e| panic!("{e}"));
+        // Two blocks of two convolutions, each a weight and a bias.
+        assert_eq!(missing.len(), 8, "{missing:?}");
+        let x = Tensor::randn([2, 3, 32, 4 * COLUMNS as i64], (Kind::Float, Device::Cpu));
+        let (a, b) = (old_net.forward(&x), new_net.forward(&x));
+        assert_eq!(a.size(), [2, 2, COLUMNS as i64]);
+        let diff = (a - b).abs().max().double_value(&[]);
+        assert!(diff < 1e-6, "{diff}");
     }
 }

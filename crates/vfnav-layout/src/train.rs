@@ -43,8 +43,17 @@ pub struct TrainConfig {
     pub flat_share: f64,
     /// Camera roll and pitch up to this, degrees.
     pub tilt_deg: f32,
+    /// Share of panoramas with clutter painted in ([`crate::clutter`]).
+    #[serde(default)]
+    pub clutter: f64,
+    /// Whether the clutter includes furniture pieces over the floor boundary.
+    #[serde(default)]
+    pub furniture_clutter: bool,
     /// Seed.
     pub seed: u64,
+    /// Keep the pictures of the samples ([`examples`]).
+    #[serde(skip)]
+    pub keep_images: bool,
 }
 
 impl Default for TrainConfig {
@@ -58,7 +67,10 @@ impl Default for TrainConfig {
             lr: 1e-3,
             flat_share: 0.15,
             tilt_deg: 3.0,
+            clutter: 0.0,
+            furniture_clutter: true,
             seed: 0,
+            keep_images: false,
         }
     }
 }
@@ -87,6 +99,8 @@ struct House {
 struct Sample {
     input: Vec<f32>,
     label: Vec<f32>,
+    /// The picture (kept for [`examples`] only).
+    image: Option<Image>,
 }
 
 fn houses(first: u64, count: usize) -> Result<Vec<House>> {
@@ -127,18 +141,57 @@ fn render_group(h: &House, cfg: &TrainConfig, rng: &mut ChaCha8Rng, out: &mut Ve
         let p = h.free[rng.random_range(0..h.free.len())];
         let yaw = rng.random_range(0.0..std::f64::consts::TAU);
         r.panorama(Pose { x: p[0], y: p[1], yaw }, w, ht, &mut img);
-        let fx = CameraEffects::random(rng, w, cfg.tilt_deg);
-        fx.apply(&mut img, 180.0);
         let lay = column_layout(&h.caster, p, yaw, COLUMNS, 60.0, &mut hits);
-        let mut label = vec![0.0f32; 2 * COLUMNS];
-        for (c, l) in lay.iter().enumerate() {
-            // The tilt moved column 4c's content up by its offset.
-            let t = fx.tilt_at(c * w / COLUMNS, w);
-            label[c] = (-(cam.height_m / l.floor_m).atan() + t) as f32;
-            label[COLUMNS + c] = (((cam.wall_height_m - cam.height_m) / l.ceiling_m).atan() + t) as f32;
+        let level = |c: usize, t: f64| {
+            let l = lay[c];
+            (
+                (-(cam.height_m / l.floor_m).atan() + t) as f32,
+                (((cam.wall_height_m - cam.height_m) / l.ceiling_m).atan() + t) as f32,
+            )
+        };
+        let fx = CameraEffects::random(rng, w, cfg.tilt_deg);
+        if rng.random_bool(cfg.clutter) {
+            // Painted before the camera's effects (they act on it too), on the level layout.
+            let mut level_label = vec![0.0f32; 2 * COLUMNS];
+            for c in 0..COLUMNS {
+                (level_label[c], level_label[COLUMNS + c]) = level(c, 0.0);
+            }
+            crate::clutter::paint(&mut img, &level_label, COLUMNS, cfg.furniture_clutter, rng);
         }
-        out.push(Sample { input: network_input(&img, w, ht), label });
+        fx.apply(&mut img, 180.0);
+        let mut label = vec![0.0f32; 2 * COLUMNS];
+        for c in 0..COLUMNS {
+            // The tilt moved column 4c's content up by its offset.
+            (label[c], label[COLUMNS + c]) = level(c, fx.tilt_at(c * w / COLUMNS, w));
+        }
+        let image = cfg.keep_images.then(|| img.clone());
+        out.push(Sample { input: network_input(&img, w, ht), label, image });
     }
+}
+
+/// `n` training panoramas as the trainer makes them (from the first training houses, seeded by
+/// `cfg.seed`) with their labels: what the network is trained on, to look at.
+pub fn examples(cfg: &TrainConfig, n: usize) -> Result<Vec<(Image, crate::Boundaries)>> {
+    let cfg = TrainConfig { keep_images: true, ..cfg.clone() };
+    let hs = houses(TRAIN_SEEDS.start, cfg.houses.clamp(1, 4))?;
+    let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+    let mut samples = Vec::new();
+    let mut k = 0;
+    while samples.len() < n && !hs.is_empty() {
+        render_group(&hs[k % hs.len()], &cfg, &mut rng, &mut samples);
+        k += 1;
+    }
+    samples.truncate(n);
+    Ok(samples
+        .into_iter()
+        .filter_map(|s| {
+            let b = crate::Boundaries {
+                floor_rad: s.label[..COLUMNS].to_vec(),
+                ceiling_rad: s.label[COLUMNS..].to_vec(),
+            };
+            s.image.map(|i| (i, b))
+        })
+        .collect())
 }
 
 fn to_tensors(samples: &[Sample], cfg: &LayoutConfig) -> (Tensor, Tensor) {
@@ -210,6 +263,26 @@ impl Trainer {
                 ChaCha8Rng::seed_from_u64(t.cfg.seed ^ (t.progress.steps as u64).wrapping_mul(0x9e37_79b9));
         }
         Ok(t)
+    }
+
+    /// Starts a fresh run from the weights of another run's checkpoint (`layout.ot`): every
+    /// variable of the same name and shape is copied (a network without the context blocks fits
+    /// one with them, which start as the identity). Returns the variables left as initialized;
+    /// refuses a file that shares none, and a run that has already begun.
+    pub fn init_from(&mut self, weights: &Path) -> Result<Vec<String>> {
+        let bad = |reason: String| LayoutError::Model { path: weights.to_path_buf(), reason };
+        if self.progress.steps > 0 {
+            return Err(bad(format!(
+                "this run has already trained {} steps; --init-from only starts a new one",
+                self.progress.steps
+            )));
+        }
+        let all = self.vs.variables().len();
+        let missing = self.vs.load_partial(weights)?;
+        if missing.len() == all {
+            return Err(bad("holds none of the layout network's variables".into()));
+        }
+        Ok(missing)
     }
 
     /// The validation figures now: median absolute floor and ceiling errors, degrees.

@@ -4,7 +4,7 @@
 #![allow(clippy::unwrap_used)]
 
 use vfnav_floorplan::{Building, BuildingParams, Door, FloorPlan, Wall};
-use vfnav_layout::{Camera, PlanRays, match_layout, true_boundaries};
+use vfnav_layout::{Camera, MatchParams, PlanRays, match_layout, true_boundaries};
 
 /// Two rooms (5 × 4 and 3 × 4 m) joined by a door, so that distances through the doorway
 /// matter.
@@ -33,7 +33,7 @@ fn exact_boundaries_find_the_pose_with_a_known_or_an_estimated_ceiling() {
     for (p, yaw_deg) in [([1.3, 2.9], 200.0), ([6.5, 1.1], 45.0), ([4.2, 2.0], 300.0)] {
         let cam = Camera { height_m: 1.45, ceiling_m: Some(2.7) };
         let seen = true_boundaries(&building, p, f64::to_radians(yaw_deg), &cam, 2.7);
-        let (scores, best) = match_layout(&rays, &seen.distances(&cam), 3, 0.5);
+        let (scores, best) = match_layout(&rays, &seen.distances(&cam), 3, &MatchParams::default());
         assert_eq!(scores.len(), rays.points.len());
         let b = best[0];
         assert!((b.x_m - p[0]).hypot(b.y_m - p[1]) < 0.15, "{p:?}: {b:?}");
@@ -44,9 +44,28 @@ fn exact_boundaries_find_the_pose_with_a_known_or_an_estimated_ceiling() {
         let unknown = Camera { ceiling_m: None, ..cam };
         let d = seen.distances(&unknown);
         assert!((d.ceiling_height_m - 2.7).abs() < 0.05, "{}", d.ceiling_height_m);
-        let (_, best) = match_layout(&rays, &d, 1, 0.5);
+        let (_, best) = match_layout(&rays, &d, 1, &MatchParams::default());
         assert!((best[0].x_m - p[0]).hypot(best[0].y_m - p[1]) < 0.15);
     }
+}
+
+#[test]
+fn a_ceiling_of_weight_zero_is_not_heard_and_one_of_weight_one_is() {
+    let building = Building::new(plan(), BuildingParams::default()).unwrap();
+    let rays = PlanRays::new(&building);
+    let cam = Camera { height_m: 1.45, ceiling_m: Some(2.7) };
+    let p = [1.3, 2.9];
+    let mut seen = true_boundaries(&building, p, 200f64.to_radians(), &cam, 2.7);
+    // The ceiling's boundary as seen from elsewhere in the other room: a wrong ceiling.
+    seen.ceiling_rad = true_boundaries(&building, [6.5, 1.1], 20f64.to_radians(), &cam, 2.7).ceiling_rad;
+    let d = seen.distances(&cam);
+    let err = |w: f32| {
+        let (_, best) = match_layout(&rays, &d, 1, &MatchParams { ceiling_weight: w, ..Default::default() });
+        (best[0].x_m - p[0]).hypot(best[0].y_m - p[1])
+    };
+    assert!(err(0.0) < 0.15, "{}", err(0.0));
+    // With the wrong ceiling weighed as much as the right floor, the fit is elsewhere.
+    assert!(err(1.0) > 0.3, "{}", err(1.0));
 }
 
 #[test]

@@ -215,6 +215,16 @@ pub enum Command {
         /// Per-room results and medians (JSON).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// A folder for one picture per room: the photo and the simulator's render with the true
+        /// and the predicted boundaries.
+        #[arg(long)]
+        png: Option<PathBuf>,
+        /// Which rooms: the validation homes, the benchmark homes, or all (docs/LAYOUT.md).
+        #[arg(long, value_enum, default_value_t = crate::photo_cmds::RoomSet::All)]
+        rooms: crate::photo_cmds::RoomSet,
+        /// Weight of the ceiling boundary against the floor boundary in the match.
+        #[arg(long, default_value_t = vfnav_layout::CEILING_WEIGHT)]
+        ceiling_weight: f32,
         /// Models folder (layout.pt)
         #[arg(long, default_value_os_t = vfnav_models::default_models_dir())]
         models: PathBuf,
@@ -234,6 +244,23 @@ pub enum Command {
         /// Checkpoint folder (default OUT.ckpt).
         #[arg(long)]
         ckpt: Option<PathBuf>,
+        /// Start a new run from another run's weights (a checkpoint's `layout.ot`).
+        #[arg(long)]
+        init_from: Option<PathBuf>,
+        /// Share of training panoramas with clutter painted in (furniture, pictures, rugs,
+        /// lights, the tripod's patch, colour changes; docs/LAYOUT.md).
+        #[arg(long, default_value_t = 0.0)]
+        clutter: f64,
+        /// Paint no furniture pieces over the floor boundary (the rest of the clutter stays).
+        #[arg(long)]
+        no_furniture_clutter: bool,
+        /// Dilations of residual context blocks along the columns (e.g. `2,4,8`); none by default.
+        #[arg(long, value_delimiter = ',')]
+        context: Vec<i64>,
+        /// Write 16 training panoramas with their labels into this folder (as pictures) and
+        /// stop: what the network is trained on.
+        #[arg(long)]
+        examples: Option<PathBuf>,
         /// A tiny run that proves the code path.
         #[arg(long)]
         smoke: bool,
@@ -440,8 +467,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 &models,
             )
         }
-        Command::RealRooms { dir, out, models } => {
-            let rows = crate::photo_cmds::real_rooms(&dir, &models, out.as_deref())?;
+        Command::RealRooms { dir, out, png, rooms, ceiling_weight, models } => {
+            let opts = crate::photo_cmds::RealRoomsOptions { png_dir: png, set: rooms, ceiling_weight };
+            let rows = crate::photo_cmds::real_rooms(&dir, &models, out.as_deref(), &opts)?;
             println!(
                 "| room | area m² | floor boundary ° | ceiling boundary ° | distance error | photo error m | heading error ° | simulator error m | chance m |"
             );
@@ -466,8 +494,38 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             }
             Ok(())
         }
-        Command::TrainLayout { out, steps, minutes, ckpt, smoke } => {
-            crate::train_cmds::train_layout(&out, steps, minutes, ckpt, smoke)
+        Command::TrainLayout { examples: Some(dir), clutter, no_furniture_clutter, .. } => {
+            crate::train_cmds::check_clutter(clutter)?;
+            let cfg = vfnav_layout::train::TrainConfig {
+                clutter,
+                furniture_clutter: !no_furniture_clutter,
+                ..Default::default()
+            };
+            crate::photo_cmds::layout_examples(&dir, &cfg, 16)
+        }
+        Command::TrainLayout {
+            out,
+            steps,
+            minutes,
+            ckpt,
+            init_from,
+            smoke,
+            examples: None,
+            clutter,
+            no_furniture_clutter,
+            context,
+        } => {
+            let opts = crate::train_cmds::LayoutRun {
+                steps,
+                minutes,
+                ckpt,
+                init_from,
+                clutter,
+                furniture_clutter: !no_furniture_clutter,
+                context,
+                smoke,
+            };
+            crate::train_cmds::train_layout(&out, &opts)
         }
         Command::Bench(BenchCmd::Render { plan, width, height, seconds, json }) => {
             crate::sim_cmds::bench_render(&plan, (width, height), seconds, json)
