@@ -122,9 +122,20 @@ impl<'m> TopoPlanner<'m> {
     fn shut_on_the_way(&mut self, est: Pose, last: Feedback) -> Vec<(usize, bool)> {
         let Some((p, cur)) = self.state.as_ref() else { return Vec::new() };
         let mut out = Vec::new();
-        let goals: Vec<usize> =
-            cur.door.into_iter().chain(self.recent.iter().rev().take(2).copied()).collect();
-        for (d, pressed) in self.watch.observe(&self.doors, &self.spans, &goals, est, last) {
+        // Staying near a door handed over before the current one counts only while the robot is
+        // not yet in a room of the current door: waiting at the current door, it is often near
+        // the one it came in by as well, which is open (pressing into a door counts for all).
+        let here = self.map.building().room_at(xy(est));
+        let cur_rooms = cur.door.and_then(|d| self.map.topo().doors().find(|e| e.id == d)).map(|e| e.rooms);
+        let inside_current = matches!((here, cur_rooms), (Some(r), Some(rs)) if rs.contains(&r));
+        let near_goals: Vec<usize> = cur
+            .door
+            .into_iter()
+            .chain(
+                self.recent.iter().rev().take(2).copied().filter(|&d| Some(d) == cur.door || !inside_current),
+            )
+            .collect();
+        for (d, pressed) in self.watch.observe(&self.doors, &self.spans, &near_goals, est, last) {
             let on_path = || {
                 self.map
                     .topo()

@@ -406,6 +406,66 @@ fn a_door_found_shut_is_gone_round_or_reported() {
     );
 }
 
+/// Steers as [`Steer`] does, but on its `hesitate_on`-th task (counted by resets) it will not
+/// come within 1.3 m of the goal: it turns in place there, as the policy does when it sees a
+/// shut leaf and stays in the room.
+struct Hesitant {
+    tasks: usize,
+    hesitate_on: usize,
+}
+
+impl Controller for Hesitant {
+    fn reset(&mut self) {
+        self.tasks += 1;
+    }
+
+    fn act(&mut self, input: &ControlInput<'_>) -> Result<Action, ModuleError> {
+        let g = input.goal;
+        Ok(if self.tasks == self.hesitate_on && g.rho_m < 1.3 {
+            Action::Left
+        } else if g.rho_m < 0.3 {
+            Action::Stop
+        } else if g.phi_rad > 10f64.to_radians() {
+            Action::Left
+        } else if g.phi_rad < -10f64.to_radians() {
+            Action::Right
+        } else {
+            Action::Forward
+        })
+    }
+}
+
+/// A robot waiting at a shut door without pressing into it is near the door it came in by as
+/// well; that open door is not the one marked shut. Ring: A → B by door 0, then door 1 (B → D)
+/// is shut and the robot stays in B short of it; door 1 is found shut and the robot goes round
+/// by A, C and D to the goal.
+#[test]
+fn staying_at_a_shut_door_marks_that_door_not_the_one_behind() {
+    let plan = ring();
+    let map = NavMap::new(&plan).unwrap();
+    let opts = NavOptions::default();
+    let (start, goal) = (Pose { x: 1.5, y: 1.5, yaw: 0.0 }, [5.2, 4.0]);
+    let tasks = |hesitate_on: usize| {
+        let modules = Modules {
+            describer: None,
+            pose: Box::new(TruePose),
+            planner: Box::new(
+                TopoPlanner::with_waypoints(&map, opts.planner, opts.waypoints).with_door_check(opts.doors),
+            ),
+            controller: Box::new(Hesitant { tasks: 0, hesitate_on }),
+        };
+        let mut nav = Navigator::new(modules, goal, start, &opts);
+        let (steps, end, last) = run_shut(&mut nav, &plan, &[1], start, 600);
+        (steps, end, last.unwrap(), nav.shut_doors())
+    };
+    // Hesitating on the task after door 0 (the first task is door 0 itself).
+    let (steps, end, last, found) = tasks(2);
+    assert_eq!(found, vec![1], "{} steps", steps.len());
+    assert!(!last.plan.no_way && last.action == Action::Stop, "{last:?}");
+    assert!(vfnav_floorplan::dist([end.x, end.y], goal) <= opts.planner.arrive_m + 1e-9, "ended at {end:?}");
+    assert!(steps.iter().any(|s| s.0.y > 3.0 && s.0.x < 3.0), "it went round through C");
+}
+
 /// The true pose, but untrusted on the steps `lost` (as a localizer that lost track and is
 /// finding the pose again, one restart counted from then), and `wrong_at` instead on the steps
 /// `wrong` (trusted or not); `first_fix`: whether it needs a fix before the first move.
