@@ -274,6 +274,9 @@ pub fn real_rooms(
     opts: &RealRoomsOptions,
 ) -> anyhow::Result<Vec<RealRoomResult>> {
     let (png_dir, set) = (opts.png_dir.as_deref(), opts.set);
+    if !(opts.ceiling_weight.is_finite() && opts.ceiling_weight >= 0.0) {
+        bail!("--ceiling-weight {}: give a weight of 0 or more", opts.ceiling_weight);
+    }
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
         .with_context(|| format!("reading {}", dir.display()))?
         .filter_map(|e| e.ok().map(|e| e.path()))

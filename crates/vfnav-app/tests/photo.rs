@@ -83,6 +83,9 @@ fn real_rooms_measures_photo_and_render_side_by_side() {
     assert!(r.photo_error_m < 6.5 && r.sim_error_m < 6.5, "{r:?}");
     let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     assert_eq!(doc["median"]["rooms"], 1);
+    let bad = RealRoomsOptions { ceiling_weight: -1.0, ..Default::default() };
+    let err = real_rooms(&rooms, &models(), None, &bad).unwrap_err().to_string();
+    assert!(err.contains("--ceiling-weight"), "{err}");
     // One picture per room: photo and render (256 rows each) above a legend, both boundaries drawn.
     let pic = image::open(pics.join("l-room.png")).unwrap().to_rgb8();
     assert_eq!(pic.width(), 512);

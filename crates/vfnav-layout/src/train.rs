@@ -150,7 +150,9 @@ fn render_group(h: &House, cfg: &TrainConfig, rng: &mut ChaCha8Rng, out: &mut Ve
             )
         };
         let fx = CameraEffects::random(rng, w, cfg.tilt_deg);
-        if rng.random_bool(cfg.clutter) {
+        // Drawn only when clutter is on: without it the random stream is the one the committed
+        // model was trained on.
+        if cfg.clutter > 0.0 && rng.random_bool(cfg.clutter) {
             // Painted before the camera's effects (they act on it too), on the level layout.
             let mut level_label = vec![0.0f32; 2 * COLUMNS];
             for c in 0..COLUMNS {
