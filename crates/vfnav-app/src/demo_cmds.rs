@@ -141,6 +141,7 @@ pub fn bench_score(plan: &Path, models: &Path, views: u64, json: bool) -> anyhow
     };
     let mut env = Env::new(std::sync::Arc::clone(&ctx.world), cfg, 0);
     let (mut full_ms, mut best_ms, mut exact, mut differ) = (0.0, 0.0, 0usize, 0u64);
+    let mut per_view = Vec::with_capacity(views as usize);
     let mut win = ScoreMap::zeros(map.spec(), map.v);
     for k in 0..views {
         let ep = sample_episode(&ctx.world, 0, k, &EpisodeParams::evaluation())?;
@@ -154,7 +155,9 @@ pub fn bench_score(plan: &Path, models: &Path, views: u64, json: bool) -> anyhow
         full_ms += t0.elapsed().as_secs_f64() * 1e3;
         let t0 = Instant::now();
         let b = map.best_window(peak, &desc, 4, &mut win)?.context("a map without points")?;
-        best_ms += t0.elapsed().as_secs_f64() * 1e3;
+        let ms = t0.elapsed().as_secs_f64() * 1e3;
+        best_ms += ms;
+        per_view.push(ms);
         exact += b.exact_points;
         if map.spec().index(b.i, b.j) != top {
             differ += 1;
@@ -164,9 +167,13 @@ pub fn bench_score(plan: &Path, models: &Path, views: u64, json: bool) -> anyhow
         bail!("best_window found another cell than the full map in {differ} of {views} views");
     }
     let n = views.max(1) as f64;
+    per_view.sort_by(f64::total_cmp);
+    let median = per_view.get(per_view.len() / 2).copied().unwrap_or(0.0);
+    let max = per_view.last().copied().unwrap_or(0.0);
     let report = serde_json::json!({
         "plan": plan.name, "views": views, "points": map.len(),
         "full_map_and_argmax_ms": full_ms / n, "best_window_ms": best_ms / n,
+        "best_window_median_ms": median, "best_window_max_ms": max,
         "speedup": full_ms / best_ms.max(1e-9),
         "points_scored_share": exact as f64 / n / map.len().max(1) as f64,
     });

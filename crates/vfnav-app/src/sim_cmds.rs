@@ -36,15 +36,25 @@ pub fn generate_houses(count: usize, seed: u64, out: &Path) -> anyhow::Result<()
     generate(count, seed, out, &|s| Ok(generate_house(&HouseParams::default(), s)?), "houses")
 }
 
-/// Writes `count` office floors (`vfnav_sim::generate_office`) from seed `seed` on into `out`.
-pub fn generate_buildings(count: usize, seed: u64, out: &Path) -> anyhow::Result<()> {
-    generate(
-        count,
-        seed,
-        out,
-        &|s| Ok(vfnav_sim::generate_office(&vfnav_sim::OfficeParams::default(), s)?),
-        "floors",
-    )
+/// Writes `count` office floors (`vfnav_sim::generate_office`) from seed `seed` on into `out`,
+/// with at most `max_rooms` rooms and `max_extent_m` a side (the defaults' 80 and 100 m give the
+/// benchmark's floors; larger values give floors of several thousand m² for `bench score`).
+pub fn generate_buildings(
+    count: usize,
+    seed: u64,
+    out: &Path,
+    max_rooms: usize,
+    max_extent_m: f64,
+) -> anyhow::Result<()> {
+    let defaults = vfnav_sim::OfficeParams::default();
+    if !(defaults.min_rooms..=200).contains(&max_rooms) {
+        bail!("--max-rooms must be {} ..= 200, not {max_rooms}", defaults.min_rooms);
+    }
+    if !(max_extent_m.is_finite() && (defaults.min_extent_m + 15.0..=200.0).contains(&max_extent_m)) {
+        bail!("--max-extent-m must be {} ..= 200 m, not {max_extent_m}", defaults.min_extent_m + 15.0);
+    }
+    let params = vfnav_sim::OfficeParams { max_rooms, max_extent_m, ..defaults };
+    generate(count, seed, out, &|s| Ok(vfnav_sim::generate_office(&params, s)?), "floors")
 }
 
 fn generate(

@@ -70,6 +70,55 @@ fn bad_input_exits_non_zero_with_one_line() {
 }
 
 #[test]
+fn generate_buildings_takes_larger_floors_and_refuses_sizes_it_cannot_build() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let size = |args: &[&str], name: &str| {
+        let out = vfnav()
+            .args(["generate-buildings", "--count", "1", "--seed", "1000293", "--out"])
+            .arg(d.join(name))
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let plan: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join(name).join("office-1000293.json")).unwrap())
+                .unwrap();
+        // The walls' span along axis k.
+        let span = |k: usize| {
+            let v: Vec<f64> = plan["walls"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .flat_map(|w| [w["a"][k].as_f64().unwrap(), w["b"][k].as_f64().unwrap()])
+                .collect();
+            v.iter().copied().fold(f64::MIN, f64::max) - v.iter().copied().fold(f64::MAX, f64::min)
+        };
+        (plan["rooms"].as_array().unwrap().len(), span(0).max(span(1)))
+    };
+    let (rooms, extent) = size(&[], "default");
+    assert!(rooms <= 80 && extent <= 100.5, "{rooms} rooms, {extent} m");
+    let (big_rooms, big_extent) = size(&["--max-rooms", "200", "--max-extent-m", "200"], "big");
+    assert!(big_rooms > 80 && big_extent > 100.5 && big_extent <= 200.5, "{big_rooms} rooms, {big_extent} m");
+    for (flag, value) in
+        [("--max-rooms", "201"), ("--max-rooms", "3"), ("--max-extent-m", "40"), ("--max-extent-m", "NaN")]
+    {
+        let out = vfnav()
+            .args(["generate-buildings", "--count", "1", "--seed", "1", "--out"])
+            .arg(d.join("bad"))
+            .args([flag, value])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success() && err.contains(flag) && err.lines().count() == 1,
+            "{flag} {value}: {err}"
+        );
+        assert!(!d.join("bad").exists(), "nothing written on a refusal");
+    }
+}
+
+#[test]
 fn generate_furnish_render() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();

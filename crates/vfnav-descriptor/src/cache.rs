@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::map::MapDescriptors;
 
-const MAGIC: &str = "vfnav-map-descriptors/3";
+const MAGIC: &str = "vfnav-map-descriptors/4";
 
 /// The default cache folder for map descriptors: `$VFNAV_CACHE`, else
 /// `$XDG_CACHE_HOME/vfnav/map-descriptors`, else `$HOME/.cache/vfnav/map-descriptors` (the same

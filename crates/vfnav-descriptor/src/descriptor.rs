@@ -104,7 +104,7 @@ pub fn similarity(a: &Descriptor, b: &Descriptor) -> Result<f32> {
 
 /// A score map (Eq. 5): `values[cell * v + k]` = `S_similar(F_I, R(F_m(cell), 2πk/V))` for
 /// every cell of the grid, 0 for cells that are not sample points (walls, outside).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub struct ScoreMap {
     /// The grid (0.1 m).
     pub spec: GridSpec,
@@ -112,12 +112,39 @@ pub struct ScoreMap {
     pub v: usize,
     /// `nx · ny · v` values, row-major by cell then rotation.
     pub values: Vec<f32>,
+    /// The cells `[i0, i1, j0, j1]` outside of which `values` are 0, as this crate's methods
+    /// last wrote them (`None`: anywhere), so that scoring a window clears only the previous
+    /// window, not the whole plan: the cost of a tracking step follows its window, not the
+    /// floor's area. Values written by hand are not tracked: start from
+    /// [`ScoreMap::zeros`] again after that.
+    pub(crate) written: Option<[usize; 4]>,
+}
+
+impl PartialEq for ScoreMap {
+    fn eq(&self, other: &Self) -> bool {
+        self.spec == other.spec && self.v == other.v && self.values == other.values
+    }
 }
 
 impl ScoreMap {
     /// An all-zero map.
     pub fn zeros(spec: GridSpec, v: usize) -> Self {
-        Self { spec, v, values: vec![0.0; spec.len() * v] }
+        Self { spec, v, values: vec![0.0; spec.len() * v], written: Some([0; 4]) }
+    }
+
+    /// Sets every value to 0, touching only the cells written since the map was last known to
+    /// be zero.
+    pub(crate) fn clear(&mut self) {
+        let (nx, v) = (self.spec.nx, self.v);
+        match self.written {
+            None => self.values.iter_mut().for_each(|x| *x = 0.0),
+            Some([i0, i1, j0, j1]) => {
+                for j in j0..j1 {
+                    self.values[(j * nx + i0) * v..(j * nx + i1) * v].iter_mut().for_each(|x| *x = 0.0);
+                }
+            }
+        }
+        self.written = Some([0; 4]);
     }
 
     /// Eq. 12: the best rotation per cell.

@@ -69,6 +69,12 @@ pub enum Command {
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
+        /// Most rooms a floor may have (20 ..= 200; the benchmark's floors: 80).
+        #[arg(long, default_value_t = 80)]
+        max_rooms: usize,
+        /// Largest side of a floor, metres (55 ..= 200; the benchmark's floors: 100).
+        #[arg(long, default_value_t = 100.0)]
+        max_extent_m: f64,
     },
     /// Furnish a plan: furniture and materials from a seed, written as a `vfnav-scene/1` file.
     Furnish {
@@ -420,8 +426,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             crate::plan_cmds::render_plan(plan.as_deref(), scene.as_deref(), &out, px_per_m)
         }
         Command::GenerateHouses { count, seed, out } => crate::sim_cmds::generate_houses(count, seed, &out),
-        Command::GenerateBuildings { count, seed, out } => {
-            crate::sim_cmds::generate_buildings(count, seed, &out)
+        Command::GenerateBuildings { count, seed, out, max_rooms, max_extent_m } => {
+            crate::sim_cmds::generate_buildings(count, seed, &out, max_rooms, max_extent_m)
         }
         Command::Furnish { plan, seed, density, out } => {
             crate::sim_cmds::furnish_cmd(&plan, seed, density, &out)

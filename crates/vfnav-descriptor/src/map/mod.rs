@@ -20,8 +20,9 @@ use crate::simd::{dot2, widen};
 /// against two query vectors) instead of the V² of the product M_p · F_Iᵀ: 8× fewer
 /// multiply-adds at V = 16, for the same bytes.
 ///
-/// Layout of `spectrum`: V rows per point kind, row-kind-major: `spectrum[(r · n + p) · d + e]`
-/// for row kind r, point p (of n), feature e. Row 0 is Re M̂[0]; for even V row 1 is
+/// Layout of `spectrum`: point-major, V rows of D per point: `spectrum[(p · V + r) · d + e]` for
+/// point p, row kind r, feature e (a point's spectrum is one contiguous 4 KB run at V = 16,
+/// D = 128, so a search that reads single points touches one page per point). Row 0 is Re M̂[0]; for even V row 1 is
 /// Re M̂[V/2]; then rows (2ω, 2ω + 1) for odd V, (2ω, 2ω + 1) shifted by the Nyquist row for even
 /// V, hold Re and Im of M̂[ω] for ω = 1 … ⌈V/2⌉ − 1 (see [`spectrum_rows`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -102,6 +103,14 @@ pub struct PeakIndex {
     centroids: Box<MapDescriptors>,
     /// Per tile and ω: max over its points of ‖M̂_p[ω] − centroid[ω]‖.
     radius: Vec<f32>,
+    /// The rows of ω ≤ `BOUND_LEVELS[0]` of every point, in `members` order (`low_rows` rows of
+    /// D each): the cascade's first bound reads the points of a tile as one contiguous run
+    /// instead of a few rows of each point's spectrum.
+    low: Vec<bf16>,
+    /// How many rows of each point `low` holds.
+    low_rows: usize,
+    /// `norms` in `members` order.
+    member_norms: Vec<f32>,
 }
 
 /// The side of [`PeakIndex`]'s tiles, cells (0.3 m at 0.1 m cells; measured against 4 with
@@ -133,9 +142,6 @@ const FLOOR_POINTS: usize = 16;
 /// tiles' bounds must reach.
 const FLOOR_TILES: usize = 2;
 
-/// Points scored per block (keeps the scratch in cache).
-const BLOCK: usize = 1024;
-
 impl MapDescriptors {
     /// Builds from per-point descriptors (`descs[p]`, any scale) of `cells`.
     pub fn new(spec: &GridSpec, v: usize, d: usize, cells: Vec<u32>, mut data: Vec<f32>) -> Result<Self> {
@@ -162,10 +168,7 @@ impl MapDescriptors {
         let mut one = vec![0.0f32; v * d];
         for p in 0..n {
             forward_dft(&data[p * v * d..(p + 1) * v * d], v, d, &mut one);
-            for r in 0..v {
-                spectrum[(r * n + p) * d..(r * n + p + 1) * d]
-                    .convert_from_f32_slice(&one[r * d..(r + 1) * d]);
-            }
+            spectrum[p * v * d..(p + 1) * v * d].convert_from_f32_slice(&one);
         }
         Ok(Self { grid: (spec.x0, spec.y0, spec.res, spec.nx, spec.ny), v, d, cells, spectrum })
     }
@@ -188,10 +191,10 @@ impl MapDescriptors {
 
     /// The descriptor of point `p` (normalized), by the inverse DFT of its spectrum.
     pub fn point(&self, p: usize) -> Descriptor {
-        let (v, d, n) = (self.v, self.d, self.len());
+        let (v, d) = (self.v, self.d);
         let mut data = vec![0.0f32; v * d];
         for (r, &(w, im)) in spectrum_rows(v).iter().enumerate() {
-            let row = self.spectrum[(r * n + p) * d..(r * n + p + 1) * d].to_f32_vec();
+            let row = self.row(p, r).to_f32_vec();
             // m[i] = (1/V) Σ_ω M̂[ω] e^{2πiωi/V}; the conjugate frequencies double the inner ones.
             let twice = if w == 0 || 2 * w == v { 1.0 } else { 2.0 };
             for i in 0..v {
@@ -263,6 +266,8 @@ impl MapDescriptors {
     }
 
     /// [`MapDescriptors::score_points`], handing each point's V scores to `emit(point, scores)`.
+    /// Point by point (each point's spectrum is contiguous), with no allocation once `scratch`
+    /// has grown: a search that scores single points costs what a scan costs per point.
     fn score_points_with(
         &self,
         qy: &Query,
@@ -271,54 +276,50 @@ impl MapDescriptors {
         scratch: &mut Vec<f32>,
         mut emit: impl FnMut(usize, &[f32]),
     ) {
-        let (v, d, n) = (self.v, self.d, self.len());
+        let (v, d) = (self.v, self.d);
         let Query { rows, q, cos_t, sin_t, nw } = qy;
         let nw = *nw;
         let inv = 1.0 / (2.0 * v as f32);
-        let mut p = p0;
-        while p < p1 {
-            let e = (p + BLOCK).min(p1);
-            let m = e - p;
-            // scratch[r][point][2]: ⟨row r of the point, Re F̂⟩ and ⟨…, Im F̂⟩ of row r's ω.
-            // Each point's sums are computed alone, in one order, so a window's scores are
-            // bit-equal to the full map's.
-            scratch.resize(v * m * 2, 0.0);
-            for r in 0..v {
+        // scratch: [g: 2V | Re Ĉ: nw | Im Ĉ: nw | scores: V].
+        scratch.resize(2 * v + 2 * nw + v, 0.0);
+        let (g, rest) = scratch.split_at_mut(2 * v);
+        let (re_c, rest) = rest.split_at_mut(nw);
+        let (im_c, o) = rest.split_at_mut(nw);
+        for p in p0..p1 {
+            // ⟨row r of the point, Re F̂⟩ and ⟨…, Im F̂⟩ of row r's ω. Each point's sums are
+            // computed alone, in one order, so a window's scores are bit-equal to the full map's.
+            for (r, g) in g.chunks_exact_mut(2).enumerate() {
                 let (x, y) = q[r * 2 * d..(r + 1) * 2 * d].split_at(d);
-                let block = &self.spectrum[(r * n + p) * d..(r * n + e) * d];
-                let dst = &mut scratch[r * m * 2..(r + 1) * m * 2];
-                for (row, g) in block.chunks_exact(d).zip(dst.chunks_exact_mut(2)) {
-                    (g[0], g[1]) = dot2(row, x, y);
+                (g[0], g[1]) = dot2(self.row(p, r), x, y);
+            }
+            re_c.iter_mut().for_each(|x| *x = 0.0);
+            im_c.iter_mut().for_each(|x| *x = 0.0);
+            for (r, &(w, im)) in rows.iter().enumerate() {
+                let (a, b) = (g[2 * r], g[2 * r + 1]);
+                // Ĉ = (A + iB)(X − iY) = (AX + BY) + i(BX − AY).
+                if im {
+                    re_c[w] += b;
+                    im_c[w] += a;
+                } else {
+                    re_c[w] += a;
+                    im_c[w] -= b;
                 }
             }
-            let mut re_c = vec![0.0f32; nw];
-            let mut im_c = vec![0.0f32; nw];
-            let mut o = vec![0.0f32; v];
-            for b in 0..m {
-                re_c.iter_mut().for_each(|x| *x = 0.0);
-                im_c.iter_mut().for_each(|x| *x = 0.0);
-                for (r, &(w, im)) in rows.iter().enumerate() {
-                    let g = &scratch[(r * m + b) * 2..(r * m + b) * 2 + 2];
-                    // Ĉ = (A + iB)(X − iY) = (AX + BY) + i(BX − AY).
-                    if im {
-                        re_c[w] += g[1];
-                        im_c[w] += g[0];
-                    } else {
-                        re_c[w] += g[0];
-                        im_c[w] -= g[1];
-                    }
+            for (s, o) in o.iter_mut().enumerate() {
+                let mut c = 0.0f32;
+                for w in 0..nw {
+                    c += re_c[w] * cos_t[w * v + s] - im_c[w] * sin_t[w * v + s];
                 }
-                for (s, o) in o.iter_mut().enumerate() {
-                    let mut c = 0.0f32;
-                    for w in 0..nw {
-                        c += re_c[w] * cos_t[w * v + s] - im_c[w] * sin_t[w * v + s];
-                    }
-                    *o = c * inv + 0.5;
-                }
-                emit(p + b, &o);
+                *o = c * inv + 0.5;
             }
-            p = e;
+            emit(p, o);
         }
+    }
+
+    /// Row r of point p's spectrum (D values).
+    fn row(&self, p: usize, r: usize) -> &[bf16] {
+        let at = (p * self.v + r) * self.d;
+        &self.spectrum[at..at + self.d]
     }
 
     /// The full score map of an image descriptor (Eq. 5, 6).
@@ -326,6 +327,7 @@ impl MapDescriptors {
         let img = self.check_image(image)?;
         let qy = self.query(&img);
         let mut out = ScoreMap::zeros(self.spec(), self.v);
+        out.written = None;
         let mut scratch = Vec::new();
         self.score_points(&qy, 0, self.len(), &mut scratch, &mut out);
         Ok(out)
@@ -349,10 +351,12 @@ impl MapDescriptors {
         if out.spec != spec || out.v != self.v {
             *out = ScoreMap::zeros(spec, self.v);
         } else {
-            out.values.iter_mut().for_each(|x| *x = 0.0);
+            out.clear();
         }
         let mut scratch = Vec::new();
         let (i1, j1) = (i1.min(spec.nx), j1.min(spec.ny));
+        let (i0, j0) = (i0.min(i1), j0.min(j1));
+        out.written = Some([i0, i1, j0, j1]);
         for j in j0..j1 {
             let lo = spec.index(i0.min(spec.nx), j) as u32;
             let hi = spec.index(0, j) as u32 + i1 as u32;
@@ -369,18 +373,40 @@ impl MapDescriptors {
     /// the norm ‖M̂_p[ω]‖ over the D features (Re and Im), from the stored values. One pass over
     /// the map; build it once per map.
     pub fn peak_index(&self) -> PeakIndex {
-        let (v, d, n) = (self.v, self.d, self.len());
+        let (v, n) = (self.v, self.len());
         let nw = v / 2 + 1;
         let mut sq = vec![0.0f64; n * nw];
         for (r, &(w, _)) in spectrum_rows(v).iter().enumerate() {
             for p in 0..n {
-                let row = &self.spectrum[(r * n + p) * d..(r * n + p + 1) * d];
+                let row = self.row(p, r);
                 sq[p * nw + w] += row.iter().map(|&b| f64::from(widen(b)).powi(2)).sum::<f64>();
             }
         }
         let norms: Vec<f32> = sq.into_iter().map(|x| x.sqrt() as f32).collect();
         let (members, ranges, centroids, radius) = self.tiles(nw);
-        PeakIndex { n, nw, norms, members, ranges, centroids: Box::new(centroids), radius }
+        let low0 = BOUND_LEVELS[0].min(nw - 1);
+        let low_rows: Vec<usize> =
+            spectrum_rows(v).iter().enumerate().filter(|(_, (w, _))| *w <= low0).map(|(r, _)| r).collect();
+        let mut low = Vec::with_capacity(n * low_rows.len() * self.d);
+        let mut member_norms = Vec::with_capacity(n * nw);
+        for &p in &members {
+            for &r in &low_rows {
+                low.extend_from_slice(self.row(p as usize, r));
+            }
+            member_norms.extend_from_slice(&norms[p as usize * nw..(p as usize + 1) * nw]);
+        }
+        PeakIndex {
+            n,
+            nw,
+            norms,
+            members,
+            ranges,
+            centroids: Box::new(centroids),
+            radius,
+            low,
+            low_rows: low_rows.len(),
+            member_norms,
+        }
     }
 
     /// The tiles of [`PeakIndex`]: points grouped by `BLOCK_CELLS`-cell tiles of the grid, the
@@ -419,17 +445,17 @@ impl MapDescriptors {
             for (r, &(w, _)) in rows.iter().enumerate() {
                 mean.iter_mut().for_each(|x| *x = 0.0);
                 for &p in pts {
-                    let row = &self.spectrum[(r * n + p as usize) * d..(r * n + p as usize + 1) * d];
+                    let row = self.row(p as usize, r);
                     for (m, &x) in mean.iter_mut().zip(row) {
                         *m += f64::from(widen(x));
                     }
                 }
-                let c = &mut spectrum[(r * nt + t) * d..(r * nt + t + 1) * d];
+                let c = &mut spectrum[(t * v + r) * d..(t * v + r + 1) * d];
                 for (c, m) in c.iter_mut().zip(&mean) {
                     *c = bf16::from_f64(m / pts.len() as f64);
                 }
                 for (k, &p) in pts.iter().enumerate() {
-                    let row = &self.spectrum[(r * n + p as usize) * d..(r * n + p as usize + 1) * d];
+                    let row = self.row(p as usize, r);
                     sq[k * nw + w] += row
                         .iter()
                         .zip(c.iter())
@@ -451,21 +477,10 @@ impl MapDescriptors {
     /// Ĉ_p[ω] = ⟨M̂_p[ω], conj F̂[ω]⟩ for ω ≤ `low` into `re[ω]`, `im[ω]` (zeroed first): the
     /// exact low-frequency terms [`MapDescriptors::best_window`]'s bounds start from.
     fn low_terms(&self, qy: &Query, p: usize, low: usize, re: &mut [f64], im: &mut [f64]) {
-        let (d, n) = (self.d, self.len());
         re.iter_mut().for_each(|x| *x = 0.0);
         im.iter_mut().for_each(|x| *x = 0.0);
-        for (r, &(w, is_im)) in qy.rows.iter().enumerate().filter(|(_, (w, _))| *w <= low) {
-            let (x, y) = qy.q[r * 2 * d..(r + 1) * 2 * d].split_at(d);
-            let (gx, gy) = dot2(&self.spectrum[(r * n + p) * d..(r * n + p + 1) * d], x, y);
-            let (gx, gy) = (f64::from(gx), f64::from(gy));
-            // Ĉ = (A + iB)(X − iY) = (AX + BY) + i(BX − AY).
-            if is_im {
-                re[w] += gy;
-                im[w] += gx;
-            } else {
-                re[w] += gx;
-                im[w] -= gy;
-            }
+        for r in (0..qy.rows.len()).filter(|&r| qy.rows[r].0 <= low) {
+            add_term(qy, r, self.row(p, r), re, im);
         }
     }
 
@@ -545,13 +560,22 @@ impl MapDescriptors {
         let rest_w: Vec<f64> = (0..nw).map(|w| if w > low0 { weight[w] * nf[w] } else { 0.0 }).collect();
         let mut re_l = vec![0.0f64; low0 + 1];
         let mut im_l = vec![0.0f64; low0 + 1];
-        let mut coarse = |p: usize| -> f32 {
-            self.low_terms(&qy, p, low0, &mut re_l, &mut im_l);
+        let low_rows: Vec<usize> =
+            qy.rows.iter().enumerate().filter(|(_, (w, _))| *w <= low0).map(|(r, _)| r).collect();
+        debug_assert_eq!(low_rows.len(), index.low_rows);
+        let mut coarse = |k: usize| -> f32 {
+            // The exact terms ω ≤ low0 from the member-ordered copy (as `low_terms` would).
+            re_l.iter_mut().for_each(|x| *x = 0.0);
+            im_l.iter_mut().for_each(|x| *x = 0.0);
+            for (j, &r) in low_rows.iter().enumerate() {
+                let at = (k * index.low_rows + j) * d;
+                add_term(&qy, r, &index.low[at..at + d], &mut re_l, &mut im_l);
+            }
             let mut top = weight[0] * re_l[0];
             for w in 1..=low0 {
                 top += weight[w] * (re_l[w] * re_l[w] + im_l[w] * im_l[w]).sqrt();
             }
-            let norms = &index.norms[p * nw..(p + 1) * nw];
+            let norms = &index.member_norms[k * nw..(k + 1) * nw];
             let rest: f64 = norms.iter().zip(&rest_w).map(|(&m, &k)| f64::from(m) * k).sum();
             // The margin as in `bound`.
             ((top + rest) * inv + 0.5 + 1e-4 * (1.0 + (top.abs() + rest) * inv)) as f32
@@ -603,9 +627,7 @@ impl MapDescriptors {
                 debug_assert_eq!(low, low0);
                 for t in tiles.iter().filter(|t| t.0 >= tile_floor) {
                     let (a, b) = index.ranges[t.1 as usize];
-                    cand.extend(
-                        index.members[a as usize..b as usize].iter().map(|&p| (coarse(p as usize), p)),
-                    );
+                    cand.extend((a as usize..b as usize).map(|k| (coarse(k), index.members[k])));
                 }
             } else if cand.is_empty() {
                 break;
@@ -649,6 +671,7 @@ impl MapDescriptors {
     pub fn score_map_naive(&self, image: &Descriptor) -> Result<ScoreMap> {
         self.check_image(image)?;
         let mut out = ScoreMap::zeros(self.spec(), self.v);
+        out.written = None;
         for p in 0..self.len() {
             let m = self.point(p);
             let cell = self.cells[p] as usize;
@@ -657,6 +680,24 @@ impl MapDescriptors {
             }
         }
         Ok(out)
+    }
+}
+
+/// Adds row r's part of Ĉ[ω] = ⟨M̂[ω], conj F̂[ω]⟩ (`row` holds the map's row r) to `re[ω]`,
+/// `im[ω]`: the exact low-frequency terms of [`MapDescriptors::best_window`]'s bounds.
+fn add_term(qy: &Query, r: usize, row: &[bf16], re: &mut [f64], im: &mut [f64]) {
+    let d = row.len();
+    let (w, is_im) = qy.rows[r];
+    let (x, y) = qy.q[r * 2 * d..(r + 1) * 2 * d].split_at(d);
+    let (gx, gy) = dot2(row, x, y);
+    let (gx, gy) = (f64::from(gx), f64::from(gy));
+    // Ĉ = (A + iB)(X − iY) = (AX + BY) + i(BX − AY).
+    if is_im {
+        re[w] += gy;
+        im[w] += gx;
+    } else {
+        re[w] += gx;
+        im[w] -= gy;
     }
 }
 

@@ -147,6 +147,39 @@ fn best_window_finds_the_full_maps_best_cell_and_equals_it_around() {
 }
 
 #[test]
+fn windows_scored_one_after_another_leave_only_the_last() {
+    // A tracking localizer scores one window after another into the same map; each clears only
+    // what the one before wrote, and the result must be as from a fresh map.
+    let mut rng = ChaCha8Rng::seed_from_u64(12);
+    let spec = GridSpec { x0: 0.0, y0: 0.0, res: 0.1, nx: 23, ny: 19 };
+    let cells: Vec<u32> = (0..spec.len() as u32).filter(|c| c % 7 != 3).collect();
+    let data: Vec<f32> = (0..cells.len() * V * D).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let map = MapDescriptors::new(&spec, V, D, cells, data).unwrap();
+    let img = random(V, D, &mut rng);
+    let full = map.score_map(&img).unwrap();
+    let index = map.peak_index();
+    let mut out = full.clone();
+    // (i0, i1, j0, j1); the first starts from a full map, one reaches past the grid, one is empty.
+    for w in [(2, 9, 3, 8), (15, 40, 10, 30), (0, 23, 0, 1), (7, 7, 4, 12), (5, 12, 6, 18)] {
+        map.score_window(&img, w.0, w.1, w.2, w.3, &mut out).unwrap();
+        let mut fresh = ScoreMap::zeros(spec, V);
+        map.score_window(&img, w.0, w.1, w.2, w.3, &mut fresh).unwrap();
+        assert_eq!(out, fresh, "window {w:?}");
+        assert!(out.values.iter().any(|&x| x != 0.0) || w.0 == w.1, "window {w:?}");
+    }
+    // The best window after them, and a window after it.
+    let b = map.best_window(&index, &img, 2, &mut out).unwrap().unwrap();
+    let mut fresh = ScoreMap::zeros(spec, V);
+    map.best_window(&index, &img, 2, &mut fresh).unwrap();
+    assert_eq!(out, fresh);
+    assert_eq!((b.i + b.j * spec.nx, b.score), scan_best(&full));
+    map.score_window(&img, 1, 4, 1, 4, &mut out).unwrap();
+    let mut fresh = ScoreMap::zeros(spec, V);
+    map.score_window(&img, 1, 4, 1, 4, &mut fresh).unwrap();
+    assert_eq!(out, fresh);
+}
+
+#[test]
 fn spectral_scores_hold_for_any_segment_count() {
     let mut rng = ChaCha8Rng::seed_from_u64(4);
     let spec = GridSpec { x0: 0.0, y0: 0.0, res: 0.1, nx: 6, ny: 5 };
