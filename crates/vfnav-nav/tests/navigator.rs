@@ -55,15 +55,20 @@ impl Controller for Steer {
     fn act(&mut self, input: &ControlInput<'_>) -> Result<Action, ModuleError> {
         let g = input.goal;
         self.log.lock().unwrap().goals.push((g.rho_m, g.phi_rad));
-        Ok(if g.rho_m < 0.3 {
-            Action::Stop
-        } else if g.phi_rad > 10f64.to_radians() {
-            Action::Left
-        } else if g.phi_rad < -10f64.to_radians() {
-            Action::Right
-        } else {
-            Action::Forward
-        })
+        Ok(steer(g.rho_m, g.phi_rad))
+    }
+}
+
+/// Stop within 0.3 m of the goal, turn towards it when it is more than 10° off, else forward.
+fn steer(rho_m: f64, phi_rad: f64) -> Action {
+    if rho_m < 0.3 {
+        Action::Stop
+    } else if phi_rad > 10f64.to_radians() {
+        Action::Left
+    } else if phi_rad < -10f64.to_radians() {
+        Action::Right
+    } else {
+        Action::Forward
     }
 }
 
@@ -423,14 +428,8 @@ impl Controller for Hesitant {
         let g = input.goal;
         Ok(if self.tasks == self.hesitate_on && g.rho_m < 1.3 {
             Action::Left
-        } else if g.rho_m < 0.3 {
-            Action::Stop
-        } else if g.phi_rad > 10f64.to_radians() {
-            Action::Left
-        } else if g.phi_rad < -10f64.to_radians() {
-            Action::Right
         } else {
-            Action::Forward
+            steer(g.rho_m, g.phi_rad)
         })
     }
 }

@@ -103,12 +103,12 @@ pub struct PeakIndex {
     centroids: Box<MapDescriptors>,
     /// Per tile and ω: max over its points of ‖M̂_p[ω] − centroid[ω]‖.
     radius: Vec<f32>,
-    /// The rows of ω ≤ `BOUND_LEVELS[0]` of every point, in `members` order (`low_rows` rows of
+    /// The rows of ω ≤ `BOUND_LEVELS[0]` of every point, in `members` order (the `low_rows` of
     /// D each): the cascade's first bound reads the points of a tile as one contiguous run
     /// instead of a few rows of each point's spectrum.
     low: Vec<bf16>,
-    /// How many rows of each point `low` holds.
-    low_rows: usize,
+    /// Which rows of each point's spectrum `low` holds, in order.
+    low_rows: Vec<usize>,
     /// `norms` in `members` order.
     member_norms: Vec<f32>,
 }
@@ -404,7 +404,7 @@ impl MapDescriptors {
             centroids: Box::new(centroids),
             radius,
             low,
-            low_rows: low_rows.len(),
+            low_rows,
             member_norms,
         }
     }
@@ -560,15 +560,12 @@ impl MapDescriptors {
         let rest_w: Vec<f64> = (0..nw).map(|w| if w > low0 { weight[w] * nf[w] } else { 0.0 }).collect();
         let mut re_l = vec![0.0f64; low0 + 1];
         let mut im_l = vec![0.0f64; low0 + 1];
-        let low_rows: Vec<usize> =
-            qy.rows.iter().enumerate().filter(|(_, (w, _))| *w <= low0).map(|(r, _)| r).collect();
-        debug_assert_eq!(low_rows.len(), index.low_rows);
         let mut coarse = |k: usize| -> f32 {
             // The exact terms ω ≤ low0 from the member-ordered copy (as `low_terms` would).
             re_l.iter_mut().for_each(|x| *x = 0.0);
             im_l.iter_mut().for_each(|x| *x = 0.0);
-            for (j, &r) in low_rows.iter().enumerate() {
-                let at = (k * index.low_rows + j) * d;
+            for (j, &r) in index.low_rows.iter().enumerate() {
+                let at = (k * index.low_rows.len() + j) * d;
                 add_term(&qy, r, &index.low[at..at + d], &mut re_l, &mut im_l);
             }
             let mut top = weight[0] * re_l[0];
