@@ -84,9 +84,15 @@ fn generate(
 }
 
 /// Furnishes a plan and writes the scene.
-pub fn furnish_cmd(plan: &Path, seed: u64, density: f64, out: &Path) -> anyhow::Result<()> {
+pub fn furnish_cmd(
+    plan: &Path,
+    seed: u64,
+    density: f64,
+    style: vfnav_sim::FurnishStyle,
+    out: &Path,
+) -> anyhow::Result<()> {
     let plan = read_plan(plan)?;
-    let scene = furnish(&plan, &FurnishParams { density, ..FurnishParams::default() }, seed)?;
+    let scene = furnish(&plan, &FurnishParams { density, style, ..FurnishParams::default() }, seed)?;
     vfnav_eval::ensure_parent(out)?;
     scene.write(out)?;
     println!(

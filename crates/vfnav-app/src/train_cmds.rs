@@ -269,8 +269,16 @@ pub fn train_policy(
     std::fs::write(&report_path, serde_json::to_string_pretty(&full)?)
         .with_context(|| format!("writing {}", report_path.display()))?;
     let curve = PathBuf::from(format!("{}_curve.png", stem.display()));
+    draw_policy_curve(&trainer.progress.log, &curve)?;
+    println!("wrote {}, {}, {}", out.display(), report_path.display(), curve.display());
+    Ok(())
+}
+
+/// The policy's learning curve (`policy_curve.png`) from its log: training success, SPL and
+/// reward (smoothed over 10 points) and the evaluations, with its key.
+pub fn draw_policy_curve(log: &[vfnav_policy::LogPoint], path: &Path) -> anyhow::Result<()> {
     let pts = |f: &dyn Fn(&vfnav_policy::LogPoint) -> Option<f64>| -> Vec<(f64, f64)> {
-        trainer.progress.log.iter().filter_map(|p| f(p).map(|v| (p.env_steps as f64, v))).collect()
+        log.iter().filter_map(|p| f(p).map(|v| (p.env_steps as f64, v))).collect()
     };
     let smooth = |v: Vec<(f64, f64)>| -> Vec<(f64, f64)> {
         let k = 10usize;
@@ -313,14 +321,62 @@ pub fn train_policy(
             },
         ],
         Some((-0.2, 1.0)),
-        &curve,
+        path,
     )?;
-    println!("wrote {}, {}, {}", out.display(), report_path.display(), curve.display());
     Ok(())
 }
 
-/// Trains both descriptor encoders (resumable from `ckpt`, default `OUT_DIR/descriptor.ckpt`),
-/// exports them into `out_dir`, evaluates single-panorama matching in unseen houses and on R2V
+/// The descriptors' triplet loss curve (`descriptor_curve.png`), with its key.
+pub fn draw_descriptor_curve(loss: &[(usize, f64)], path: &Path) -> anyhow::Result<()> {
+    let pts: Vec<(f64, f64)> = loss.iter().map(|&(s, l)| (s as f64, l)).collect();
+    line_chart(
+        "descriptor triplet loss (Eq. 4)",
+        "optimizer steps",
+        &[Series { name: "loss (mean of 50)".into(), color: [30, 120, 220], points: pts }],
+        None,
+        path,
+    )?;
+    Ok(())
+}
+
+/// Draws the training curves again from the reports in `models` (`policy_report.json`'s
+/// `curve`, `descriptor_report.json`'s `loss_curve`) into `out`: the pictures of a model follow
+/// the current drawing without training it again.
+pub fn curves(models: &Path, out: &Path) -> anyhow::Result<()> {
+    #[derive(serde::Deserialize)]
+    struct PolicyReport {
+        curve: Vec<vfnav_policy::LogPoint>,
+    }
+    #[derive(serde::Deserialize)]
+    struct DescriptorReport {
+        loss_curve: Vec<(usize, f64)>,
+    }
+    fn read<T: serde::de::DeserializeOwned>(path: &Path, field: &str) -> anyhow::Result<T> {
+        let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a training report with a `{field}` list", path.display()))
+    }
+    let policy = models.join("policy_report.json");
+    let descriptor = models.join("descriptor_report.json");
+    if !policy.is_file() && !descriptor.is_file() {
+        anyhow::bail!("{}: neither policy_report.json nor descriptor_report.json is there", models.display());
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    if policy.is_file() {
+        let r: PolicyReport = read(&policy, "curve")?;
+        let png = out.join("policy_curve.png");
+        draw_policy_curve(&r.curve, &png)?;
+        println!("wrote {} ({} points)", png.display(), r.curve.len());
+    }
+    if descriptor.is_file() {
+        let r: DescriptorReport = read(&descriptor, "loss_curve")?;
+        let png = out.join("descriptor_curve.png");
+        draw_descriptor_curve(&r.loss_curve, &png)?;
+        println!("wrote {} ({} points)", png.display(), r.loss_curve.len());
+    }
+    Ok(())
+}
+
 /// A progress bar over `total` training steps, `done` of them already.
 fn steps_bar(total: usize, done: usize) -> ProgressBar {
     let bar = ProgressBar::new(total as u64);
@@ -332,6 +388,8 @@ fn steps_bar(total: usize, done: usize) -> ProgressBar {
     bar
 }
 
+/// Trains both descriptor encoders (resumable from `ckpt`, default `OUT_DIR/descriptor.ckpt`),
+/// exports them into `out_dir`, evaluates single-panorama matching in unseen houses and on R2V
 /// plans, and writes `descriptor_report.json` and `descriptor_curve.png`.
 pub fn train_descriptors(
     out_dir: &Path,
@@ -420,14 +478,7 @@ pub fn train_descriptors(
     let rp = out_dir.join("descriptor_report.json");
     std::fs::write(&rp, serde_json::to_string_pretty(&report)?)
         .with_context(|| format!("writing {}", rp.display()))?;
-    let pts: Vec<(f64, f64)> = t.progress.loss.iter().map(|&(s, l)| (s as f64, l)).collect();
-    line_chart(
-        "descriptor triplet loss (Eq. 4)",
-        "optimizer steps",
-        &[Series { name: "loss (mean of 50)".into(), color: [30, 120, 220], points: pts }],
-        None,
-        &out_dir.join("descriptor_curve.png"),
-    )?;
+    draw_descriptor_curve(&t.progress.loss, &out_dir.join("descriptor_curve.png"))?;
     println!("wrote {} and the encoders in {}", rp.display(), out_dir.display());
     Ok(())
 }

@@ -118,6 +118,80 @@ fn generate_buildings_takes_larger_floors_and_refuses_sizes_it_cannot_build() {
     }
 }
 
+/// The training curves are drawn again from the committed reports; a folder without reports or
+/// a report without its curve is refused in one line naming it.
+#[test]
+fn curves_are_redrawn_from_the_training_reports() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let committed = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../fixtures/models"));
+    for f in ["policy_report.json", "descriptor_report.json"] {
+        std::fs::copy(committed.join(f), d.join(f)).unwrap();
+    }
+    let out = vfnav().arg("curves").arg("--models").arg(d).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for f in ["policy_curve.png", "descriptor_curve.png"] {
+        let img = image::open(d.join(f)).unwrap().to_rgb8();
+        assert!(img.width() >= 900 && img.height() > 520, "{f}: {}x{}", img.width(), img.height());
+    }
+    let empty = d.join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    let out = vfnav().arg("curves").arg("--models").arg(&empty).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("empty") && err.lines().count() == 1, "{err}");
+    std::fs::write(d.join("descriptor_report.json"), "{\"steps\": 3}").unwrap();
+    let out = vfnav().arg("curves").arg("--models").arg(d).arg("--out").arg(d.join("o")).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("descriptor_report.json") && err.contains("loss_curve"),
+        "{err}"
+    );
+}
+
+/// An office floor is furnished with desks by default and with home furniture on request.
+#[test]
+fn furnish_gives_office_floors_desks_unless_told_otherwise() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let out = vfnav()
+        .args(["generate-buildings", "--count", "1", "--seed", "1000000", "--out"])
+        .arg(d)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let kinds = |style: Option<&str>| -> Vec<String> {
+        let mut cmd = vfnav();
+        cmd.arg("furnish").arg(d.join("office-1000000.json")).arg("--out").arg(d.join("s.json"));
+        if let Some(s) = style {
+            cmd.args(["--style", s]);
+        }
+        let out = cmd.output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let scene: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join("s.json")).unwrap()).unwrap();
+        scene["furniture"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|f| f["kind"].as_str().unwrap().to_string())
+            .collect()
+    };
+    let auto = kinds(None);
+    assert!(auto.iter().any(|k| k == "desk") && auto.iter().all(|k| k != "bed"), "{auto:?}");
+    assert_eq!(kinds(Some("office")), auto);
+    let home = kinds(Some("home"));
+    assert!(home.iter().all(|k| k != "desk"), "{home:?}");
+    let out = vfnav()
+        .arg("furnish")
+        .arg(d.join("office-1000000.json"))
+        .args(["--style", "castle", "--out"])
+        .arg(d.join("t.json"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("castle"));
+    assert!(!d.join("t.json").exists());
+}
+
 #[test]
 fn generate_furnish_render() {
     let dir = tempfile::tempdir().unwrap();

@@ -1,7 +1,5 @@
 //! The one error type of this crate.
 
-use std::path::PathBuf;
-
 /// What can go wrong. A failed [`crate::Localizer::step`] leaves the networks unchanged.
 #[derive(Debug, thiserror::Error)]
 pub enum CannError {
@@ -36,14 +34,6 @@ pub enum CannError {
     MissingScores {
         /// The mode.
         mode: &'static str,
-    },
-    /// Writing a picture failed.
-    #[error("cannot write {path}: {message}")]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// What failed.
-        message: String,
     },
 }
 

@@ -1,10 +1,8 @@
-//! Activity heat maps as PNG pictures.
-
-use std::path::Path;
+//! Activity heat maps as pixels (the picture with its key, scale bar and caption is
+//! `vfnav_eval::plot::activity_picture`; this crate draws no text).
 
 use image::{Rgb, RgbImage};
 
-use crate::error::{CannError, Result};
 use crate::grid::Grid;
 
 /// A perceptual colour ramp (dark blue → teal → yellow) at `t` in [0, 1].
@@ -70,25 +68,4 @@ pub fn activity_image(
         }
     }
     img
-}
-
-/// Saves [`activity_image`] as PNG.
-pub fn save_activity_png(
-    path: &Path,
-    grid: &Grid,
-    activity: &[f32],
-    mask: Option<&[bool]>,
-    scale: u32,
-    marks: &[(f64, f64)],
-) -> Result<()> {
-    if activity.len() != grid.len() {
-        return Err(CannError::Shape {
-            what: "activity",
-            expected: vec![grid.ny, grid.nx],
-            got: vec![activity.len()],
-        });
-    }
-    activity_image(grid, activity, mask, scale, marks)
-        .save(path)
-        .map_err(|e| CannError::Io { path: path.to_path_buf(), message: e.to_string() })
 }

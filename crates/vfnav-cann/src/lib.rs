@@ -29,6 +29,6 @@ mod ring;
 
 pub use error::{CannError, Result};
 pub use grid::{CellRect, Grid, GridCellParams, GridCells, Scores};
-pub use heatmap::{activity_image, ramp, save_activity_png};
+pub use heatmap::{activity_image, ramp};
 pub use localizer::{Localizer, LocalizerParams, Mode, Odometry, Pose, PoseEstimate};
 pub use ring::{HeadDirection, HeadDirectionParams};

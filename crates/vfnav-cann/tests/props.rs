@@ -349,7 +349,7 @@ fn the_heat_map_is_written() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("heat.png");
     let e = loc.estimate();
-    vfnav_cann::save_activity_png(&path, &g, loc.grid_cells().activity(), None, 4, &[(e.x, e.y)]).unwrap();
+    vfnav_cann::activity_image(&g, loc.grid_cells().activity(), None, 4, &[(e.x, e.y)]).save(&path).unwrap();
     let img = image::open(&path).unwrap().to_rgb8();
     assert_eq!(img.dimensions(), (120, 80));
     // The brightest pixel is near the estimate: cell (14.5, 9.5) of 30 × 20, north up.

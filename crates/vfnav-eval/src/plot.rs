@@ -125,6 +125,72 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
 }
 
+/// The attractor network's activity over its grid as a picture people can read: the colours of
+/// [`vfnav_cann::activity_image`] (north up, `scale` pixels per cell, √ of activity / its
+/// maximum), a key of what they mean, a scale bar in metres and `caption` above. `mask`: cells
+/// that may hold the robot (grey outside); `marks`: points in metres drawn as white crosses (for
+/// example the estimate).
+pub fn activity_picture(
+    grid: &vfnav_cann::Grid,
+    activity: &[f32],
+    mask: Option<&[bool]>,
+    scale: u32,
+    marks: &[(f64, f64)],
+    caption: &str,
+) -> anyhow::Result<RgbImage> {
+    if activity.len() != grid.len() || mask.is_some_and(|m| m.len() != grid.len()) {
+        anyhow::bail!(
+            "activity of {} cells (mask {:?}) for a grid of {} × {} = {} cells",
+            activity.len(),
+            mask.map(<[bool]>::len),
+            grid.nx,
+            grid.ny,
+            grid.len()
+        );
+    }
+    let mut img = vfnav_cann::activity_image(grid, activity, mask, scale, marks);
+    // Scale bar at the lower left, on a white box.
+    let px_per_m = f64::from(scale.max(1)) / grid.res_m;
+    let len_m = vfnav_floorplan::scale_bar_m(f64::from(img.width()) / px_per_m);
+    let len_px = (len_m * px_per_m).round() as u32;
+    let label = if len_m >= 1.0 { format!("{len_m} m") } else { format!("{} cm", (len_m * 100.0).round()) };
+    let box_w = len_px + 10 + vfnav_floorplan::text_width(&label, 1);
+    if len_px >= 8 && img.width() > box_w + 4 && img.height() >= 24 {
+        let y = img.height() - 8;
+        for v in y - 14..y + 6 {
+            for u in 4..4 + box_w {
+                img.put_pixel(u, v, Rgb([255, 255, 255]));
+            }
+        }
+        for v in y - 2..=y {
+            for u in 6..6 + len_px {
+                img.put_pixel(u, v, Rgb([0, 0, 0]));
+            }
+        }
+        for u in [6, 6 + len_px - 2] {
+            for v in y - 6..y + 2 {
+                img.put_pixel(u, v, Rgb([0, 0, 0]));
+                img.put_pixel(u + 1, v, Rgb([0, 0, 0]));
+            }
+        }
+        text(&mut img, i64::from(6 + len_px + 4), i64::from(y) - 9, &label, [0, 0, 0], 1);
+    }
+    let ramp = |t: f32| vfnav_cann::ramp(t);
+    let mut key = vec![
+        ("no activity".to_string(), ramp(0.0)),
+        ("1/4 of the peak".to_string(), ramp(0.5)),
+        ("the peak (colour: sqrt of activity / peak)".to_string(), ramp(1.0)),
+    ];
+    if mask.is_some() {
+        key.push(("outside the building".to_string(), [90, 90, 90]));
+    }
+    if !marks.is_empty() {
+        key.push(("+ marked point".to_string(), [255, 255, 255]));
+    }
+    let lines = if caption.is_empty() { vec![] } else { vec![(caption.to_string(), [0, 0, 0])] };
+    Ok(with_caption_and_key(&img, &lines, &key))
+}
+
 /// A line chart with axes, tick values, a title and a legend, written as PNG.
 pub fn line_chart(
     title: &str,
@@ -163,7 +229,10 @@ pub fn line_chart(
         let (px, _) = to_px(fx, y0);
         line(&mut img, (px, top), (px, top + ph), grey);
         let label = if x1.abs() >= 1e4 { format!("{:.0}k", fx / 1e3) } else { format!("{fx:.1}") };
-        text(&mut img, px as i64 - 16, (top + ph + 8.0) as i64, &label, black, 1);
+        // Centred on its tick, kept inside the picture (the last one used to run off the edge).
+        let lw = i64::from(vfnav_floorplan::text_width(&label, 1));
+        let lx = (px as i64 - lw / 2).clamp(0, (i64::from(w) - lw - 2).max(0));
+        text(&mut img, lx, (top + ph + 8.0) as i64, &label, black, 1);
     }
     line(&mut img, (left, top + ph), (left + pw, top + ph), black);
     line(&mut img, (left, top), (left, top + ph), black);
@@ -188,6 +257,49 @@ pub fn line_chart(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The activity picture carries its key and scale bar above and beside the heat map, which
+    /// keeps its pixels; a wrong-sized activity is refused.
+    #[test]
+    fn the_activity_picture_has_a_key_and_a_scale_bar() {
+        let g = vfnav_cann::Grid { x0: 0.0, y0: 0.0, res_m: 0.5, nx: 40, ny: 30 };
+        let mut a = vec![0.0f32; g.len()];
+        a[15 * 40 + 20] = 1.0;
+        let raw = vfnav_cann::activity_image(&g, &a, None, 4, &[]);
+        let img = activity_picture(&g, &a, None, 4, &[(10.0, 7.5)], "step 3").unwrap();
+        let band = img.height() - raw.height();
+        assert!(band >= 26, "caption and key band of {band} px");
+        // The key shows the ramp's ends and the mark's white.
+        let top: Vec<[u8; 3]> = (0..band)
+            .flat_map(|y| (0..img.width()).map(move |x| (x, y)))
+            .map(|(x, y)| img.get_pixel(x, y).0)
+            .collect();
+        for c in [vfnav_cann::ramp(0.0), vfnav_cann::ramp(1.0)] {
+            assert!(top.contains(&c), "key lacks {c:?}");
+        }
+        // The scale bar (black) sits at the lower left of the heat map, which has no black.
+        assert!(raw.pixels().all(|p| p.0 != [0, 0, 0]));
+        let h = img.height();
+        assert!((h - 12..h).any(|y| (6..20).any(|x| img.get_pixel(x, y).0 == [0, 0, 0])));
+        assert!(activity_picture(&g, &a[1..], None, 4, &[], "").is_err());
+    }
+
+    /// Tick values stay inside the picture: the last one, at the right edge, used to be cut off.
+    #[test]
+    fn the_last_tick_value_is_not_cut_off() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("c.png");
+        let s =
+            Series { name: "s".into(), color: [200, 30, 30], points: vec![(1e3, 0.1), (17_498_000.0, 0.9)] };
+        line_chart("T", "x", &[s], Some((0.0, 1.0)), &path).unwrap();
+        let img = image::open(&path).unwrap().to_rgb8();
+        let w = img.width();
+        for x in w - 2..w {
+            for y in 0..img.height() {
+                assert_eq!(img.get_pixel(x, y).0, [255, 255, 255], "ink at ({x}, {y})");
+            }
+        }
+    }
 
     #[test]
     fn a_legend_sits_above_the_picture_not_on_it() {

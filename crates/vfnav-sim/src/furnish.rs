@@ -1,5 +1,7 @@
 //! `furnish`: furniture along walls and in room centres (never blocking a door, never cutting a
-//! room apart) and materials per room, all from a seed.
+//! room apart) and materials per room, all from a seed. Homes get home furniture; office floors
+//! (plans with 8 rooms or more labelled `office`, `open_plan` or `lobby`) get desks, shelves and
+//! cabinets, and their corridors only shallow pieces along the walls with a clear passage kept.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -10,21 +12,225 @@ use crate::error::{Result, SimError};
 use crate::navgrid::{NavGrid, NavParams};
 use crate::scene::{Furniture, FurnitureKind, Look, Materials, Rgb, Scene, Shape, Texture};
 
+/// Which furniture a plan gets.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum FurnishStyle {
+    /// Office furniture when [`OFFICE_FLOOR_ROOMS`] rooms or more are labelled `office`,
+    /// `open_plan` or `lobby` (the labels of `vfnav generate-buildings`), home furniture otherwise
+    /// (a home may have a room or two labelled `office`).
+    #[default]
+    Auto,
+    /// Beds, sofas, shelves, cabinets, tables and plants in every room.
+    Home,
+    /// Desks, shelves, cabinets and plants by room label (`office`, `open_plan`, `lobby`,
+    /// `corridor`, `stairwell`; other rooms as offices).
+    Office,
+}
+
+impl FurnishStyle {
+    /// The style `plan` gets: [`FurnishStyle::Auto`] resolved.
+    pub fn resolve(self, plan: &FloorPlan) -> Self {
+        match self {
+            Self::Auto => {
+                let n = plan.rooms.iter().filter(|r| OFFICE_LABELS.contains(&r.label.as_str())).count();
+                if n >= OFFICE_FLOOR_ROOMS { Self::Office } else { Self::Home }
+            }
+            s => s,
+        }
+    }
+}
+
+/// Room labels that make [`FurnishStyle::Auto`] furnish a plan as an office floor.
+pub const OFFICE_LABELS: [&str; 3] = ["office", "open_plan", "lobby"];
+
+/// How many rooms with [`OFFICE_LABELS`] make a plan an office floor for [`FurnishStyle::Auto`].
+pub const OFFICE_FLOOR_ROOMS: usize = 8;
+
 /// Knobs of [`furnish`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FurnishParams {
-    /// Pieces of furniture per 10 m² of room (0 for an empty scene).
+    /// Pieces of furniture per 10 m² of room (0 for an empty scene); an office floor's corridors
+    /// get a fifth of it.
     pub density: f64,
     /// Free distance kept from every point of each door between rooms, metres.
     pub door_clearance_m: f64,
     /// The robot the scene must stay navigable for.
     pub nav: NavParams,
+    /// Home or office furniture.
+    pub style: FurnishStyle,
+    /// In an office floor's corridors, the free width kept between a piece and every other piece,
+    /// metres (corridors are escape routes: no piece narrows one to a chicane).
+    pub corridor_gap_m: f64,
 }
 
 impl Default for FurnishParams {
     fn default() -> Self {
-        Self { density: 1.2, door_clearance_m: 0.6, nav: NavParams::default() }
+        Self {
+            density: 1.2,
+            door_clearance_m: 0.6,
+            nav: NavParams::default(),
+            style: FurnishStyle::Auto,
+            corridor_gap_m: 1.2,
+        }
     }
+}
+
+/// How one room of an office floor is furnished.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum OfficeRoom {
+    Office,
+    OpenPlan,
+    Lobby,
+    Corridor,
+    Empty,
+}
+
+impl OfficeRoom {
+    fn of(label: Option<&str>) -> Self {
+        match label {
+            Some("open_plan") => Self::OpenPlan,
+            Some("lobby") => Self::Lobby,
+            Some("corridor") => Self::Corridor,
+            Some("stairwell") => Self::Empty,
+            _ => Self::Office,
+        }
+    }
+
+    /// Pieces per 10 m² relative to the plan's density.
+    fn density(self) -> f64 {
+        match self {
+            Self::Corridor => 0.2,
+            Self::Empty => 0.0,
+            _ => 1.0,
+        }
+    }
+}
+
+fn range(rng: &mut ChaCha8Rng, r: std::ops::Range<f64>) -> f64 {
+    rng.random_range(r)
+}
+
+/// A box `w` wide and `d` deep with its back 5 cm off the nearest wall of the four axis
+/// directions seen from `p`; `None` when no wall is within 8 m.
+fn against_wall(caster: &RayCaster, p: Point, w: f64, d: f64) -> Option<Shape> {
+    let mut best: Option<(f64, f64)> = None;
+    for k in 0..4 {
+        let a = k as f64 * std::f64::consts::FRAC_PI_2;
+        if let Some(hit) = caster.first_hit(p, a, 8.0)
+            && best.is_none_or(|(bd, _)| hit.dist_m < bd)
+        {
+            best = Some((hit.dist_m, a));
+        }
+    }
+    let (dist, a) = best?;
+    let off = dist - 0.05 - d * 0.5;
+    let center: Point = [p[0] + off * a.cos(), p[1] + off * a.sin()];
+    Some(Shape::Box { center, half_extents: [w * 0.5, d * 0.5], yaw_rad: a - std::f64::consts::FRAC_PI_2 })
+}
+
+/// One candidate piece for a room of an office floor, drawn around the room cell `p`:
+/// `(kind, shape, height)`.
+fn office_piece(
+    rng: &mut ChaCha8Rng,
+    caster: &RayCaster,
+    kind: OfficeRoom,
+    p: Point,
+    first: bool,
+) -> Option<(FurnitureKind, Shape, f64)> {
+    use FurnitureKind as K;
+    let desk = |rng: &mut ChaCha8Rng| (range(rng, 1.2..1.6), range(rng, 0.6..0.8), range(rng, 0.72..0.76));
+    let shelf = |rng: &mut ChaCha8Rng| (range(rng, 0.8..1.6), range(rng, 0.3..0.45), range(rng, 1.2..2.0));
+    let cabinet = |rng: &mut ChaCha8Rng| (range(rng, 0.5..1.2), range(rng, 0.4..0.6), range(rng, 0.7..1.3));
+    let plant = |rng: &mut ChaCha8Rng| {
+        (K::Plant, Shape::Cylinder { center: p, radius_m: range(rng, 0.15..0.3) }, range(rng, 0.3..1.2))
+    };
+    let wall = |k: K, (w, d, h): (f64, f64, f64)| against_wall(caster, p, w, d).map(|s| (k, s, h));
+    match kind {
+        OfficeRoom::Empty => None,
+        // Every office has a desk against a wall first; then storage, a second desk, a plant.
+        OfficeRoom::Office => match if first { 0 } else { rng.random_range(0..10) } {
+            0 | 1 => {
+                let d = desk(rng);
+                wall(K::Desk, d)
+            }
+            2..=4 => {
+                let d = shelf(rng);
+                wall(K::Shelf, d)
+            }
+            5..=7 => {
+                let d = cabinet(rng);
+                wall(K::Cabinet, d)
+            }
+            _ => Some(plant(rng)),
+        },
+        // Desks standing free in the room (rows and islands form as they pack), storage along the
+        // walls.
+        OfficeRoom::OpenPlan => match rng.random_range(0..10) {
+            0..=5 => {
+                let (w, d, h) = desk(rng);
+                let yaw = if rng.random_bool(0.5) { 0.0 } else { std::f64::consts::FRAC_PI_2 };
+                Some((K::Desk, Shape::Box { center: p, half_extents: [w * 0.5, d * 0.5], yaw_rad: yaw }, h))
+            }
+            6 | 7 => {
+                let d = cabinet(rng);
+                wall(K::Cabinet, d)
+            }
+            8 => {
+                let d = shelf(rng);
+                wall(K::Shelf, d)
+            }
+            _ => Some(plant(rng)),
+        },
+        // Seats along the walls, a low table, plants.
+        OfficeRoom::Lobby => match rng.random_range(0..10) {
+            0..=4 => {
+                let d = (range(rng, 1.6..2.2), range(rng, 0.8..0.95), range(rng, 0.7..0.9));
+                wall(K::Sofa, d)
+            }
+            5 | 6 => {
+                let half = [range(rng, 0.4..0.7), range(rng, 0.3..0.5)];
+                Some((
+                    K::Table,
+                    Shape::Box { center: p, half_extents: half, yaw_rad: 0.0 },
+                    range(rng, 0.4..0.75),
+                ))
+            }
+            _ => Some(plant(rng)),
+        },
+        // Only shallow pieces, backs to the walls: cabinets, a bench, a bin or a plant.
+        OfficeRoom::Corridor => match rng.random_range(0..3) {
+            0 => {
+                let d = (range(rng, 0.5..1.2), range(rng, 0.35..0.45), range(rng, 0.8..1.3));
+                wall(K::Cabinet, d)
+            }
+            1 => {
+                let d = (range(rng, 1.2..1.8), range(rng, 0.4..0.45), range(rng, 0.42..0.48));
+                wall(K::Bench, d)
+            }
+            _ => {
+                let r = range(rng, 0.15..0.22);
+                let s = against_wall(caster, p, 2.0 * r, 2.0 * r)?;
+                Some((K::Plant, Shape::Cylinder { center: s.center(), radius_m: r }, range(rng, 0.4..1.1)))
+            }
+        },
+    }
+}
+
+/// Whether no cell taken by another piece lies within `gap` of `shape`.
+fn clear_of_others(building: &Building, shape: &Shape, taken: &[bool], gap: f64) -> bool {
+    let s = building.spec();
+    let (lo, hi) = shape.bounds();
+    let (lo, hi) = ([lo[0] - gap, lo[1] - gap], [hi[0] + gap, hi[1] + gap]);
+    let (i0, j0) = s.locate(lo).unwrap_or((0, 0));
+    let (i1, j1) = s.locate(hi).unwrap_or((s.nx - 1, s.ny - 1));
+    for j in j0..=j1.min(s.ny - 1) {
+        for i in i0..=i1.min(s.nx - 1) {
+            if taken[s.index(i, j)] && shape.contains(s.center(i, j), gap) {
+                return false;
+            }
+        }
+    }
+    true
 }
 
 fn color(rng: &mut ChaCha8Rng, lo: u8, hi: u8) -> Rgb {
@@ -104,6 +310,20 @@ fn fits(building: &Building, room: usize, shape: &Shape, taken: &[bool], clearan
     true
 }
 
+/// Adds `shape` to the robot's free space and marks its cells taken, unless it changes the number
+/// of connected pieces of free space (it would cut a room apart or block a door): then nothing
+/// changes and the answer is `false`.
+fn place(building: &Building, nav: &mut NavGrid, baseline: usize, taken: &mut [bool], shape: &Shape) -> bool {
+    let before = nav.clone();
+    nav.add_obstacle(shape);
+    if nav.components(20).len() != baseline {
+        *nav = before;
+        return false;
+    }
+    mark(building, shape, taken);
+    true
+}
+
 fn mark(building: &Building, shape: &Shape, taken: &mut [bool]) {
     let s = *building.spec();
     for k in 0..s.len() {
@@ -125,6 +345,13 @@ pub fn furnish(plan: &FloorPlan, params: &FurnishParams, seed: u64) -> Result<Sc
             reason: format!("is {}; need [0, 10]", params.density),
         });
     }
+    if !(params.corridor_gap_m.is_finite() && (0.0..=5.0).contains(&params.corridor_gap_m)) {
+        return Err(SimError::Param {
+            name: "corridor_gap_m",
+            reason: format!("is {}; need [0, 5]", params.corridor_gap_m),
+        });
+    }
+    let office = params.style.resolve(plan) == FurnishStyle::Office;
     let building = Building::new(plan.clone(), BuildingParams::default())?;
     let materials = materials(&building, seed);
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x4655_524e_4953_4800);
@@ -136,14 +363,33 @@ pub fn furnish(plan: &FloorPlan, params: &FurnishParams, seed: u64) -> Result<Sc
     for room in building.rooms() {
         let cells: Vec<usize> =
             (0..building.spec().len()).filter(|&k| building.room_of_cell(k) == Some(room.id)).collect();
-        let expected = room.area_m2 / 10.0 * params.density;
-        let n =
-            ((expected * rng.random_range(0.6..1.4)).round() as usize).max(usize::from(room.area_m2 >= 6.0));
+        let kind = office.then(|| OfficeRoom::of(room.label()));
+        let expected = room.area_m2 / 10.0 * params.density * kind.map_or(1.0, OfficeRoom::density);
+        let least = usize::from(room.area_m2 >= 6.0 && kind.is_none_or(|k| k != OfficeRoom::Empty));
+        let n = ((expected * rng.random_range(0.6..1.4)).round() as usize).max(least);
         let mut has_bed = false;
-        for _ in 0..n {
+        for piece in 0..n {
             for _attempt in 0..24 {
                 let (i, j) = building.spec().cell(cells[rng.random_range(0..cells.len())]);
                 let p = building.spec().center(i, j);
+                if let Some(k) = kind {
+                    let Some((what, shape, height)) = office_piece(&mut rng, &caster, k, p, piece == 0)
+                    else {
+                        continue;
+                    };
+                    if !fits(&building, room.id, &shape, &taken, params.door_clearance_m)
+                        || (k == OfficeRoom::Corridor
+                            && !clear_of_others(&building, &shape, &taken, params.corridor_gap_m))
+                    {
+                        continue;
+                    }
+                    if place(&building, &mut nav, baseline, &mut taken, &shape) {
+                        let color = color(&mut rng, 40, 220);
+                        furniture.push(Furniture { kind: what, shape, height_m: height, color });
+                        break;
+                    }
+                    continue;
+                }
                 let along_wall = rng.random_bool(0.65);
                 let (kind, shape, height) = if along_wall {
                     let kind = if !has_bed && room.area_m2 > 8.0 && rng.random_bool(0.4) {
@@ -175,23 +421,7 @@ pub fn furnish(plan: &FloorPlan, params: &FurnishParams, seed: u64) -> Result<Sc
                         ),
                     };
                     // Back against the nearest wall of the four axis directions.
-                    let mut best: Option<(f64, f64)> = None;
-                    for k in 0..4 {
-                        let a = k as f64 * std::f64::consts::FRAC_PI_2;
-                        if let Some(hit) = caster.first_hit(p, a, 8.0)
-                            && best.is_none_or(|(bd, _)| hit.dist_m < bd)
-                        {
-                            best = Some((hit.dist_m, a));
-                        }
-                    }
-                    let Some((dist, a)) = best else { continue };
-                    let off = dist - 0.05 - d * 0.5;
-                    let center: Point = [p[0] + off * a.cos(), p[1] + off * a.sin()];
-                    let shape = Shape::Box {
-                        center,
-                        half_extents: [w * 0.5, d * 0.5],
-                        yaw_rad: a - std::f64::consts::FRAC_PI_2,
-                    };
+                    let Some(shape) = against_wall(&caster, p, w, d) else { continue };
                     (kind, shape, h)
                 } else if rng.random_bool(0.6) {
                     let center = [
@@ -215,13 +445,9 @@ pub fn furnish(plan: &FloorPlan, params: &FurnishParams, seed: u64) -> Result<Sc
                 if !fits(&building, room.id, &shape, &taken, params.door_clearance_m) {
                     continue;
                 }
-                let before = nav.clone();
-                nav.add_obstacle(&shape);
-                if nav.components(20).len() != baseline {
-                    nav = before;
+                if !place(&building, &mut nav, baseline, &mut taken, &shape) {
                     continue;
                 }
-                mark(&building, &shape, &mut taken);
                 has_bed |= kind == FurnitureKind::Bed;
                 let color = color(&mut rng, 40, 220);
                 furniture.push(Furniture { kind, shape, height_m: height, color });
@@ -262,6 +488,102 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The room of `b` a piece stands in (its centre's).
+    fn room_of(b: &Building, shape: &Shape) -> usize {
+        b.room_at(shape.center()).expect("a piece stands in a room")
+    }
+
+    #[test]
+    fn office_floors_get_desks_and_corridors_stay_clear() {
+        use crate::office::{OfficeParams, generate_office};
+        let params = FurnishParams::default();
+        for seed in 0..3 {
+            let plan = generate_office(&OfficeParams::default(), 1_000_000 + seed).unwrap();
+            assert_eq!(params.style.resolve(&plan), FurnishStyle::Office);
+            let scene = furnish(&plan, &params, seed).unwrap();
+            let b = Building::new(plan.clone(), BuildingParams::default()).unwrap();
+            let empty = NavGrid::new(&plan, &[], NavParams::default()).unwrap();
+            let full = NavGrid::new(&plan, &scene.furniture, NavParams::default()).unwrap();
+            assert_eq!(empty.components(20).len(), full.components(20).len(), "seed {seed}");
+            assert!(scene.furniture.iter().all(|f| f.kind != FurnitureKind::Bed), "seed {seed}: a bed");
+            let label = |f: &Furniture| b.rooms()[room_of(&b, &f.shape)].label().unwrap_or("").to_string();
+            // Every office big enough has a desk; stairwells stay empty.
+            for r in b.rooms().iter().filter(|r| r.label() == Some("office") && r.area_m2 >= 6.0) {
+                assert!(
+                    scene
+                        .furniture
+                        .iter()
+                        .any(|f| f.kind == FurnitureKind::Desk && room_of(&b, &f.shape) == r.id),
+                    "seed {seed}: office {} has no desk",
+                    r.id
+                );
+            }
+            assert!(scene.furniture.iter().all(|f| label(f) != "stairwell"), "seed {seed}");
+            // Corridor pieces are shallow and keep the passage between them.
+            let corridor: Vec<&Furniture> =
+                scene.furniture.iter().filter(|f| label(f) == "corridor").collect();
+            assert!(!corridor.is_empty(), "seed {seed}: no corridor piece");
+            for (k, f) in corridor.iter().enumerate() {
+                let depth = match f.shape {
+                    Shape::Box { half_extents, .. } => 2.0 * half_extents[1],
+                    Shape::Cylinder { radius_m, .. } => 2.0 * radius_m,
+                };
+                assert!(depth <= 0.45 + 1e-9, "seed {seed}: {f:?} is {depth} m deep");
+                let (lo, hi) = f.shape.bounds();
+                for g in &corridor[k + 1..] {
+                    let mut y = lo[1];
+                    while y <= hi[1] {
+                        let mut x = lo[0];
+                        while x <= hi[0] {
+                            if f.shape.contains([x, y], 0.0) {
+                                // The gap is kept on the 0.1 m cells the pieces take.
+                                assert!(
+                                    !g.shape.contains([x, y], params.corridor_gap_m - 0.2),
+                                    "seed {seed}: {f:?} and {g:?} narrow the corridor"
+                                );
+                            }
+                            x += 0.05;
+                        }
+                        y += 0.05;
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn homes_are_furnished_as_before_and_the_style_can_be_forced() {
+        use crate::office::{OfficeParams, generate_office};
+        let home = FurnishParams { style: FurnishStyle::Home, ..FurnishParams::default() };
+        // No house the committed models learnt in or were chosen on (the first training seeds and
+        // the descriptors' at +500,000; the benchmark's and the policy's evaluation houses) is
+        // taken for an office floor, though some have a room labelled `office`.
+        let seeds = (0..300)
+            .chain(500_000..500_100)
+            .chain(1_000_000..1_000_100)
+            .chain(1_400_000..1_400_256)
+            .chain(1_700_000..1_700_008)
+            .chain(1_900_000..1_900_008);
+        for seed in seeds {
+            let plan = generate_house(&HouseParams::default(), seed).unwrap();
+            assert_eq!(FurnishStyle::Auto.resolve(&plan), FurnishStyle::Home, "house {seed}");
+        }
+        for seed in 0..4 {
+            let plan = generate_house(&HouseParams::default(), seed).unwrap();
+            assert_eq!(
+                furnish(&plan, &FurnishParams::default(), seed).unwrap().to_json(),
+                furnish(&plan, &home, seed).unwrap().to_json()
+            );
+        }
+        let plan = generate_office(&OfficeParams::default(), 1_000_000).unwrap();
+        let homely = furnish(&plan, &home, 0).unwrap();
+        assert!(homely.furniture.iter().all(|f| f.kind != FurnitureKind::Desk));
+        let office = furnish(&plan, &FurnishParams { style: FurnishStyle::Office, ..home }, 0).unwrap();
+        assert_eq!(office.to_json(), furnish(&plan, &FurnishParams::default(), 0).unwrap().to_json());
+        let bad = FurnishParams { corridor_gap_m: f64::NAN, ..FurnishParams::default() };
+        assert!(furnish(&plan, &bad, 0).unwrap_err().to_string().contains("corridor_gap_m"));
     }
 
     #[test]

@@ -30,6 +30,10 @@ pub enum FurnitureKind {
     Cabinet,
     /// A plant or a bin: a cylinder.
     Plant,
+    /// A desk (office floors): against a wall in an office, free-standing in an open-plan room.
+    Desk,
+    /// A low bench against a corridor wall (office floors).
+    Bench,
 }
 
 /// The footprint of a piece of furniture.

@@ -43,6 +43,28 @@ pub enum ZindLayoutArg {
     Merger,
 }
 
+/// Which furniture `vfnav furnish` puts in.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum FurnishStyleArg {
+    /// Office furniture on office floors (8 rooms or more labelled office, open_plan or lobby),
+    /// home furniture otherwise.
+    Auto,
+    /// Beds, sofas, shelves, cabinets, tables, plants.
+    Home,
+    /// Desks, shelves, cabinets, plants; corridors kept clear.
+    Office,
+}
+
+impl From<FurnishStyleArg> for vfnav_sim::FurnishStyle {
+    fn from(a: FurnishStyleArg) -> Self {
+        match a {
+            FurnishStyleArg::Auto => Self::Auto,
+            FurnishStyleArg::Home => Self::Home,
+            FurnishStyleArg::Office => Self::Office,
+        }
+    }
+}
+
 /// `vfnav import …`.
 #[derive(Debug, Subcommand)]
 pub enum ImportCmd {

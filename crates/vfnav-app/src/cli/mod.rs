@@ -6,8 +6,8 @@ use clap::{Parser, Subcommand};
 
 mod args;
 pub use args::{
-    BenchCmd, BenchPlanArgs, EvalArgs, ExportCmd, ImportCmd, ImportIo, LocEvalArgs, NavigateArgs,
-    OutlineArgs, RobustnessArgs, ZindLayoutArg,
+    BenchCmd, BenchPlanArgs, EvalArgs, ExportCmd, FurnishStyleArg, ImportCmd, ImportIo, LocEvalArgs,
+    NavigateArgs, OutlineArgs, RobustnessArgs, ZindLayoutArg,
 };
 
 /// vfnav: visual floor-plan-based point-goal navigation.
@@ -86,6 +86,10 @@ pub enum Command {
         /// Pieces per 10 m².
         #[arg(long, default_value_t = 1.2)]
         density: f64,
+        /// Home or office furniture (`auto`: office furniture on plans with 8 rooms or more
+        /// labelled office, open_plan or lobby, as `generate-buildings` writes them).
+        #[arg(long, value_enum, default_value_t = FurnishStyleArg::Auto)]
+        style: FurnishStyleArg,
         /// The scene to write.
         #[arg(long)]
         out: PathBuf,
@@ -377,6 +381,16 @@ pub enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Draw the training curves again (policy_curve.png, descriptor_curve.png) from the training
+    /// reports in a models folder, with the current drawing (keys, scale)
+    Curves {
+        /// Models folder (policy_report.json, descriptor_report.json)
+        #[arg(long, default_value_os_t = vfnav_models::default_models_dir())]
+        models: PathBuf,
+        /// Output folder (default: the models folder)
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Benchmarks.
     #[command(subcommand)]
     Bench(BenchCmd),
@@ -429,8 +443,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::GenerateBuildings { count, seed, out, max_rooms, max_extent_m } => {
             crate::sim_cmds::generate_buildings(count, seed, &out, max_rooms, max_extent_m)
         }
-        Command::Furnish { plan, seed, density, out } => {
-            crate::sim_cmds::furnish_cmd(&plan, seed, density, &out)
+        Command::Furnish { plan, seed, density, style, out } => {
+            crate::sim_cmds::furnish_cmd(&plan, seed, density, style.into(), &out)
         }
         Command::Render { plan, scene, seed, pose, out, forward, width, height } => {
             let pose = crate::sim_cmds::parse_pose(&pose)?;
@@ -662,6 +676,10 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Figure { plan, episode, seed, models, out } => {
             crate::report_cmds::figures(&plan, &models, episode, seed, &out)
+        }
+        Command::Curves { models, out } => {
+            let out = out.unwrap_or_else(|| models.clone());
+            crate::train_cmds::curves(&models, &out)
         }
         Command::Cache { clear, dir } => {
             crate::report_cmds::cache(&dir.unwrap_or_else(vfnav_descriptor::torch::default_cache_dir), clear)
