@@ -1,7 +1,7 @@
 //! `furnish`: furniture along walls and in room centres (never blocking a door, never cutting a
 //! room apart) and materials per room, all from a seed. Homes get home furniture; office floors
-//! (plans with 8 rooms or more labelled `office`, `open_plan` or `lobby`) get desks, shelves and
-//! cabinets, and their corridors only shallow pieces along the walls with a clear passage kept.
+//! ([`FurnishStyle::resolve`]) get desks, shelves and cabinets, and their corridors only shallow
+//! pieces along the walls with a clear passage kept.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -15,25 +15,41 @@ use crate::scene::{Furniture, FurnitureKind, Look, Materials, Rgb, Scene, Shape,
 /// Which furniture a plan gets.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum FurnishStyle {
-    /// Office furniture when [`OFFICE_FLOOR_ROOMS`] rooms or more are labelled `office`,
-    /// `open_plan` or `lobby` (the labels of `vfnav generate-buildings`), home furniture otherwise
-    /// (a home may have a room or two labelled `office`).
+    /// Office furniture on what looks like a building rather than a home (see
+    /// [`FurnishStyle::resolve`]), home furniture otherwise.
     #[default]
     Auto,
     /// Beds, sofas, shelves, cabinets, tables and plants in every room.
     Home,
-    /// Desks, shelves, cabinets and plants by room label (`office`, `open_plan`, `lobby`,
-    /// `corridor`, `stairwell`; other rooms as offices).
+    /// Desks, shelves, cabinets and plants by room: by label (`office`, `open_plan`, `lobby`,
+    /// `corridor`, `stairwell`), else by shape (long and at most 3.2 m wide: a corridor; 40 m²
+    /// or more: an open-plan room; else an office).
     Office,
 }
 
 impl FurnishStyle {
-    /// The style `plan` gets: [`FurnishStyle::Auto`] resolved.
-    pub fn resolve(self, plan: &FloorPlan) -> Self {
+    /// The style `building` gets. [`FurnishStyle::Auto`] is office furniture when
+    /// [`OFFICE_FLOOR_ROOMS`] rooms or more are labelled `office`, `open_plan` or `lobby` (as
+    /// `vfnav generate-buildings` labels them; a home's one or two home offices do not count), or
+    /// the building has [`BUILDING_ROOMS`] rooms or more, or [`BUILDING_AREA_M2`] of floor or
+    /// more (an imported office, school or hospital floor, whose rooms carry names or numbers).
+    pub fn resolve(self, building: &Building) -> Self {
         match self {
             Self::Auto => {
-                let n = plan.rooms.iter().filter(|r| OFFICE_LABELS.contains(&r.label.as_str())).count();
-                if n >= OFFICE_FLOOR_ROOMS { Self::Office } else { Self::Home }
+                let labelled = building
+                    .rooms()
+                    .iter()
+                    .filter(|r| r.label().is_some_and(|l| OFFICE_LABELS.contains(&l)))
+                    .count();
+                let area: f64 = building.rooms().iter().map(|r| r.area_m2).sum();
+                if labelled >= OFFICE_FLOOR_ROOMS
+                    || building.rooms().len() >= BUILDING_ROOMS
+                    || area >= BUILDING_AREA_M2
+                {
+                    Self::Office
+                } else {
+                    Self::Home
+                }
             }
             s => s,
         }
@@ -45,6 +61,12 @@ pub const OFFICE_LABELS: [&str; 3] = ["office", "open_plan", "lobby"];
 
 /// How many rooms with [`OFFICE_LABELS`] make a plan an office floor for [`FurnishStyle::Auto`].
 pub const OFFICE_FLOOR_ROOMS: usize = 8;
+
+/// How many rooms make a plan a building (not a home) for [`FurnishStyle::Auto`].
+pub const BUILDING_ROOMS: usize = 20;
+
+/// How much floor (m², all rooms) makes a plan a building (not a home) for [`FurnishStyle::Auto`].
+pub const BUILDING_AREA_M2: f64 = 600.0;
 
 /// Knobs of [`furnish`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -86,13 +108,26 @@ enum OfficeRoom {
 }
 
 impl OfficeRoom {
-    fn of(label: Option<&str>) -> Self {
-        match label {
+    /// By label where the label is one of `vfnav generate-buildings`'; else by shape: at most
+    /// 3.2 m across at its widest point and four times as long (by area) as wide, a corridor;
+    /// 40 m² or more, an open-plan room; else an office.
+    fn of(building: &Building, room: &vfnav_floorplan::Room) -> Self {
+        match room.label() {
+            Some("office") => Self::Office,
             Some("open_plan") => Self::OpenPlan,
             Some("lobby") => Self::Lobby,
             Some("corridor") => Self::Corridor,
             Some("stairwell") => Self::Empty,
-            _ => Self::Office,
+            _ => {
+                let width = 2.0 * half_width_m(building, room.id);
+                if width <= 3.2 && room.area_m2 >= 4.0 * width * width {
+                    Self::Corridor
+                } else if room.area_m2 >= 40.0 {
+                    Self::OpenPlan
+                } else {
+                    Self::Office
+                }
+            }
         }
     }
 
@@ -104,6 +139,48 @@ impl OfficeRoom {
             _ => 1.0,
         }
     }
+}
+
+/// The radius of the largest disc inside room `room` (its half-width at its widest point),
+/// metres: a two-pass chamfer distance from the cells outside the room on the building's grid.
+fn half_width_m(building: &Building, room: usize) -> f64 {
+    let s = building.spec();
+    let (nx, ny) = (s.nx, s.ny);
+    let mut d = vec![f64::INFINITY; s.len()];
+    for (k, v) in d.iter_mut().enumerate() {
+        if building.room_of_cell(k) != Some(room) {
+            *v = 0.0;
+        }
+    }
+    let diag = std::f64::consts::SQRT_2;
+    let relax = |d: &mut [f64], i: usize, j: usize, di: isize, dj: isize, c: f64| {
+        let (a, b) = (i as isize + di, j as isize + dj);
+        // Outside the grid counts as outside the room.
+        let n = if a < 0 || b < 0 || a as usize >= nx || b as usize >= ny {
+            0.0
+        } else {
+            d[b as usize * nx + a as usize]
+        };
+        let k = j * nx + i;
+        if n + c < d[k] {
+            d[k] = n + c;
+        }
+    };
+    for j in 0..ny {
+        for i in 0..nx {
+            for (di, dj, c) in [(-1, 0, 1.0), (0, -1, 1.0), (-1, -1, diag), (1, -1, diag)] {
+                relax(&mut d, i, j, di, dj, c);
+            }
+        }
+    }
+    for j in (0..ny).rev() {
+        for i in (0..nx).rev() {
+            for (di, dj, c) in [(1, 0, 1.0), (0, 1, 1.0), (1, 1, diag), (-1, 1, diag)] {
+                relax(&mut d, i, j, di, dj, c);
+            }
+        }
+    }
+    d.iter().copied().filter(|v| v.is_finite()).fold(0.0, f64::max) * s.res
 }
 
 fn range(rng: &mut ChaCha8Rng, r: std::ops::Range<f64>) -> f64 {
@@ -351,8 +428,8 @@ pub fn furnish(plan: &FloorPlan, params: &FurnishParams, seed: u64) -> Result<Sc
             reason: format!("is {}; need [0, 5]", params.corridor_gap_m),
         });
     }
-    let office = params.style.resolve(plan) == FurnishStyle::Office;
     let building = Building::new(plan.clone(), BuildingParams::default())?;
+    let office = params.style.resolve(&building) == FurnishStyle::Office;
     let materials = materials(&building, seed);
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x4655_524e_4953_4800);
     let caster = RayCaster::new(plan);
@@ -363,7 +440,7 @@ pub fn furnish(plan: &FloorPlan, params: &FurnishParams, seed: u64) -> Result<Sc
     for room in building.rooms() {
         let cells: Vec<usize> =
             (0..building.spec().len()).filter(|&k| building.room_of_cell(k) == Some(room.id)).collect();
-        let kind = office.then(|| OfficeRoom::of(room.label()));
+        let kind = office.then(|| OfficeRoom::of(&building, room));
         let expected = room.area_m2 / 10.0 * params.density * kind.map_or(1.0, OfficeRoom::density);
         let least = usize::from(room.area_m2 >= 6.0 && kind.is_none_or(|k| k != OfficeRoom::Empty));
         let n = ((expected * rng.random_range(0.6..1.4)).round() as usize).max(least);
@@ -501,9 +578,9 @@ mod tests {
         let params = FurnishParams::default();
         for seed in 0..3 {
             let plan = generate_office(&OfficeParams::default(), 1_000_000 + seed).unwrap();
-            assert_eq!(params.style.resolve(&plan), FurnishStyle::Office);
-            let scene = furnish(&plan, &params, seed).unwrap();
             let b = Building::new(plan.clone(), BuildingParams::default()).unwrap();
+            assert_eq!(params.style.resolve(&b), FurnishStyle::Office);
+            let scene = furnish(&plan, &params, seed).unwrap();
             let empty = NavGrid::new(&plan, &[], NavParams::default()).unwrap();
             let full = NavGrid::new(&plan, &scene.furniture, NavParams::default()).unwrap();
             assert_eq!(empty.components(20).len(), full.components(20).len(), "seed {seed}");
@@ -553,6 +630,39 @@ mod tests {
         }
     }
 
+    /// An office floor whose rooms carry numbers instead of kinds (as an imported building's do)
+    /// is still furnished as offices: its corridors are told by their shape and stay clear.
+    #[test]
+    fn an_unlabelled_office_floor_is_told_by_its_shape() {
+        use crate::office::{OfficeParams, generate_office};
+        for seed in 0..2 {
+            let labelled = generate_office(&OfficeParams::default(), 1_000_000 + seed).unwrap();
+            let mut plan = labelled.clone();
+            for (k, r) in plan.rooms.iter_mut().enumerate() {
+                r.label = format!("{}", 100 + k);
+            }
+            let b = Building::new(plan.clone(), BuildingParams::default()).unwrap();
+            assert_eq!(FurnishStyle::Auto.resolve(&b), FurnishStyle::Office, "seed {seed}");
+            let truth = Building::new(labelled, BuildingParams::default()).unwrap();
+            let mut corridors = 0;
+            for r in b.rooms() {
+                let kind = OfficeRoom::of(&b, r);
+                match truth.rooms()[r.id].label() {
+                    Some("corridor") => {
+                        assert_eq!(kind, OfficeRoom::Corridor, "seed {seed}: room {}", r.id);
+                        corridors += 1;
+                    }
+                    Some("office") => assert_eq!(kind, OfficeRoom::Office, "seed {seed}: room {}", r.id),
+                    _ => assert_ne!(kind, OfficeRoom::Corridor, "seed {seed}: room {}", r.id),
+                }
+            }
+            assert!(corridors >= 1);
+            let scene = furnish(&plan, &FurnishParams::default(), seed).unwrap();
+            assert!(scene.furniture.iter().any(|f| f.kind == FurnitureKind::Desk));
+            assert!(scene.furniture.iter().all(|f| f.kind != FurnitureKind::Bed));
+        }
+    }
+
     #[test]
     fn homes_are_furnished_as_before_and_the_style_can_be_forced() {
         use crate::office::{OfficeParams, generate_office};
@@ -568,7 +678,8 @@ mod tests {
             .chain(1_900_000..1_900_008);
         for seed in seeds {
             let plan = generate_house(&HouseParams::default(), seed).unwrap();
-            assert_eq!(FurnishStyle::Auto.resolve(&plan), FurnishStyle::Home, "house {seed}");
+            let b = Building::new(plan, BuildingParams::default()).unwrap();
+            assert_eq!(FurnishStyle::Auto.resolve(&b), FurnishStyle::Home, "house {seed}");
         }
         for seed in 0..4 {
             let plan = generate_house(&HouseParams::default(), seed).unwrap();

@@ -32,7 +32,9 @@ pub use env::{
     BatchEnv, Env, EnvConfig, Episode, EpisodeParams, Observation, StepResult, World, sample_episode,
 };
 pub use error::{Result, SimError};
-pub use furnish::{FurnishParams, FurnishStyle, OFFICE_FLOOR_ROOMS, OFFICE_LABELS, furnish};
+pub use furnish::{
+    BUILDING_AREA_M2, BUILDING_ROOMS, FurnishParams, FurnishStyle, OFFICE_FLOOR_ROOMS, OFFICE_LABELS, furnish,
+};
 pub use house::{EVAL_SEEDS, HouseParams, TRAIN_SEEDS, generate_house};
 pub use navgrid::{DistanceField, NavGrid, NavParams};
 pub use office::{OfficeParams, generate_office};

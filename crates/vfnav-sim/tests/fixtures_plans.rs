@@ -1,10 +1,10 @@
-//! Every plan in `fixtures/plans/` (the R2V slice) furnishes, and yields evaluation episodes or a
-//! clear reason why not.
+//! Every plan in `fixtures/plans/` (the R2V slice) furnishes as a home, and yields evaluation
+//! episodes or a clear reason why not.
 
 use std::path::{Path, PathBuf};
 
-use vfnav_floorplan::{R2vParams, import_r2v};
-use vfnav_sim::{EpisodeParams, SimError, World, sample_episode};
+use vfnav_floorplan::{Building, BuildingParams, R2vParams, import_r2v};
+use vfnav_sim::{EpisodeParams, FurnishStyle, SimError, World, sample_episode};
 
 fn files(dir: &Path, out: &mut Vec<PathBuf>) {
     for e in std::fs::read_dir(dir).expect("fixture folder") {
@@ -41,6 +41,15 @@ fn every_r2v_plan_furnishes_and_gives_episodes() {
                             )
                             .expect("imports")
                             .plan;
+                            // A flat is furnished as a home (the benchmark's R2V rows depend on it).
+                            let building =
+                                Building::new(plan.clone(), BuildingParams::default()).expect("analyses");
+                            assert_eq!(
+                                FurnishStyle::Auto.resolve(&building),
+                                FurnishStyle::Home,
+                                "{}",
+                                f.display()
+                            );
                             let world = World::furnished(&plan, 0).expect("furnishes");
                             (
                                 f.clone(),

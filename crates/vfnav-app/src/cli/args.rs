@@ -46,8 +46,8 @@ pub enum ZindLayoutArg {
 /// Which furniture `vfnav furnish` puts in.
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
 pub enum FurnishStyleArg {
-    /// Office furniture on office floors (8 rooms or more labelled office, open_plan or lobby),
-    /// home furniture otherwise.
+    /// Office furniture on office floors (8 rooms or more labelled office, open_plan or lobby;
+    /// or 20 rooms or more; or 600 m² or more), home furniture otherwise.
     Auto,
     /// Beds, sofas, shelves, cabinets, tables, plants.
     Home,

@@ -87,7 +87,8 @@ pub enum Command {
         #[arg(long, default_value_t = 1.2)]
         density: f64,
         /// Home or office furniture (`auto`: office furniture on plans with 8 rooms or more
-        /// labelled office, open_plan or lobby, as `generate-buildings` writes them).
+        /// labelled office, open_plan or lobby, as `generate-buildings` writes them, or with 20
+        /// rooms or more, or 600 m² of floor or more).
         #[arg(long, value_enum, default_value_t = FurnishStyleArg::Auto)]
         style: FurnishStyleArg,
         /// The scene to write.
