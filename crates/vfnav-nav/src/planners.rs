@@ -123,11 +123,18 @@ impl<'m> TopoPlanner<'m> {
         let Some((p, cur)) = self.state.as_ref() else { return Vec::new() };
         let mut out = Vec::new();
         // Staying near a door handed over before the current one counts only while the robot is
-        // not yet in a room of the current door: waiting at the current door, it is often near
-        // the one it came in by as well, which is open (pressing into a door counts for all).
-        let here = self.map.building().room_at(xy(est));
-        let cur_rooms = cur.door.and_then(|d| self.map.topo().doors().find(|e| e.id == d)).map(|e| e.rooms);
-        let inside_current = matches!((here, cur_rooms), (Some(r), Some(rs)) if rs.contains(&r));
+        // not yet in a room of the current door (on the last leg: in the goal's room): waiting at
+        // the current door, or short of a goal near the door it came in by, it is often near that
+        // door as well, which is open (pressing into a door counts for all).
+        let building = self.map.building();
+        let here = building.room_at(xy(est));
+        let inside_current = match cur.door {
+            Some(d) => {
+                let rooms = self.map.topo().doors().find(|e| e.id == d).map(|e| e.rooms);
+                matches!((here, rooms), (Some(r), Some(rs)) if rs.contains(&r))
+            }
+            None => here.is_some() && here == building.room_at(p.goal()),
+        };
         let near_goals: Vec<usize> = cur
             .door
             .into_iter()

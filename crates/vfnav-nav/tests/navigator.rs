@@ -692,3 +692,49 @@ fn a_trusted_estimate_the_goal_cannot_be_reached_from_is_explored_from_not_an_er
         assert!(vfnav_floorplan::dist([end.x, end.y], goal) <= opts.planner.arrive_m + 1e-9, "{end:?}");
     }
 }
+
+/// Steers as [`Steer`] does for its first `calls` calls, then turns in place for good.
+struct Freezes {
+    calls: usize,
+}
+
+impl Controller for Freezes {
+    fn reset(&mut self) {}
+
+    fn act(&mut self, input: &ControlInput<'_>) -> Result<Action, ModuleError> {
+        if self.calls == 0 {
+            return Ok(Action::Left);
+        }
+        self.calls -= 1;
+        let g = input.goal;
+        Ok(steer(g.rho_m, g.phi_rad))
+    }
+}
+
+/// A robot that has come through the only door into the goal's room and lingers there within
+/// 2 m of that door, short of the goal, has not found the door shut: it is through it (an office
+/// floor episode once ended 1.9 m from its goal with "no way left").
+#[test]
+fn lingering_in_the_goal_room_near_the_door_behind_is_not_a_shut_door() {
+    let plan = two_rooms();
+    let map = NavMap::new(&plan).unwrap();
+    let opts = NavOptions::default();
+    // The watchdog would drive it on; here it stays where it froze.
+    let mut opts = opts;
+    opts.unstick.enabled = false;
+    let (start, goal) = (Pose { x: 1.5, y: 1.5, yaw: 0.0 }, [6.5, 1.5]);
+    let modules = Modules {
+        describer: None,
+        pose: Box::new(TruePose),
+        planner: Box::new(
+            TopoPlanner::with_waypoints(&map, opts.planner, opts.waypoints).with_door_check(opts.doors),
+        ),
+        controller: Box::new(Freezes { calls: 14 }),
+    };
+    let mut nav = Navigator::new(modules, goal, start, &opts);
+    let (steps, end, last) = run_shut(&mut nav, &plan, &[], start, 400);
+    let last = last.unwrap();
+    assert!(end.x > 4.3 && vfnav_floorplan::dist([end.x, end.y], [4.0, 1.5]) < 2.0, "froze at {end:?}");
+    assert_eq!(steps.len(), 400);
+    assert!(!last.plan.no_way && nav.shut_doors().is_empty(), "{last:?}, shut {:?}", nav.shut_doors());
+}
