@@ -302,7 +302,11 @@ impl<'m> MapLocalizer<'m> {
             };
             let t0 = Instant::now();
             let spec = map.spec();
-            match (self.loc.params().mode, self.map.peak()) {
+            // Only matching reads the peak index: asking for it builds it (seconds on a large
+            // floor), which the tracking step must not pay.
+            let mode = self.loc.params().mode;
+            let peak = if mode == Mode::Matching { self.map.peak() } else { None };
+            match (mode, peak) {
                 // Matching reads the best cell and Eq. 17's window around it: found without
                 // scoring every point, the same estimate as from the full map.
                 (Mode::Matching, Some(peak)) => {

@@ -79,6 +79,12 @@ impl NavMap {
         self.peak.get_or_init(|| self.descriptors.as_ref().map(MapDescriptors::peak_index)).as_ref()
     }
 
+    /// Whether [`NavMap::peak`] has built the index yet (only matching and the relocalization's
+    /// checks need it; building it takes seconds on a 5,000 m² floor).
+    pub fn peak_built(&self) -> bool {
+        self.peak.get().is_some()
+    }
+
     /// Cells that may hold the robot (interior floor and open doorways): a localizer's bump
     /// must be able to cross a door.
     pub fn mask(&self) -> &[bool] {

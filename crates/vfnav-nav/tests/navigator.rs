@@ -627,6 +627,23 @@ fn watch(loc: &mut MapLocalizer<'_>, at: Point, n: usize) -> Vec<bool> {
         .collect()
 }
 
+/// Tracking from a known start reads only the score window around the activity: it never builds
+/// the peak index of the global search (on a 5,173 m² floor that took 4.9 s in the first step,
+/// 10 ms a step over a 500-step episode); matching does.
+#[test]
+fn tracking_from_a_known_start_does_not_build_the_global_search_index() {
+    let start = Pose { x: 1.5, y: 1.5, yaw: 0.0 };
+    let map = coded_map();
+    let mut loc = MapLocalizer::new(&map, &LocalizerParams::default(), Init::Known, start).unwrap();
+    watch(&mut loc, [1.5, 1.5], 20);
+    assert!(!map.peak_built(), "the tracking step built the peak index");
+    let map = coded_map();
+    let matching = LocalizerParams { mode: Mode::Matching, ..LocalizerParams::default() };
+    let mut loc = MapLocalizer::new(&map, &matching, Init::Known, start).unwrap();
+    watch(&mut loc, [1.5, 1.5], 2);
+    assert!(map.peak_built(), "matching reads the peak index");
+}
+
 #[test]
 fn a_kidnapped_localizer_notices_restarts_and_finds_the_pose() {
     let map = coded_map();
