@@ -149,33 +149,8 @@ pub fn activity_picture(
         );
     }
     let mut img = vfnav_cann::activity_image(grid, activity, mask, scale, marks);
-    // Scale bar at the lower left, on a white box.
-    let px_per_m = f64::from(scale.max(1)) / grid.res_m;
-    let len_m = vfnav_floorplan::scale_bar_m(f64::from(img.width()) / px_per_m);
-    let len_px = (len_m * px_per_m).round() as u32;
-    let label = if len_m >= 1.0 { format!("{len_m} m") } else { format!("{} cm", (len_m * 100.0).round()) };
-    let box_w = len_px + 10 + vfnav_floorplan::text_width(&label, 1);
-    if len_px >= 8 && img.width() > box_w + 4 && img.height() >= 24 {
-        let y = img.height() - 8;
-        for v in y - 14..y + 6 {
-            for u in 4..4 + box_w {
-                img.put_pixel(u, v, Rgb([255, 255, 255]));
-            }
-        }
-        for v in y - 2..=y {
-            for u in 6..6 + len_px {
-                img.put_pixel(u, v, Rgb([0, 0, 0]));
-            }
-        }
-        for u in [6, 6 + len_px - 2] {
-            for v in y - 6..y + 2 {
-                img.put_pixel(u, v, Rgb([0, 0, 0]));
-                img.put_pixel(u + 1, v, Rgb([0, 0, 0]));
-            }
-        }
-        text(&mut img, i64::from(6 + len_px + 4), i64::from(y) - 9, &label, [0, 0, 0], 1);
-    }
-    let ramp = |t: f32| vfnav_cann::ramp(t);
+    vfnav_floorplan::draw_scale_bar(&mut img, f64::from(scale.max(1)) / grid.res_m);
+    let ramp = vfnav_cann::ramp;
     let mut key = vec![
         ("no activity".to_string(), ramp(0.0)),
         ("1/4 of the peak".to_string(), ramp(0.5)),
@@ -277,10 +252,12 @@ mod tests {
         for c in [vfnav_cann::ramp(0.0), vfnav_cann::ramp(1.0)] {
             assert!(top.contains(&c), "key lacks {c:?}");
         }
-        // The scale bar (black) sits at the lower left of the heat map, which has no black.
-        assert!(raw.pixels().all(|p| p.0 != [0, 0, 0]));
+        // The scale bar (the plans' wall colour) sits at the lower left of the heat map, which has
+        // none of that colour.
+        let bar = vfnav_floorplan::palette::WALL;
+        assert!(raw.pixels().all(|p| p.0 != bar));
         let h = img.height();
-        assert!((h - 12..h).any(|y| (6..20).any(|x| img.get_pixel(x, y).0 == [0, 0, 0])));
+        assert!((h - 12..h).any(|y| (6..20).any(|x| img.get_pixel(x, y).0 == bar)));
         assert!(activity_picture(&g, &a[1..], None, 4, &[], "").is_err());
     }
 

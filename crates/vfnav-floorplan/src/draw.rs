@@ -340,31 +340,30 @@ impl Canvas {
         }
     }
 
-    /// A scale bar in metres at the lower left corner.
+    /// A scale bar in metres at the lower left corner ([`draw_scale_bar`]).
     pub fn scale_bar(&mut self) {
-        let (w, h) = (self.image.width(), self.image.height());
-        let len_m = scale_bar_m(f64::from(w) / self.px_per_m);
-        let len_px = (len_m * self.px_per_m).round() as i64;
-        let label =
-            if len_m >= 1.0 { format!("{len_m} m") } else { format!("{} cm", (len_m * 100.0).round()) };
-        let (x, y) = (6i64, i64::from(h) - 8);
-        if len_px < 8 || i64::from(w) < len_px + 12 + i64::from(text_width(&label, 1)) || h < 24 {
-            return;
-        }
-        fill_box(
-            &mut self.image,
-            x - 2,
-            y - 14,
-            (len_px + 10) as u32 + text_width(&label, 1),
-            20,
-            palette::PAPER,
-        );
-        fill_box(&mut self.image, x, y - 2, len_px as u32, 3, palette::WALL);
-        for tx in [x, x + len_px - 2] {
-            fill_box(&mut self.image, tx, y - 6, 2, 8, palette::WALL);
-        }
-        text(&mut self.image, x + len_px + 4, y - 9, &label, palette::WALL, 1);
+        draw_scale_bar(&mut self.image, self.px_per_m);
     }
+}
+
+/// A scale bar in metres at the lower left corner of `img`, drawn at `px_per_m` (a length of 1, 2
+/// or 5 × a power of ten, about a fifth of the width, on a white box); nothing where it would not
+/// fit.
+pub fn draw_scale_bar(img: &mut RgbImage, px_per_m: f64) {
+    let (w, h) = (img.width(), img.height());
+    let len_m = scale_bar_m(f64::from(w) / px_per_m);
+    let len_px = (len_m * px_per_m).round() as i64;
+    let label = if len_m >= 1.0 { format!("{len_m} m") } else { format!("{} cm", (len_m * 100.0).round()) };
+    let (x, y) = (6i64, i64::from(h) - 8);
+    if len_px < 8 || i64::from(w) < len_px + 12 + i64::from(text_width(&label, 1)) || h < 24 {
+        return;
+    }
+    fill_box(img, x - 2, y - 14, (len_px + 10) as u32 + text_width(&label, 1), 20, palette::PAPER);
+    fill_box(img, x, y - 2, len_px as u32, 3, palette::WALL);
+    for tx in [x, x + len_px - 2] {
+        fill_box(img, tx, y - 6, 2, 8, palette::WALL);
+    }
+    text(img, x + len_px + 4, y - 9, &label, palette::WALL, 1);
 }
 
 /// The standard picture of a building: rooms tinted, the plan, room numbers and a scale bar, at

@@ -40,7 +40,9 @@ mod slab;
 pub mod strategies;
 
 pub use building::{Building, BuildingParams, DoorLink, Room, Side};
-pub use draw::{Canvas, Color, draw_building, palette, plan_key, scale_bar_m, text, text_width};
+pub use draw::{
+    Canvas, Color, draw_building, draw_scale_bar, palette, plan_key, scale_bar_m, text, text_width,
+};
 pub use error::{FloorPlanError, Result};
 pub use geom::{Point, add_scaled, cross, dist, dist_to_segment, dot, midpoint, sub};
 pub use model::{

@@ -111,7 +111,9 @@ impl OfficeRoom {
     /// By label where the label is one of `vfnav generate-buildings`'; else by shape: at most
     /// 3.2 m across at its widest point and four times as long (by area) as wide, a corridor;
     /// 40 m² or more, an open-plan room; else an office.
-    fn of(building: &Building, room: &vfnav_floorplan::Room) -> Self {
+    /// `half_width_m`: the room's half-width at its widest point, asked for only when the label
+    /// does not tell.
+    fn of(room: &vfnav_floorplan::Room, half_width_m: impl FnOnce() -> f64) -> Self {
         match room.label() {
             Some("office") => Self::Office,
             Some("open_plan") => Self::OpenPlan,
@@ -119,7 +121,7 @@ impl OfficeRoom {
             Some("corridor") => Self::Corridor,
             Some("stairwell") => Self::Empty,
             _ => {
-                let width = 2.0 * half_width_m(building, room.id);
+                let width = 2.0 * half_width_m();
                 if width <= 3.2 && room.area_m2 >= 4.0 * width * width {
                     Self::Corridor
                 } else if room.area_m2 >= 40.0 {
@@ -141,27 +143,26 @@ impl OfficeRoom {
     }
 }
 
-/// The radius of the largest disc inside room `room` (its half-width at its widest point),
-/// metres: a two-pass chamfer distance from the cells outside the room on the building's grid.
-fn half_width_m(building: &Building, room: usize) -> f64 {
+/// Per room, the radius of the largest disc inside it (its half-width at its widest point),
+/// metres: one two-pass chamfer distance from each room cell to the nearest cell of another room
+/// or none, on the building's grid.
+fn half_widths_m(building: &Building) -> Vec<f64> {
     let s = building.spec();
     let (nx, ny) = (s.nx, s.ny);
-    let mut d = vec![f64::INFINITY; s.len()];
-    for (k, v) in d.iter_mut().enumerate() {
-        if building.room_of_cell(k) != Some(room) {
-            *v = 0.0;
-        }
-    }
+    let mut d: Vec<f64> =
+        (0..s.len()).map(|k| if building.room_of_cell(k).is_some() { f64::INFINITY } else { 0.0 }).collect();
     let diag = std::f64::consts::SQRT_2;
     let relax = |d: &mut [f64], i: usize, j: usize, di: isize, dj: isize, c: f64| {
+        let k = j * nx + i;
+        let Some(room) = building.room_of_cell(k) else { return };
         let (a, b) = (i as isize + di, j as isize + dj);
-        // Outside the grid counts as outside the room.
+        // Outside the grid or in another room counts as outside the room.
         let n = if a < 0 || b < 0 || a as usize >= nx || b as usize >= ny {
             0.0
         } else {
-            d[b as usize * nx + a as usize]
+            let m = b as usize * nx + a as usize;
+            if building.room_of_cell(m) == Some(room) { d[m] } else { 0.0 }
         };
-        let k = j * nx + i;
         if n + c < d[k] {
             d[k] = n + c;
         }
@@ -180,7 +181,13 @@ fn half_width_m(building: &Building, room: usize) -> f64 {
             }
         }
     }
-    d.iter().copied().filter(|v| v.is_finite()).fold(0.0, f64::max) * s.res
+    let mut out = vec![0.0f64; building.rooms().len()];
+    for (k, &v) in d.iter().enumerate() {
+        if let Some(r) = building.room_of_cell(k) {
+            out[r] = out[r].max(v * s.res);
+        }
+    }
+    out
 }
 
 fn range(rng: &mut ChaCha8Rng, r: std::ops::Range<f64>) -> f64 {
@@ -387,20 +394,6 @@ fn fits(building: &Building, room: usize, shape: &Shape, taken: &[bool], clearan
     true
 }
 
-/// Adds `shape` to the robot's free space and marks its cells taken, unless it changes the number
-/// of connected pieces of free space (it would cut a room apart or block a door): then nothing
-/// changes and the answer is `false`.
-fn place(building: &Building, nav: &mut NavGrid, baseline: usize, taken: &mut [bool], shape: &Shape) -> bool {
-    let before = nav.clone();
-    nav.add_obstacle(shape);
-    if nav.components(20).len() != baseline {
-        *nav = before;
-        return false;
-    }
-    mark(building, shape, taken);
-    true
-}
-
 fn mark(building: &Building, shape: &Shape, taken: &mut [bool]) {
     let s = *building.spec();
     for k in 0..s.len() {
@@ -437,38 +430,26 @@ pub fn furnish(plan: &FloorPlan, params: &FurnishParams, seed: u64) -> Result<Sc
     let baseline = nav.components(20).len();
     let mut taken = vec![false; building.spec().len()];
     let mut furniture = Vec::new();
+    // Rooms' widths, for office rooms told by their shape (computed once, when first needed).
+    let widths = std::cell::OnceCell::new();
     for room in building.rooms() {
         let cells: Vec<usize> =
             (0..building.spec().len()).filter(|&k| building.room_of_cell(k) == Some(room.id)).collect();
-        let kind = office.then(|| OfficeRoom::of(&building, room));
-        let expected = room.area_m2 / 10.0 * params.density * kind.map_or(1.0, OfficeRoom::density);
-        let least = usize::from(room.area_m2 >= 6.0 && kind.is_none_or(|k| k != OfficeRoom::Empty));
+        let office_room =
+            office.then(|| OfficeRoom::of(room, || widths.get_or_init(|| half_widths_m(&building))[room.id]));
+        let expected = room.area_m2 / 10.0 * params.density * office_room.map_or(1.0, OfficeRoom::density);
+        let least = usize::from(room.area_m2 >= 6.0 && office_room.is_none_or(|k| k != OfficeRoom::Empty));
         let n = ((expected * rng.random_range(0.6..1.4)).round() as usize).max(least);
         let mut has_bed = false;
         for piece in 0..n {
             for _attempt in 0..24 {
                 let (i, j) = building.spec().cell(cells[rng.random_range(0..cells.len())]);
                 let p = building.spec().center(i, j);
-                if let Some(k) = kind {
-                    let Some((what, shape, height)) = office_piece(&mut rng, &caster, k, p, piece == 0)
-                    else {
-                        continue;
-                    };
-                    if !fits(&building, room.id, &shape, &taken, params.door_clearance_m)
-                        || (k == OfficeRoom::Corridor
-                            && !clear_of_others(&building, &shape, &taken, params.corridor_gap_m))
-                    {
-                        continue;
-                    }
-                    if place(&building, &mut nav, baseline, &mut taken, &shape) {
-                        let color = color(&mut rng, 40, 220);
-                        furniture.push(Furniture { kind: what, shape, height_m: height, color });
-                        break;
-                    }
-                    continue;
-                }
-                let along_wall = rng.random_bool(0.65);
-                let (kind, shape, height) = if along_wall {
+                let (kind, shape, height) = if let Some(k) = office_room {
+                    let Some(drawn) = office_piece(&mut rng, &caster, k, p, piece == 0) else { continue };
+                    drawn
+                } else if rng.random_bool(0.65) {
+                    // Against a wall.
                     let kind = if !has_bed && room.area_m2 > 8.0 && rng.random_bool(0.4) {
                         FurnitureKind::Bed
                     } else {
@@ -519,12 +500,19 @@ pub fn furnish(plan: &FloorPlan, params: &FurnishParams, seed: u64) -> Result<Sc
                         rng.random_range(0.3..1.2),
                     )
                 };
-                if !fits(&building, room.id, &shape, &taken, params.door_clearance_m) {
+                if !fits(&building, room.id, &shape, &taken, params.door_clearance_m)
+                    || (office_room == Some(OfficeRoom::Corridor)
+                        && !clear_of_others(&building, &shape, &taken, params.corridor_gap_m))
+                {
                     continue;
                 }
-                if !place(&building, &mut nav, baseline, &mut taken, &shape) {
+                let before = nav.clone();
+                nav.add_obstacle(&shape);
+                if nav.components(20).len() != baseline {
+                    nav = before;
                     continue;
                 }
+                mark(&building, &shape, &mut taken);
                 has_bed |= kind == FurnitureKind::Bed;
                 let color = color(&mut rng, 40, 220);
                 furniture.push(Furniture { kind, shape, height_m: height, color });
@@ -646,7 +634,7 @@ mod tests {
             let truth = Building::new(labelled, BuildingParams::default()).unwrap();
             let mut corridors = 0;
             for r in b.rooms() {
-                let kind = OfficeRoom::of(&b, r);
+                let kind = OfficeRoom::of(r, || half_widths_m(&b)[r.id]);
                 match truth.rooms()[r.id].label() {
                     Some("corridor") => {
                         assert_eq!(kind, OfficeRoom::Corridor, "seed {seed}: room {}", r.id);
