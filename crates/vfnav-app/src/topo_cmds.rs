@@ -5,7 +5,9 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 use vfnav_floorplan::Point;
-use vfnav_topo::{DStarLite, OccupancyGrid, TopoGraph, astar, draw_graph, draw_points_path, draw_topo_path};
+use vfnav_topo::{
+    AstarSearch, DStarLite, OccupancyGrid, TopoGraph, astar, draw_graph, draw_points_path, draw_topo_path,
+};
 
 use vfnav_eval::read_plan;
 
@@ -204,6 +206,17 @@ pub fn bench_plan(plan: &Path, seconds: f64, json: bool) -> anyhow::Result<()> {
         },
         seconds,
     );
+    // The same search with its arrays kept between calls, as the `astar` baseline replans.
+    let mut kept = AstarSearch::default();
+    let (astar_kept_ms, _) = time_ms(
+        || {
+            std::hint::black_box(kept.search(&grid, s, t));
+        },
+        seconds,
+    );
+    if kept.search(&grid, s, t).as_ref() != Some(&first) {
+        bail!("the kept A* search and a fresh one disagree: a bug; please report it");
+    }
     let mut d = DStarLite::new(grid.clone(), s, t);
     let t0 = Instant::now();
     let dfirst = d.path().context("D* Lite path")?;
@@ -265,7 +278,7 @@ pub fn bench_plan(plan: &Path, seconds: f64, json: bool) -> anyhow::Result<()> {
         "from": grid.center(s), "to": grid.center(t),
         "path_m": first.length_m(&grid),
         "blocked_at": centre,
-        "astar_ms": astar_ms, "astar_expansions": first.expansions,
+        "astar_ms": astar_ms, "astar_expansions": first.expansions, "astar_kept_ms": astar_kept_ms,
         "dstar_initial_ms": dstar_initial_ms, "dstar_initial_expansions": dfirst.expansions,
         "astar_after_change_ms": astar_after_ms,
         "astar_after_change_expansions": fresh.as_ref().map(|p| p.expansions),
@@ -277,7 +290,7 @@ pub fn bench_plan(plan: &Path, seconds: f64, json: bool) -> anyhow::Result<()> {
         println!("{report}");
     } else {
         println!(
-            "{}: {} × {} cells of {} m; path {:.2} m\n  A* from scratch {:.2} ms ({} expansions)\n  after blocking 0.6 m at 40 %: A* {:.2} ms ({} expansions), D* Lite repair {:.2} ms ({} expansions)",
+            "{}: {} × {} cells of {} m; path {:.2} m\n  A* from scratch {:.2} ms ({} expansions), with its arrays kept {:.2} ms\n  after blocking 0.6 m at 40 %: A* {:.2} ms ({} expansions), D* Lite repair {:.2} ms ({} expansions)",
             plan_v.name,
             grid.nx,
             grid.ny,
@@ -285,6 +298,7 @@ pub fn bench_plan(plan: &Path, seconds: f64, json: bool) -> anyhow::Result<()> {
             first.length_m(&grid),
             astar_ms,
             first.expansions,
+            astar_kept_ms,
             astar_after_ms,
             fresh.as_ref().map_or(0, |p| p.expansions),
             repair_ms,

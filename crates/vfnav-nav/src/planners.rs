@@ -2,11 +2,13 @@
 //! itself ([`DirectGoal`]), and the grid baselines, A* searched afresh ([`AstarPlanner`]) and D*
 //! Lite repaired after blocked moves ([`DstarPlanner`]) on the plan-only occupancy grid.
 
+use std::collections::HashMap;
+
 use vfnav_core::{Action, ModuleError, Point, Pose};
 use vfnav_floorplan::dist;
 use vfnav_topo::{
-    Branch, CellWindow, CostField, DStarLite, GridPath, OccupancyGrid, PlannerParams, ShortTermGoal,
-    ShortTermGoalPlanner, astar, line_of_sight,
+    AstarSearch, Branch, CellWindow, CostField, DStarLite, GridPath, OccupancyGrid, PlannerParams,
+    ShortTermGoal, ShortTermGoalPlanner, line_of_sight,
 };
 
 use crate::doors::{DoorCheckParams, DoorSpan, DoorWatch};
@@ -360,18 +362,31 @@ fn grid_stop_rule(step: &GoalStep) -> StopRule {
 }
 
 /// A* on the plan-only occupancy grid each step, the goal [`LOOKAHEAD_M`] along the path.
+///
+/// The grid and the goal do not change during an episode, so A* from a cell it has searched
+/// from before returns the same path: each start cell's step is kept for the episode (turns in
+/// place, a robot going back and forth) and the search's arrays are kept between searches. The
+/// steps are exactly those of a fresh search every step.
 #[derive(Debug)]
 pub struct AstarPlanner<'m> {
     grid: &'m OccupancyGrid,
     goal: Point,
     goal_cell: Option<usize>,
-    path: Option<(usize, GridPath)>,
+    /// The step from each start cell searched so far (`None`: no path from there).
+    steps: HashMap<usize, Option<GoalStep>>,
+    search: AstarSearch,
 }
 
 impl<'m> AstarPlanner<'m> {
     /// A planner over `map`'s occupancy grid.
     pub fn new(map: &'m NavMap) -> Self {
-        Self { grid: map.occupancy(), goal: [0.0; 2], goal_cell: None, path: None }
+        Self {
+            grid: map.occupancy(),
+            goal: [0.0; 2],
+            goal_cell: None,
+            steps: HashMap::new(),
+            search: AstarSearch::default(),
+        }
     }
 }
 
@@ -379,24 +394,22 @@ impl GoalPlanner for AstarPlanner<'_> {
     fn start(&mut self, _: Pose, goal: Point) -> Result<(), ModuleError> {
         self.goal = goal;
         self.goal_cell = self.grid.nearest_free(goal, 0.5);
-        self.path = None;
+        self.steps.clear();
         Ok(())
     }
 
     fn update(&mut self, est: Pose, _: Feedback) -> Result<GoalStep, ModuleError> {
-        let mut step =
+        let goal_step =
             GoalStep { point: self.goal, is_final: true, arrived: false, new_task: false, no_way: false };
-        if let (Some(s), Some(t)) = (self.grid.nearest_free(xy(est), 1.0), self.goal_cell) {
-            // A fresh search every step, except from the cell of the last one: the grid does not
-            // change, so A* would return the same path (turns in place, small estimate moves).
-            if self.path.as_ref().is_none_or(|(from, _)| *from != s) {
-                self.path = astar(self.grid, s, t).map(|p| (s, p));
-            }
-            if let Some((_, path)) = &self.path {
-                step = lookahead_step(self.grid, path, Some(t));
-            }
-        }
-        Ok(step)
+        let (Some(s), Some(t)) = (self.grid.nearest_free(xy(est), 1.0), self.goal_cell) else {
+            return Ok(goal_step);
+        };
+        let (grid, search) = (self.grid, &mut self.search);
+        let step = *self
+            .steps
+            .entry(s)
+            .or_insert_with(|| search.search(grid, s, t).map(|path| lookahead_step(grid, &path, Some(t))));
+        Ok(step.unwrap_or(goal_step))
     }
 
     fn stop_rule(&self, step: &GoalStep) -> StopRule {
@@ -472,5 +485,56 @@ impl GoalPlanner for DstarPlanner<'_> {
 
     fn advance(&mut self, _: Pose) -> Option<GoalStep> {
         None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+
+    use vfnav_floorplan::{FloorPlan, Wall};
+    use vfnav_topo::astar;
+
+    use super::*;
+
+    /// An open 6 × 4 m room with a pillar: many equally short paths, where A*'s tie order decides.
+    fn pillar_room() -> FloorPlan {
+        let wall = |a: Point, b: Point| Wall { a, b, thickness: 0.1 };
+        FloorPlan {
+            name: "pillar".into(),
+            walls: vec![
+                wall([0.0, 0.0], [6.0, 0.0]),
+                wall([6.0, 0.0], [6.0, 4.0]),
+                wall([6.0, 4.0], [0.0, 4.0]),
+                wall([0.0, 4.0], [0.0, 0.0]),
+                wall([2.5, 1.5], [3.5, 2.5]),
+            ],
+            doors: vec![],
+            windows: vec![],
+            rooms: vec![],
+            ceiling_m: None,
+        }
+    }
+
+    /// The A* planner keeps each start cell's step for the episode: a robot going back and forth,
+    /// turning in place and starting a second episode gets exactly the steps of a fresh search.
+    #[test]
+    fn the_astar_planners_kept_steps_are_a_fresh_searchs() {
+        let map = NavMap::new(&pillar_room()).unwrap();
+        let grid = map.occupancy();
+        let mut planner = AstarPlanner::new(&map);
+        for goal in [[5.4f64, 3.3], [0.6, 0.7]] {
+            let start = Pose { x: 6.0 - goal[0], y: 4.0 - goal[1], yaw: 0.0 };
+            planner.start(start, goal).unwrap();
+            let t = grid.nearest_free(goal, 0.5).unwrap();
+            let mut xs: Vec<f64> = (0..12).map(|k| 0.5 + 0.42 * f64::from(k)).collect();
+            xs.extend(xs.clone().iter().rev());
+            for (k, &x) in xs.iter().enumerate() {
+                let est = Pose { x, y: 1.0 + 0.13 * f64::from(k as u32 % 7), yaw: f64::from(k as u32) };
+                let s = grid.nearest_free(xy(est), 1.0).unwrap();
+                let fresh = lookahead_step(grid, &astar(grid, s, t).unwrap(), Some(t));
+                assert_eq!(planner.update(est, Feedback::default()).unwrap(), fresh, "step {k} at {x:.2}");
+            }
+        }
     }
 }

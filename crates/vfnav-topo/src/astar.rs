@@ -1,11 +1,12 @@
 //! A* on the occupancy grid, and the look-ahead point of the A* baseline.
 
+use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
 use vfnav_floorplan::Point;
 
 use crate::heap::MinEntry;
-use crate::occupancy::OccupancyGrid;
+use crate::occupancy::{NEIGHBOURS, OccupancyGrid};
 
 /// A path on the grid.
 #[derive(Clone, Debug, PartialEq)]
@@ -42,49 +43,116 @@ impl GridPath {
 }
 
 /// A* from `start` to `goal` (cells), octile heuristic, no corner cutting. `None` when the goal
-/// cannot be reached (or either end is blocked).
+/// cannot be reached (or either end is blocked). One search with fresh working arrays; a caller
+/// searching the same grid again and again keeps an [`AstarSearch`] instead.
 pub fn astar(grid: &OccupancyGrid, start: usize, goal: usize) -> Option<GridPath> {
-    if start >= grid.len() || goal >= grid.len() || grid.is_blocked(start) || grid.is_blocked(goal) {
-        return None;
-    }
-    let n = grid.len();
-    let mut g = vec![f64::INFINITY; n];
-    let mut parent = vec![usize::MAX; n];
-    let mut closed = vec![false; n];
-    let mut heap = BinaryHeap::new();
-    g[start] = 0.0;
-    // Keys [f, −g]: the smallest f first, ties to the larger g (deeper), then the cell.
-    heap.push(MinEntry { key: [grid.octile(start, goal), -0.0], cell: start });
-    let mut expansions = 0;
-    while let Some(MinEntry { key: [_, neg_g], cell: u }) = heap.pop() {
-        let gu = -neg_g;
-        if closed[u] || gu > g[u] {
-            continue;
+    AstarSearch::default().search(grid, start, goal)
+}
+
+/// A* whose working arrays (costs, parents, the open list) are kept from one search to the
+/// next, reset by a stamp instead of cleared: what a planner replanning every step on one grid
+/// uses. It returns exactly what [`astar`] returns: the open list pops the smallest f, then the
+/// larger g (deeper), then the smaller cell, a total order, so the search does not depend on
+/// how the list is kept.
+#[derive(Clone, Debug, Default)]
+pub struct AstarSearch {
+    /// Cost from the start, valid where `seen` holds the current stamp.
+    g: Vec<f64>,
+    parent: Vec<usize>,
+    /// The stamp of the search that last reached the cell.
+    seen: Vec<u32>,
+    /// The stamp of the search that last closed the cell.
+    closed: Vec<u32>,
+    stamp: u32,
+    /// (f's bits, g's bits complemented, cell): smallest first. Both are ≥ 0, where a float's
+    /// bits order as its value.
+    open: BinaryHeap<Reverse<(u64, u64, usize)>>,
+}
+
+impl AstarSearch {
+    /// A* from `start` to `goal` on `grid`: the same path as [`astar`].
+    pub fn search(&mut self, grid: &OccupancyGrid, start: usize, goal: usize) -> Option<GridPath> {
+        let n = grid.len();
+        if start >= n || goal >= n || grid.is_blocked(start) || grid.is_blocked(goal) {
+            return None;
         }
-        closed[u] = true;
-        expansions += 1;
-        if u == goal {
-            let mut cells = vec![goal];
-            let mut c = goal;
-            while c != start {
-                c = parent[c];
-                cells.push(c);
+        if self.seen.len() != n {
+            *self = Self {
+                g: vec![0.0; n],
+                parent: vec![0; n],
+                seen: vec![0; n],
+                closed: vec![0; n],
+                ..Self::default()
+            };
+        }
+        if self.stamp == u32::MAX {
+            self.seen.fill(0);
+            self.closed.fill(0);
+            self.stamp = 0;
+        }
+        self.stamp += 1;
+        let stamp = self.stamp;
+        self.open.clear();
+        let (nx, ny) = (grid.nx, grid.ny);
+        let (ti, tj) = ((goal % nx) as f64, (goal / nx) as f64);
+        // The octile distance to the goal from cell (i, j), as `OccupancyGrid::octile` computes it.
+        let h = |i: usize, j: usize| {
+            let dx = (i as f64 - ti).abs();
+            let dy = (j as f64 - tj).abs();
+            dx.max(dy) + (std::f64::consts::SQRT_2 - 1.0) * dx.min(dy)
+        };
+        let key = |f: f64, g: f64, c: usize| Reverse((f.to_bits(), !g.to_bits(), c));
+        self.g[start] = 0.0;
+        self.seen[start] = stamp;
+        self.open.push(key(h(start % nx, start / nx), 0.0, start));
+        let blocked = |c: usize| grid.is_blocked(c);
+        let mut expansions = 0;
+        while let Some(Reverse((_, not_g, u))) = self.open.pop() {
+            let gu = f64::from_bits(!not_g);
+            if self.closed[u] == stamp || gu > self.g[u] {
+                continue;
             }
-            cells.reverse();
-            return Some(GridPath { cells, cost: g[goal], expansions });
-        }
-        for k in 0..8 {
-            if let Some((v, c)) = grid.step(u, k) {
+            self.closed[u] = stamp;
+            expansions += 1;
+            if u == goal {
+                let mut cells = vec![goal];
+                let mut c = goal;
+                while c != start {
+                    c = self.parent[c];
+                    cells.push(c);
+                }
+                cells.reverse();
+                return Some(GridPath { cells, cost: self.g[goal], expansions });
+            }
+            let (i, j) = ((u % nx) as i64, (u / nx) as i64);
+            for (di, dj) in NEIGHBOURS {
+                let (a, b) = (i + di, j + dj);
+                if a < 0 || b < 0 || a >= nx as i64 || b >= ny as i64 {
+                    continue;
+                }
+                let v = b as usize * nx + a as usize;
+                if blocked(v) {
+                    continue;
+                }
+                let c = if di != 0 && dj != 0 {
+                    if blocked(j as usize * nx + a as usize) || blocked(b as usize * nx + i as usize) {
+                        continue;
+                    }
+                    std::f64::consts::SQRT_2
+                } else {
+                    1.0
+                };
                 let nv = gu + c;
-                if nv < g[v] {
-                    g[v] = nv;
-                    parent[v] = u;
-                    heap.push(MinEntry { key: [nv + grid.octile(v, goal), -nv], cell: v });
+                if self.seen[v] != stamp || nv < self.g[v] {
+                    self.seen[v] = stamp;
+                    self.g[v] = nv;
+                    self.parent[v] = u;
+                    self.open.push(key(nv + h(a as usize, b as usize), nv, v));
                 }
             }
         }
+        None
     }
-    None
 }
 
 /// Dijkstra from `start` over the whole grid (the reference for tests): cost in cells per cell.
@@ -111,4 +179,101 @@ pub fn dijkstra_costs(grid: &OccupancyGrid, start: usize) -> Vec<f64> {
         }
     }
     g
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+
+    use std::collections::BinaryHeap;
+
+    use proptest::prelude::*;
+
+    use super::{AstarSearch, GridPath, astar};
+    use crate::heap::MinEntry;
+    use crate::occupancy::OccupancyGrid;
+
+    /// A* as first written: fresh arrays, the shared `MinEntry` keys `[f, −g]`, the grid's own
+    /// moves and heuristic. The search kept between calls must give exactly its paths.
+    fn plain_astar(grid: &OccupancyGrid, start: usize, goal: usize) -> Option<GridPath> {
+        if grid.is_blocked(start) || grid.is_blocked(goal) {
+            return None;
+        }
+        let n = grid.len();
+        let (mut g, mut parent, mut closed) = (vec![f64::INFINITY; n], vec![usize::MAX; n], vec![false; n]);
+        let mut heap = BinaryHeap::new();
+        g[start] = 0.0;
+        heap.push(MinEntry { key: [grid.octile(start, goal), -0.0], cell: start });
+        let mut expansions = 0;
+        while let Some(MinEntry { key: [_, neg_g], cell: u }) = heap.pop() {
+            let gu = -neg_g;
+            if closed[u] || gu > g[u] {
+                continue;
+            }
+            closed[u] = true;
+            expansions += 1;
+            if u == goal {
+                let mut cells = vec![goal];
+                while *cells.last().unwrap() != start {
+                    cells.push(parent[*cells.last().unwrap()]);
+                }
+                cells.reverse();
+                return Some(GridPath { cells, cost: g[goal], expansions });
+            }
+            for k in 0..8 {
+                if let Some((v, c)) = grid.step(u, k)
+                    && gu + c < g[v]
+                {
+                    g[v] = gu + c;
+                    parent[v] = u;
+                    heap.push(MinEntry { key: [g[v] + grid.octile(v, goal), -g[v]], cell: v });
+                }
+            }
+        }
+        None
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+        /// Open rooms (many equally short paths, where the tie order decides) and cluttered
+        /// ones, one kept search over a run of start / goal pairs and a second grid size.
+        #[test]
+        fn the_kept_search_gives_exactly_the_plain_searchs_paths(
+            nx in 3usize..40, ny in 3usize..40, density in 0.0f64..0.35, seed in any::<u64>(),
+            pairs in proptest::collection::vec((any::<u32>(), any::<u32>()), 1..12),
+        ) {
+            let mut state = seed | 1;
+            let mut next = || {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                (state >> 11) as f64 / (1u64 << 53) as f64
+            };
+            let blocked: Vec<bool> = (0..nx * ny).map(|_| next() < density).collect();
+            let grid = OccupancyGrid::new(nx, ny, 0.05, blocked).unwrap();
+            let small = OccupancyGrid::new(3, 2, 0.05, vec![false; 6]).unwrap();
+            let mut kept = AstarSearch::default();
+            for (k, (s, t)) in pairs.into_iter().enumerate() {
+                let (s, t) = (s as usize % grid.len(), t as usize % grid.len());
+                prop_assert_eq!(kept.search(&grid, s, t), plain_astar(&grid, s, t));
+                prop_assert_eq!(astar(&grid, s, t), plain_astar(&grid, s, t));
+                if k == 1 {
+                    // Another grid in between: the arrays are resized, the paths unchanged.
+                    prop_assert_eq!(kept.search(&small, 0, 5), plain_astar(&small, 0, 5));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_search_after_the_stamps_run_out_still_starts_clean() {
+        let grid = OccupancyGrid::new(6, 5, 0.05, vec![false; 30]).unwrap();
+        let mut kept = AstarSearch::default();
+        assert_eq!(kept.search(&grid, 0, 29), plain_astar(&grid, 0, 29));
+        kept.stamp = u32::MAX;
+        for (s, t) in [(29, 0), (3, 26), (0, 29)] {
+            assert_eq!(kept.search(&grid, s, t), plain_astar(&grid, s, t));
+        }
+    }
 }

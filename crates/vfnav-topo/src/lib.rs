@@ -39,7 +39,7 @@ mod heap;
 mod occupancy;
 mod planner;
 
-pub use astar::{GridPath, astar, dijkstra_costs};
+pub use astar::{AstarSearch, GridPath, astar, dijkstra_costs};
 pub use draw::{PX_PER_M, draw_graph, draw_points_path, draw_topo_path};
 pub use dstar::DStarLite;
 pub use error::{Result, TopoError};
