@@ -27,7 +27,7 @@ pub enum Init {
 
 /// Noticing that the attractor networks have lost track, and finding the pose again
 /// (docs/LOCALIZATION.md, "Relocalization"). The evidence is the localizer's own: every
-/// `check_every` steps the best cell of the whole score map (found without scoring every cell)
+/// `check_every` steps (`check_every_known_start` after a known start) the best cell of the whole score map (found without scoring every cell)
 /// against the best score within `far_m / 2` of the estimate. A check counts against the estimate
 /// when the best cell lies more than `far_m` away and beats the estimate's by more than `margin`;
 /// `lost_after` such checks among the last `window` mean lost. Then the networks restart as from
@@ -46,8 +46,13 @@ pub struct RelocParams {
     /// of identical rooms (office floors) its false alarms cost far more than it gains
     /// (docs/RESULTS.md).
     pub after_known_start: bool,
-    /// Steps between two checks while tracking.
+    /// Steps between two checks while tracking after an unknown start.
     pub check_every: u32,
+    /// Steps between two checks while tracking after a known start (`after_known_start`: a
+    /// robot that may be carried away). Chosen on validation houses and R2V plans: 2 found a
+    /// kidnapped robot sooner than 3; after an unknown start on office floors, checks that
+    /// often restart on look-alike offices (docs/RESULTS.md, "Relocalization").
+    pub check_every_known_start: u32,
     /// How far the best cell must be from the estimate to count against it, metres.
     pub far_m: f64,
     /// How much better its score must be (scores are in [0, 1]).
@@ -71,6 +76,7 @@ impl Default for RelocParams {
             enabled: true,
             after_known_start: false,
             check_every: 3,
+            check_every_known_start: 2,
             far_m: 2.0,
             margin: 0.02,
             window: 5,
@@ -240,7 +246,12 @@ impl<'m> MapLocalizer<'m> {
         match self.phase {
             Phase::Tracking => {
                 self.since_check += 1;
-                if self.since_check >= self.reloc.check_every.max(1) {
+                let every = if self.known_start {
+                    self.reloc.check_every_known_start
+                } else {
+                    self.reloc.check_every
+                };
+                if self.since_check >= every.max(1) {
                     self.since_check = 0;
                     let against = self.evidence_against(desc, est)?.is_some();
                     self.checks.push_back(against);

@@ -683,6 +683,33 @@ fn a_kidnapped_localizer_notices_restarts_and_finds_the_pose() {
     assert!((e.x - 2.5).hypot(e.y - 2.0) < 1.0, "found: {e:?}");
 }
 
+/// After a known start the checks come every `check_every_known_start` steps (a robot that may
+/// be carried away), not every `check_every` (after an unknown start): carried to the other room,
+/// the networks restart at the third check against the estimate.
+#[test]
+fn a_known_start_checks_at_its_own_interval() {
+    let map = coded_map();
+    let start = Pose { x: 1.5, y: 1.5, yaw: 0.0 };
+    for every in [2u32, 3, 5] {
+        let reloc = vfnav_nav::RelocParams {
+            after_known_start: true,
+            check_every: 7,
+            check_every_known_start: every,
+            ..vfnav_nav::RelocParams::default()
+        };
+        let mut loc = MapLocalizer::new(&map, &LocalizerParams::default(), Init::Known, start)
+            .unwrap()
+            .with_relocalization(reloc);
+        assert!(watch(&mut loc, [1.5, 1.5], 10 * every as usize).iter().all(|&t| t));
+        let trust = watch(&mut loc, [6.5, 1.5], 40);
+        let restarted = trust.iter().position(|&t| !t).expect("noticed") as u32 + 1;
+        assert!(
+            2 * every < restarted && restarted <= 3 * every,
+            "every {every}: restarted after {restarted} steps"
+        );
+    }
+}
+
 #[test]
 fn a_trusted_estimate_the_goal_cannot_be_reached_from_is_explored_from_not_an_error() {
     // The two rooms and a closed room beside them (no door).
