@@ -108,6 +108,50 @@ mod tests {
         );
     }
 
+    /// docs/PROTOCOL.md's table of keys gives each one's default: every value it states is the
+    /// code's (a key, or `prefix.{a, b}` with one value per name; rows pointing elsewhere are
+    /// skipped), and every key it names exists.
+    #[test]
+    fn the_documented_defaults_are_the_code_defaults() {
+        let doc = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/PROTOCOL.md");
+        let doc = std::fs::read_to_string(&doc).unwrap_or_else(|e| panic!("{}: {e}", doc.display()));
+        let defaults = serde_json::to_value(RunConfig::default()).unwrap_or_else(|e| panic!("{e}"));
+        let lookup = |key: &str| key.split('.').try_fold(&defaults, |v, k| v.get(k));
+        let start = doc.find("| key | default | meaning |").expect("the table of keys");
+        let mut checked = 0;
+        for line in doc[start..].lines().skip(2).take_while(|l| l.starts_with('|')) {
+            let cells: Vec<&str> = line.split('|').map(str::trim).collect();
+            let (key, value) = (cells[1].trim_matches('`'), cells[2].trim_matches('`'));
+            if key.contains('*') || value.contains("docs/") {
+                continue;
+            }
+            let (keys, values): (Vec<String>, Vec<&str>) = match key.split_once(".{") {
+                Some((prefix, names)) => (
+                    names
+                        .trim_end_matches('}')
+                        .split(',')
+                        .map(|n| format!("{prefix}.{}", n.trim()))
+                        .collect(),
+                    value.split(',').map(str::trim).collect(),
+                ),
+                None => (vec![key.to_string()], vec![value]),
+            };
+            assert_eq!(keys.len(), values.len(), "{line}");
+            for (k, v) in keys.iter().zip(values) {
+                let actual =
+                    lookup(k).unwrap_or_else(|| panic!("docs/PROTOCOL.md names {k}, which is no option"));
+                let stated: Value = serde_json::from_str(v).unwrap_or_else(|e| panic!("{k}: {v}: {e}"));
+                let same = match (actual.as_f64(), stated.as_f64()) {
+                    (Some(a), Some(b)) => (a - b).abs() <= 1e-6 * (1.0 + b.abs()),
+                    _ => *actual == stated,
+                };
+                assert!(same, "docs/PROTOCOL.md gives {k} = {v}, the code {actual}");
+                checked += 1;
+            }
+        }
+        assert!(checked >= 30, "{checked} defaults checked");
+    }
+
     #[test]
     fn a_partial_table_keeps_the_other_defaults() {
         let c = RunConfig::from_toml("[navigator.planner]\ncross_m = 0.0\n").unwrap();
