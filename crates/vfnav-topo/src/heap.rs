@@ -1,4 +1,5 @@
-//! The priority-queue entry shared by the searches (A*, D* Lite, the room Dijkstras).
+//! The priority-queue entry shared by the searches (D* Lite, the Dijkstras; A*'s kept search packs
+//! the same order into integer keys, and its test compares against a plain A* on this entry).
 
 use std::cmp::Ordering;
 
