@@ -1,6 +1,5 @@
 //! A* on the occupancy grid, and the look-ahead point of the A* baseline.
 
-use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
 use vfnav_floorplan::Point;
@@ -53,7 +52,7 @@ pub fn astar(grid: &OccupancyGrid, start: usize, goal: usize) -> Option<GridPath
 /// next, reset by a stamp instead of cleared: what a planner replanning every step on one grid
 /// uses. It returns exactly what [`astar`] returns: the open list pops the smallest f, then the
 /// larger g (deeper), then the smaller cell, a total order, so the search does not depend on
-/// how the list is kept.
+/// how the list is kept (here a 4-ary heap holding each cell once, its key lowered in place).
 #[derive(Clone, Debug, Default)]
 pub struct AstarSearch {
     /// Cost from the start, valid where `seen` holds the current stamp.
@@ -64,9 +63,96 @@ pub struct AstarSearch {
     /// The stamp of the search that last closed the cell.
     closed: Vec<u32>,
     stamp: u32,
-    /// (f's bits, g's bits complemented, cell): smallest first. Both are ≥ 0, where a float's
-    /// bits order as its value.
-    open: BinaryHeap<Reverse<(u64, u64, usize)>>,
+    open: OpenList,
+}
+
+/// The open list: a 4-ary min-heap of (f's bits, g's bits complemented, cell), each cell at most
+/// once. Both costs are ≥ 0, where a float's bits order as its value.
+#[derive(Clone, Debug, Default)]
+struct OpenList {
+    heap: Vec<(u64, u64, u32)>,
+    /// Where each cell stands in `heap` (`u32::MAX`: not in it); all `u32::MAX` between searches.
+    pos: Vec<u32>,
+}
+
+impl OpenList {
+    /// Empties the list for a grid of `n` cells.
+    fn reset(&mut self, n: usize) {
+        if self.pos.len() == n {
+            for &(_, _, c) in &self.heap {
+                self.pos[c as usize] = u32::MAX;
+            }
+        } else {
+            self.pos = vec![u32::MAX; n];
+        }
+        self.heap.clear();
+    }
+
+    /// Adds `cell` with the key of `f` and `g`, or lowers its key when it is in the list already.
+    fn push_or_lower(&mut self, f: f64, g: f64, cell: usize) {
+        let e = (f.to_bits(), !g.to_bits(), cell as u32);
+        let i = match self.pos[cell] {
+            u32::MAX => {
+                self.heap.push(e);
+                self.heap.len() - 1
+            }
+            p => p as usize,
+        };
+        self.sift_up(i, e);
+    }
+
+    /// Removes the smallest entry: its cell and g.
+    fn pop(&mut self) -> Option<(usize, f64)> {
+        let top = *self.heap.first()?;
+        let last = self.heap.pop()?;
+        self.pos[top.2 as usize] = u32::MAX;
+        if !self.heap.is_empty() {
+            self.sift_down(last);
+        }
+        Some((top.2 as usize, f64::from_bits(!top.1)))
+    }
+
+    fn place(&mut self, i: usize, e: (u64, u64, u32)) {
+        self.heap[i] = e;
+        self.pos[e.2 as usize] = i as u32;
+    }
+
+    /// Puts `e` at `i` or above, moving larger parents down.
+    fn sift_up(&mut self, mut i: usize, e: (u64, u64, u32)) {
+        while i > 0 {
+            let p = (i - 1) / 4;
+            if self.heap[p] <= e {
+                break;
+            }
+            self.place(i, self.heap[p]);
+            i = p;
+        }
+        self.place(i, e);
+    }
+
+    /// Puts `e` at the root or below, moving smaller children up.
+    fn sift_down(&mut self, e: (u64, u64, u32)) {
+        let n = self.heap.len();
+        let mut i = 0;
+        loop {
+            let first = 4 * i + 1;
+            if first >= n {
+                break;
+            }
+            let mut m = first;
+            for c in first + 1..(first + 4).min(n) {
+                if self.heap[c] < self.heap[m] {
+                    m = c;
+                }
+            }
+            if self.heap[m] >= e {
+                break;
+            }
+            self.place(i, self.heap[m]);
+            i = m;
+        }
+        self.place(i, e);
+    }
 }
 
 impl AstarSearch {
@@ -92,7 +178,7 @@ impl AstarSearch {
         }
         self.stamp += 1;
         let stamp = self.stamp;
-        self.open.clear();
+        self.open.reset(n);
         let (nx, ny) = (grid.nx, grid.ny);
         let (ti, tj) = ((goal % nx) as f64, (goal / nx) as f64);
         // The octile distance to the goal from cell (i, j), as `OccupancyGrid::octile` computes it.
@@ -101,17 +187,12 @@ impl AstarSearch {
             let dy = (j as f64 - tj).abs();
             dx.max(dy) + (std::f64::consts::SQRT_2 - 1.0) * dx.min(dy)
         };
-        let key = |f: f64, g: f64, c: usize| Reverse((f.to_bits(), !g.to_bits(), c));
         self.g[start] = 0.0;
         self.seen[start] = stamp;
-        self.open.push(key(h(start % nx, start / nx), 0.0, start));
+        self.open.push_or_lower(h(start % nx, start / nx), 0.0, start);
         let blocked = |c: usize| grid.is_blocked(c);
         let mut expansions = 0;
-        while let Some(Reverse((_, not_g, u))) = self.open.pop() {
-            let gu = f64::from_bits(!not_g);
-            if self.closed[u] == stamp || gu > self.g[u] {
-                continue;
-            }
+        while let Some((u, gu)) = self.open.pop() {
             self.closed[u] = stamp;
             expansions += 1;
             if u == goal {
@@ -147,7 +228,12 @@ impl AstarSearch {
                     self.seen[v] = stamp;
                     self.g[v] = nv;
                     self.parent[v] = u;
-                    self.open.push(key(nv + h(a as usize, b as usize), nv, v));
+                    // A closed cell reached more cheaply (float rounding only: the heuristic is
+                    // consistent) takes the new parent but is not opened again, as the plain
+                    // search skips its second entry.
+                    if self.closed[v] != stamp {
+                        self.open.push_or_lower(nv + h(a as usize, b as usize), nv, v);
+                    }
                 }
             }
         }
