@@ -27,8 +27,9 @@ pub enum Init {
 
 /// Noticing that the attractor networks have lost track, and finding the pose again
 /// (docs/LOCALIZATION.md, "Relocalization"). The evidence is the localizer's own: every
-/// `check_every` steps (`check_every_known_start` after a known start) the best cell of the whole score map (found without scoring every cell)
-/// against the best score within `far_m / 2` of the estimate. A check counts against the estimate
+/// `check_every` steps (`check_every_known_start` after a known start) the best cell of the whole
+/// score map (found without scoring every cell) against the best score within `far_m / 2` of the
+/// estimate. A check counts against the estimate
 /// when the best cell lies more than `far_m` away and beats the estimate's by more than `margin`;
 /// `lost_after` such checks among the last `window` mean lost. Then the networks restart as from
 /// an unknown pose (uniform activity, the whole plan's evidence), and the estimate is not trusted

@@ -5,7 +5,7 @@ use std::collections::BinaryHeap;
 use vfnav_floorplan::Point;
 
 use crate::heap::MinEntry;
-use crate::occupancy::{NEIGHBOURS, OccupancyGrid};
+use crate::occupancy::{NEIGHBOURS, OccupancyGrid, octile_cells};
 
 /// A path on the grid.
 #[derive(Clone, Debug, PartialEq)]
@@ -179,18 +179,13 @@ impl AstarSearch {
         self.stamp += 1;
         let stamp = self.stamp;
         self.open.reset(n);
-        let (nx, ny) = (grid.nx, grid.ny);
+        let nx = grid.nx;
         let (ti, tj) = ((goal % nx) as f64, (goal / nx) as f64);
         // The octile distance to the goal from cell (i, j), as `OccupancyGrid::octile` computes it.
-        let h = |i: usize, j: usize| {
-            let dx = (i as f64 - ti).abs();
-            let dy = (j as f64 - tj).abs();
-            dx.max(dy) + (std::f64::consts::SQRT_2 - 1.0) * dx.min(dy)
-        };
+        let h = |i: i64, j: i64| octile_cells((i as f64 - ti).abs(), (j as f64 - tj).abs());
         self.g[start] = 0.0;
         self.seen[start] = stamp;
-        self.open.push_or_lower(h(start % nx, start / nx), 0.0, start);
-        let blocked = |c: usize| grid.is_blocked(c);
+        self.open.push_or_lower(h((start % nx) as i64, (start / nx) as i64), 0.0, start);
         let mut expansions = 0;
         while let Some((u, gu)) = self.open.pop() {
             self.closed[u] = stamp;
@@ -205,24 +200,9 @@ impl AstarSearch {
                 cells.reverse();
                 return Some(GridPath { cells, cost: self.g[goal], expansions });
             }
-            let (i, j) = ((u % nx) as i64, (u / nx) as i64);
-            for (di, dj) in NEIGHBOURS {
-                let (a, b) = (i + di, j + dj);
-                if a < 0 || b < 0 || a >= nx as i64 || b >= ny as i64 {
-                    continue;
-                }
-                let v = b as usize * nx + a as usize;
-                if blocked(v) {
-                    continue;
-                }
-                let c = if di != 0 && dj != 0 {
-                    if blocked(j as usize * nx + a as usize) || blocked(b as usize * nx + i as usize) {
-                        continue;
-                    }
-                    std::f64::consts::SQRT_2
-                } else {
-                    1.0
-                };
+            let (i, j) = (u % nx, u / nx);
+            for (k, (di, dj)) in NEIGHBOURS.into_iter().enumerate() {
+                let Some((v, c)) = grid.step_at(u, (i, j), k) else { continue };
                 let nv = gu + c;
                 if self.seen[v] != stamp || nv < self.g[v] {
                     self.seen[v] = stamp;
@@ -232,7 +212,7 @@ impl AstarSearch {
                     // consistent) takes the new parent but is not opened again, as the plain
                     // search skips its second entry.
                     if self.closed[v] != stamp {
-                        self.open.push_or_lower(nv + h(a as usize, b as usize), nv, v);
+                        self.open.push_or_lower(nv + h(i as i64 + di, j as i64 + dj), nv, v);
                     }
                 }
             }

@@ -140,8 +140,15 @@ impl OccupancyGrid {
     /// diagonal that cuts a blocked corner.
     #[inline]
     pub(crate) fn step(&self, u: usize, k: usize) -> Option<(usize, f64)> {
+        self.step_at(u, (u % self.nx, u / self.nx), k)
+    }
+
+    /// [`OccupancyGrid::step`] from `u` at column and row `ij` (a search that expands `u`
+    /// computes them once for its 8 neighbours).
+    #[inline]
+    pub(crate) fn step_at(&self, u: usize, ij: (usize, usize), k: usize) -> Option<(usize, f64)> {
         let (di, dj) = NEIGHBOURS[k];
-        let (i, j) = ((u % self.nx) as i64, (u / self.nx) as i64);
+        let (i, j) = (ij.0 as i64, ij.1 as i64);
         let (a, b) = (i + di, j + dj);
         if a < 0 || b < 0 || a >= self.nx as i64 || b >= self.ny as i64 {
             return None;
@@ -176,6 +183,12 @@ impl OccupancyGrid {
     pub fn octile(&self, u: usize, v: usize) -> f64 {
         let dx = ((u % self.nx) as f64 - (v % self.nx) as f64).abs();
         let dy = ((u / self.nx) as f64 - (v / self.nx) as f64).abs();
-        dx.max(dy) + (std::f64::consts::SQRT_2 - 1.0) * dx.min(dy)
+        octile_cells(dx, dy)
     }
+}
+
+/// The octile distance of `dx` columns and `dy` rows apart (both ≥ 0).
+#[inline]
+pub(crate) fn octile_cells(dx: f64, dy: f64) -> f64 {
+    dx.max(dy) + (std::f64::consts::SQRT_2 - 1.0) * dx.min(dy)
 }
