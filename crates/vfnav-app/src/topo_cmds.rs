@@ -6,7 +6,8 @@ use std::time::Instant;
 use anyhow::{Context, bail};
 use vfnav_floorplan::Point;
 use vfnav_topo::{
-    AstarSearch, DStarLite, OccupancyGrid, TopoGraph, astar, draw_graph, draw_points_path, draw_topo_path,
+    AstarSearch, CellWindow, CostField, DStarLite, OccupancyGrid, TopoGraph, astar, draw_graph,
+    draw_points_path, draw_topo_path,
 };
 
 use vfnav_eval::read_plan;
@@ -206,7 +207,7 @@ pub fn bench_plan(plan: &Path, seconds: f64, json: bool) -> anyhow::Result<()> {
         },
         seconds,
     );
-    // The same search with its arrays kept between calls, as the `astar` baseline replans.
+    // The same search with its arrays kept between calls.
     let mut kept = AstarSearch::default();
     let (astar_kept_ms, _) = time_ms(
         || {
@@ -216,6 +217,25 @@ pub fn bench_plan(plan: &Path, seconds: f64, json: bool) -> anyhow::Result<()> {
     );
     if kept.search(&grid, s, t).as_ref() != Some(&first) {
         bail!("the kept A* search and a fresh one disagree: a bug; please report it");
+    }
+    // What the `astar` baseline does: the costs to the goal from every cell, once per episode,
+    // then each step the first 1.5 m of a shortest path down them.
+    let (field_ms, _) = time_ms(
+        || {
+            std::hint::black_box(CostField::new(&grid, t, CellWindow::all(&grid)));
+        },
+        seconds,
+    );
+    let field = CostField::new(&grid, t, CellWindow::all(&grid)).context("cost field")?;
+    let (walk_us, _) = time_ms(
+        || {
+            std::hint::black_box(field.shortest_cells(&grid, s, 1.5));
+        },
+        seconds.min(0.5),
+    );
+    let walk_us = walk_us * 1e3;
+    if (field.cost(&grid, s) - first.cost).abs() > 1e-6 {
+        bail!("the cost field and A* disagree on the path's cost: a bug; please report it");
     }
     let mut d = DStarLite::new(grid.clone(), s, t);
     let t0 = Instant::now();
@@ -279,6 +299,7 @@ pub fn bench_plan(plan: &Path, seconds: f64, json: bool) -> anyhow::Result<()> {
         "path_m": first.length_m(&grid),
         "blocked_at": centre,
         "astar_ms": astar_ms, "astar_expansions": first.expansions, "astar_kept_ms": astar_kept_ms,
+        "cost_field_ms": field_ms, "lookahead_walk_us": walk_us,
         "dstar_initial_ms": dstar_initial_ms, "dstar_initial_expansions": dfirst.expansions,
         "astar_after_change_ms": astar_after_ms,
         "astar_after_change_expansions": fresh.as_ref().map(|p| p.expansions),
@@ -290,7 +311,7 @@ pub fn bench_plan(plan: &Path, seconds: f64, json: bool) -> anyhow::Result<()> {
         println!("{report}");
     } else {
         println!(
-            "{}: {} × {} cells of {} m; path {:.2} m\n  A* from scratch {:.2} ms ({} expansions), with its arrays kept {:.2} ms\n  after blocking 0.6 m at 40 %: A* {:.2} ms ({} expansions), D* Lite repair {:.2} ms ({} expansions)",
+            "{}: {} × {} cells of {} m; path {:.2} m\n  A* from scratch {:.2} ms ({} expansions), with its arrays kept {:.2} ms\n  cost field from the goal {:.2} ms, then 1.5 m down it {:.1} µs\n  after blocking 0.6 m at 40 %: A* {:.2} ms ({} expansions), D* Lite repair {:.2} ms ({} expansions)",
             plan_v.name,
             grid.nx,
             grid.ny,
@@ -299,6 +320,8 @@ pub fn bench_plan(plan: &Path, seconds: f64, json: bool) -> anyhow::Result<()> {
             astar_ms,
             first.expansions,
             astar_kept_ms,
+            field_ms,
+            walk_us,
             astar_after_ms,
             fresh.as_ref().map_or(0, |p| p.expansions),
             repair_ms,

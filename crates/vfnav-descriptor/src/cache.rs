@@ -1,13 +1,15 @@
-//! On-disk cache of map descriptors (bincode 2), keyed by the hashes of the plan and the model.
+//! On-disk cache of map descriptors (a bincode 2 head, then the raw arrays), keyed by the hashes
+//! of the plan and the model.
 //! A stale or corrupt file is detected and rebuilt, never trusted.
 
 use std::path::{Path, PathBuf};
 
+use half::bf16;
 use serde::{Deserialize, Serialize};
 
 use crate::map::MapDescriptors;
 
-const MAGIC: &str = "vfnav-map-descriptors/4";
+const MAGIC: &str = "vfnav-map-descriptors/5";
 
 /// The default cache folder for map descriptors: `$VFNAV_CACHE`, else
 /// `$XDG_CACHE_HOME/vfnav/map-descriptors`, else `$HOME/.cache/vfnav/map-descriptors` (the same
@@ -23,24 +25,38 @@ pub fn default_cache_dir() -> PathBuf {
         .unwrap_or_else(|| PathBuf::from("fixtures/cache"))
 }
 
+/// The file's head (bincode); the arrays follow it as raw little-endian words: the cell
+/// indices (`u32`), then the spectrum (`u16`, bfloat16 bits). Raw arrays read at the speed of
+/// a copy, where bincode decodes a variable-length integer per value.
 #[derive(Serialize, Deserialize)]
-struct Entry {
+struct Head {
     magic: String,
     plan_hash: u64,
     model_hash: u64,
     checksum: u64,
-    map: MapDescriptors,
+    grid: (f64, f64, f64, usize, usize),
+    v: usize,
+    d: usize,
+    cells: usize,
+    spectrum: usize,
 }
 
+/// FNV-1a over 64-bit words (the cell indices two to a word, the spectrum four to a word, a
+/// short last word zero-filled): a change to any one word changes the sum, since each step is
+/// a bijection of the running value.
 fn checksum(map: &MapDescriptors) -> u64 {
-    let mut bytes = Vec::with_capacity(map.spectrum.len() * 2 + map.cells.len() * 4);
-    for x in &map.spectrum {
-        bytes.extend_from_slice(&x.to_bits().to_le_bytes());
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut mix = |w: u64| {
+        h ^= w;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    };
+    for c in map.cells.chunks(2) {
+        mix(c.iter().enumerate().fold(0, |w, (k, &x)| w | u64::from(x) << (32 * k)));
     }
-    for c in &map.cells {
-        bytes.extend_from_slice(&c.to_le_bytes());
+    for c in map.spectrum.chunks(4) {
+        mix(c.iter().enumerate().fold(0, |w, (k, x)| w | u64::from(x.to_bits()) << (16 * k)));
     }
-    vfnav_core::stable_hash(&bytes)
+    h
 }
 
 /// The cache file for a (plan, model) pair in `dir`.
@@ -51,25 +67,61 @@ pub fn cache_path(dir: &Path, plan_hash: u64, model_hash: u64) -> PathBuf {
 /// Reads a cached entry if it exists, matches both hashes and its checksum; `None` otherwise.
 pub fn load(dir: &Path, plan_hash: u64, model_hash: u64) -> Option<MapDescriptors> {
     let bytes = std::fs::read(cache_path(dir, plan_hash, model_hash)).ok()?;
-    let (entry, _): (Entry, usize) =
+    let (head, at): (Head, usize) =
         bincode::serde::decode_from_slice(&bytes, bincode::config::standard()).ok()?;
-    (entry.magic == MAGIC
-        && entry.plan_hash == plan_hash
-        && entry.model_hash == model_hash
-        && entry.checksum == checksum(&entry.map)
-        && entry.map.spectrum.len() == entry.map.cells.len() * entry.map.v * entry.map.d)
-        .then_some(entry.map)
+    if head.magic != MAGIC || head.plan_hash != plan_hash || head.model_hash != model_hash {
+        return None;
+    }
+    let cell_bytes = head.cells.checked_mul(4)?;
+    let spectrum_bytes = head.spectrum.checked_mul(2)?;
+    let rest = bytes.get(at..)?;
+    if rest.len() != cell_bytes.checked_add(spectrum_bytes)?
+        || head.spectrum != head.cells.checked_mul(head.v)?.checked_mul(head.d)?
+    {
+        return None;
+    }
+    let (cell_part, spectrum_part) = rest.split_at(cell_bytes);
+    let map = MapDescriptors {
+        grid: head.grid,
+        v: head.v,
+        d: head.d,
+        cells: cell_part.chunks_exact(4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect(),
+        spectrum: spectrum_part
+            .chunks_exact(2)
+            .map(|b| bf16::from_bits(u16::from_le_bytes([b[0], b[1]])))
+            .collect(),
+    };
+    (checksum(&map) == head.checksum).then_some(map)
 }
 
-/// Writes an entry (through a temporary file, so a cut-off write leaves no half file).
+/// Writes an entry (through a temporary file named by the process and thread, so a cut-off
+/// write leaves no half file and two writers of one entry never share a file).
 pub fn store(dir: &Path, plan_hash: u64, model_hash: u64, map: &MapDescriptors) -> std::io::Result<()> {
     std::fs::create_dir_all(dir)?;
-    let entry =
-        Entry { magic: MAGIC.into(), plan_hash, model_hash, checksum: checksum(map), map: map.clone() };
-    let bytes =
-        bincode::serde::encode_to_vec(&entry, bincode::config::standard()).map_err(std::io::Error::other)?;
+    let head = Head {
+        magic: MAGIC.into(),
+        plan_hash,
+        model_hash,
+        checksum: checksum(map),
+        grid: map.grid,
+        v: map.v,
+        d: map.d,
+        cells: map.cells.len(),
+        spectrum: map.spectrum.len(),
+    };
+    let mut bytes =
+        bincode::serde::encode_to_vec(&head, bincode::config::standard()).map_err(std::io::Error::other)?;
+    bytes.reserve(map.cells.len() * 4 + map.spectrum.len() * 2);
+    for c in &map.cells {
+        bytes.extend_from_slice(&c.to_le_bytes());
+    }
+    for x in &map.spectrum {
+        bytes.extend_from_slice(&x.to_bits().to_le_bytes());
+    }
     let path = cache_path(dir, plan_hash, model_hash);
-    let tmp = path.with_extension("tmp");
+    let thread =
+        format!("{:?}", std::thread::current().id()).replace(|c: char| !c.is_ascii_alphanumeric(), "");
+    let tmp = path.with_extension(format!("{}-{thread}.tmp", std::process::id()));
     std::fs::write(&tmp, bytes)?;
     std::fs::rename(&tmp, &path)?;
     trim(dir, max_bytes(), Some(&path)).map(|_| ())
@@ -181,6 +233,25 @@ mod tests {
         assert_eq!(load(dir.path(), 1, 2), None);
         std::fs::write(&p, b"garbage").unwrap();
         assert_eq!(load(dir.path(), 1, 2), None);
+        // Cut short, one byte too many, a cell index changed: refused.
+        store(dir.path(), 1, 2, &m).unwrap();
+        let good = std::fs::read(&p).unwrap();
+        std::fs::write(&p, &good[..good.len() - 1]).unwrap();
+        assert_eq!(load(dir.path(), 1, 2), None, "cut short");
+        std::fs::write(&p, [&good[..], &[0][..]].concat()).unwrap();
+        assert_eq!(load(dir.path(), 1, 2), None, "a byte too many");
+        let mut cell = good.clone();
+        let first_cell = good.len() - m.spectrum.len() * 2 - m.cells.len() * 4;
+        cell[first_cell] ^= 1;
+        std::fs::write(&p, &cell).unwrap();
+        assert_eq!(load(dir.path(), 1, 2), None, "a cell index changed");
+        std::fs::write(&p, &good).unwrap();
+        assert_eq!(load(dir.path(), 1, 2), Some(m.clone()));
+        assert!(
+            std::fs::read_dir(dir.path())
+                .unwrap()
+                .all(|e| { !e.unwrap().file_name().to_string_lossy().ends_with(".tmp") })
+        );
     }
 
     #[test]

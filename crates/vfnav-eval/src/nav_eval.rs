@@ -305,29 +305,34 @@ pub fn eval(job: &EvalJob) -> anyhow::Result<NavResults> {
     };
     let cache = default_cache_dir();
     let started = std::time::Instant::now();
-    // Every plan's context first (each built once, in plan order: map descriptors may be
-    // computed and cached), then one queue of all episodes for all workers, so that no core waits
-    // at the end of a plan for its last episode.
-    let mut contexts: Vec<Option<PlanContext>> = Vec::with_capacity(plans.len());
-    for (pi, plan) in plans.iter().enumerate() {
-        contexts.push(if todo.iter().any(|(p, _)| *p == pi) {
-            pb.set_message(format!("preparing {}", plan.name));
-            let (ctx, change) = PlanContext::perturbed(
-                plan,
+    // Every plan's context first (each built once, one plan per core at a time: map descriptors
+    // may be computed and cached), then one queue of all episodes for all workers, so that no
+    // core waits at the end of a plan for its last episode.
+    let needed: Vec<usize> = (0..plans.len()).filter(|pi| todo.iter().any(|(p, _)| p == pi)).collect();
+    let prepared = work_queue(
+        &needed,
+        rayon::current_num_threads().max(1),
+        || Ok(()),
+        |(), pi| {
+            pb.set_message(format!("preparing {}", plans[pi].name));
+            PlanContext::perturbed(
+                &plans[pi],
                 job.seed,
                 &job.perturb,
                 visual.then_some(&main_enc),
                 Some(&cache),
-            )?;
-            if let Some(change) = change {
-                // Above the bar on a terminal; a plain line in a log (a hidden bar prints nothing).
-                let line = format!("{}: {change}", plan.name);
-                if pb.is_hidden() { println!("{line}") } else { pb.println(line) }
-            }
-            Some(ctx)
-        } else {
-            None
-        });
+            )
+        },
+    )?;
+    let mut contexts: Vec<Option<PlanContext>> = (0..plans.len()).map(|_| None).collect();
+    for (pi, r) in needed.into_iter().zip(prepared) {
+        let (ctx, change) = r?;
+        if let Some(change) = change {
+            // Above the bar on a terminal; a plain line in a log (a hidden bar prints nothing).
+            let line = format!("{}: {change}", plans[pi].name);
+            if pb.is_hidden() { println!("{line}") } else { pb.println(line) }
+        }
+        contexts[pi] = Some(ctx);
     }
     pb.set_message(format!("{} plans", plans.len()));
     let writer = open_partial(&partial, &settings, resumed)?;

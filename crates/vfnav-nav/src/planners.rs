@@ -1,14 +1,12 @@
 //! The goal planners: Algorithm 1 over the topological graph ([`TopoPlanner`]), the final goal
-//! itself ([`DirectGoal`]), and the grid baselines, A* searched afresh ([`AstarPlanner`]) and D*
+//! itself ([`DirectGoal`]), and the grid baselines, a shortest path every step ([`AstarPlanner`]) and D*
 //! Lite repaired after blocked moves ([`DstarPlanner`]) on the plan-only occupancy grid.
-
-use std::collections::HashMap;
 
 use vfnav_core::{Action, ModuleError, Point, Pose};
 use vfnav_floorplan::dist;
 use vfnav_topo::{
-    AstarSearch, Branch, CellWindow, CostField, DStarLite, GridPath, OccupancyGrid, PlannerParams,
-    ShortTermGoal, ShortTermGoalPlanner, line_of_sight,
+    Branch, CellWindow, CostField, DStarLite, GridPath, OccupancyGrid, PlannerParams, ShortTermGoal,
+    ShortTermGoalPlanner, line_of_sight,
 };
 
 use crate::doors::{DoorCheckParams, DoorSpan, DoorWatch};
@@ -361,32 +359,27 @@ fn grid_stop_rule(step: &GoalStep) -> StopRule {
     if step.is_final { StopRule::Controller } else { StopRule::Moving }
 }
 
-/// A* on the plan-only occupancy grid each step, the goal [`LOOKAHEAD_M`] along the path.
+/// The `astar` baseline: the shortest path on the plan-only occupancy grid from the estimate's
+/// cell every step, the goal [`LOOKAHEAD_M`] along it.
 ///
-/// The grid and the goal do not change during an episode, so A* from a cell it has searched
-/// from before returns the same path: each start cell's step is kept for the episode (turns in
-/// place, a robot going back and forth) and the search's arrays are kept between searches. The
-/// steps are exactly those of a fresh search every step.
+/// The grid and the goal do not change during an episode, so instead of an A* search from each
+/// new cell the costs to the goal from every cell are computed once per episode (Dijkstra from
+/// the goal, [`CostField`]), and each step walks the first [`LOOKAHEAD_M`] of a shortest path
+/// down them: as short as A* from that cell finds (where several paths are equally short it may
+/// take another), at the cost of the walk.
 #[derive(Debug)]
 pub struct AstarPlanner<'m> {
     grid: &'m OccupancyGrid,
     goal: Point,
     goal_cell: Option<usize>,
-    /// The step from each start cell searched so far (`None`: no path from there).
-    steps: HashMap<usize, Option<GoalStep>>,
-    search: AstarSearch,
+    /// Costs to the goal cell over the whole grid (`None`: no goal cell).
+    field: Option<CostField>,
 }
 
 impl<'m> AstarPlanner<'m> {
     /// A planner over `map`'s occupancy grid.
     pub fn new(map: &'m NavMap) -> Self {
-        Self {
-            grid: map.occupancy(),
-            goal: [0.0; 2],
-            goal_cell: None,
-            steps: HashMap::new(),
-            search: AstarSearch::default(),
-        }
+        Self { grid: map.occupancy(), goal: [0.0; 2], goal_cell: None, field: None }
     }
 }
 
@@ -394,22 +387,20 @@ impl GoalPlanner for AstarPlanner<'_> {
     fn start(&mut self, _: Pose, goal: Point) -> Result<(), ModuleError> {
         self.goal = goal;
         self.goal_cell = self.grid.nearest_free(goal, 0.5);
-        self.steps.clear();
+        self.field = self.goal_cell.and_then(|t| CostField::new(self.grid, t, CellWindow::all(self.grid)));
         Ok(())
     }
 
     fn update(&mut self, est: Pose, _: Feedback) -> Result<GoalStep, ModuleError> {
         let goal_step =
             GoalStep { point: self.goal, is_final: true, arrived: false, new_task: false, no_way: false };
-        let (Some(s), Some(t)) = (self.grid.nearest_free(xy(est), 1.0), self.goal_cell) else {
+        let (Some(s), Some(field)) = (self.grid.nearest_free(xy(est), 1.0), self.field.as_ref()) else {
             return Ok(goal_step);
         };
-        let (grid, search) = (self.grid, &mut self.search);
-        let step = *self
-            .steps
-            .entry(s)
-            .or_insert_with(|| search.search(grid, s, t).map(|path| lookahead_step(grid, &path, Some(t))));
-        Ok(step.unwrap_or(goal_step))
+        let Some(cells) = field.shortest_cells(self.grid, s, LOOKAHEAD_M) else { return Ok(goal_step) };
+        let cost = field.cost(self.grid, s) - cells.last().map_or(0.0, |&c| field.cost(self.grid, c));
+        let path = GridPath { cells, cost, expansions: 0 };
+        Ok(lookahead_step(self.grid, &path, self.goal_cell))
     }
 
     fn stop_rule(&self, step: &GoalStep) -> StopRule {
@@ -516,10 +507,11 @@ mod tests {
         }
     }
 
-    /// The A* planner keeps each start cell's step for the episode: a robot going back and forth,
-    /// turning in place and starting a second episode gets exactly the steps of a fresh search.
+    /// Every step of the A* planner lies on a shortest path: the path it walks, followed on to
+    /// the goal, is as long as A*'s from the same cell, and its step is that path's look-ahead
+    /// point; a second episode with another goal gets its own costs.
     #[test]
-    fn the_astar_planners_kept_steps_are_a_fresh_searchs() {
+    fn the_astar_planners_steps_lie_on_a_shortest_path() {
         let map = NavMap::new(&pillar_room()).unwrap();
         let grid = map.occupancy();
         let mut planner = AstarPlanner::new(&map);
@@ -527,13 +519,22 @@ mod tests {
             let start = Pose { x: 6.0 - goal[0], y: 4.0 - goal[1], yaw: 0.0 };
             planner.start(start, goal).unwrap();
             let t = grid.nearest_free(goal, 0.5).unwrap();
+            let field = CostField::new(grid, t, CellWindow::all(grid)).unwrap();
             let mut xs: Vec<f64> = (0..12).map(|k| 0.5 + 0.42 * f64::from(k)).collect();
             xs.extend(xs.clone().iter().rev());
             for (k, &x) in xs.iter().enumerate() {
                 let est = Pose { x, y: 1.0 + 0.13 * f64::from(k as u32 % 7), yaw: f64::from(k as u32) };
                 let s = grid.nearest_free(xy(est), 1.0).unwrap();
-                let fresh = lookahead_step(grid, &astar(grid, s, t).unwrap(), Some(t));
-                assert_eq!(planner.update(est, Feedback::default()).unwrap(), fresh, "step {k} at {x:.2}");
+                let cells = field.shortest_cells(grid, s, f64::INFINITY).unwrap();
+                assert_eq!(cells.last(), Some(&t));
+                let moves: f64 =
+                    cells.windows(2).map(|w| dist(grid.center(w[0]), grid.center(w[1])) / grid.res).sum();
+                let best = astar(grid, s, t).unwrap().cost;
+                assert!((moves - best).abs() < 1e-6, "step {k}: {moves} against A*'s {best}");
+                let whole = GridPath { cells, cost: moves, expansions: 0 };
+                let step = planner.update(est, Feedback::default()).unwrap();
+                assert_eq!(step, lookahead_step(grid, &whole, Some(t)), "step {k} at {x:.2}");
+                assert!(!step.no_way);
             }
         }
     }

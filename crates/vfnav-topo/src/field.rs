@@ -1,6 +1,7 @@
 //! A cost-to-go field over a window of the occupancy grid (Dijkstra from one goal cell, the rest
-//! of the grid left out), and the point a given distance along its shortest path from any cell:
-//! intermediate goals inside one room, computed once per goal and followed in O(distance) per step.
+//! of the grid left out, or the whole grid), and paths down it from any cell, computed once per
+//! goal and followed in O(distance) per step: intermediate goals inside one room (steepest
+//! descent) and the `astar` baseline's look-ahead (a true shortest path).
 
 use std::collections::BinaryHeap;
 
@@ -28,6 +29,11 @@ impl CellWindow {
         let col = |x: f64| (((x - grid.x0) / grid.res).floor().max(0.0) as usize).min(grid.nx - 1);
         let row = |y: f64| (((y - grid.y0) / grid.res).floor().max(0.0) as usize).min(grid.ny - 1);
         Self { i0: col(lo[0]), j0: row(lo[1]), i1: col(hi[0]), j1: row(hi[1]) }
+    }
+
+    /// The whole grid.
+    pub fn all(grid: &OccupancyGrid) -> Self {
+        Self { i0: 0, j0: 0, i1: grid.nx.saturating_sub(1), j1: grid.ny.saturating_sub(1) }
     }
 
     fn contains(&self, grid: &OccupancyGrid, c: usize) -> bool {
@@ -90,32 +96,50 @@ impl CostField {
         self.costs[(c / grid.nx - self.window.j0) * w + (c % grid.nx - self.window.i0)]
     }
 
-    /// The shortest path from `from` (steepest descent of the costs) for `max_m` metres or to
-    /// the goal when it is nearer, as cell centres starting at `from`'s; `None` when `from`
-    /// cannot reach the goal.
+    /// A path down the costs from `from` (steepest descent: each move to the neighbour of lowest
+    /// cost, which can be a little longer than the shortest) for `max_m` metres or to the goal
+    /// when it is nearer, as cell centres starting at `from`'s; `None` when `from` cannot reach
+    /// the goal.
     pub fn path(&self, grid: &OccupancyGrid, from: usize, max_m: f64) -> Option<Vec<Point>> {
+        self.descend(grid, from, max_m, false)
+            .map(|cells| cells.into_iter().map(|c| grid.center(c)).collect())
+    }
+
+    /// A shortest path from `from` for `max_m` metres or to the goal when it is nearer, as cells
+    /// starting at `from`; `None` when `from` cannot reach the goal. Each move goes to the
+    /// neighbour whose cost plus the move's length is lowest, which is the cell's own cost (the
+    /// field is Dijkstra's): the path is as short as A* from `from` finds; where several are
+    /// equally short it may take another.
+    pub fn shortest_cells(&self, grid: &OccupancyGrid, from: usize, max_m: f64) -> Option<Vec<usize>> {
+        self.descend(grid, from, max_m, true)
+    }
+
+    /// Moves to the neighbour of lowest cost (`with_step`: lowest cost plus move), while that is
+    /// below the cell's own cost (ties: the first of the grid's eight neighbours).
+    fn descend(&self, grid: &OccupancyGrid, from: usize, max_m: f64, with_step: bool) -> Option<Vec<usize>> {
         let mut cur = from;
         let mut cost = self.cost(grid, cur);
         if !cost.is_finite() {
             return None;
         }
-        let mut out = vec![grid.center(cur)];
+        let mut out = vec![cur];
         let mut walked = 0.0;
         while cur != self.goal && walked < max_m {
             let mut best: Option<(usize, f64, f64)> = None;
             for k in 0..8 {
                 if let Some((v, step)) = grid.step(cur, k) {
                     let c = self.cost(grid, v);
-                    if c < cost && best.is_none_or(|b| c < b.1) {
-                        best = Some((v, c, step));
+                    let rank = if with_step { c + step } else { c };
+                    if c < cost && best.is_none_or(|b| rank < b.1) {
+                        best = Some((v, rank, step));
                     }
                 }
             }
-            let Some((v, c, step)) = best else { break };
+            let Some((v, _, step)) = best else { break };
             cur = v;
-            cost = c;
+            cost = self.cost(grid, v);
             walked += step * grid.res;
-            out.push(grid.center(cur));
+            out.push(cur);
         }
         Some(out)
     }

@@ -3,7 +3,7 @@
 
 use proptest::prelude::*;
 use vfnav_floorplan::{Door, FloorPlan, Wall};
-use vfnav_topo::{DStarLite, OccupancyGrid, astar, dijkstra_costs};
+use vfnav_topo::{CellWindow, CostField, DStarLite, OccupancyGrid, astar, dijkstra_costs};
 
 fn grid_from(nx: usize, ny: usize, blocked: &[bool]) -> OccupancyGrid {
     OccupancyGrid::new(nx, ny, 0.1, blocked.to_vec()).unwrap()
@@ -85,6 +85,45 @@ proptest! {
                 d.set_cells(&[(c, block)]);
             }
             check(&mut d, &truth)?;
+        }
+    }
+}
+
+proptest! {
+    // Steepest descent by cost alone (not cost plus move) gives a longer path on about one grid
+    // in a few thousand: enough cases to tell.
+    #![proptest_config(ProptestConfig { cases: 3000, ..ProptestConfig::default() })]
+
+    #[test]
+    fn the_cost_fields_shortest_cells_are_as_short_as_astar(
+        (nx, ny, mut blocked) in grid_strategy(), s in any::<u16>(), t in any::<u16>(), cut in 0.0f64..1.5,
+    ) {
+        let n = nx * ny;
+        let (s, t) = (s as usize % n, t as usize % n);
+        blocked[s] = false;
+        blocked[t] = false;
+        let g = grid_from(nx, ny, &blocked);
+        let field = CostField::new(&g, t, CellWindow::all(&g)).unwrap();
+        match (field.shortest_cells(&g, s, f64::INFINITY), astar(&g, s, t)) {
+            (Some(cells), Some(a)) => {
+                prop_assert_eq!(cells[0], s);
+                prop_assert_eq!(*cells.last().unwrap(), t);
+                let mut sum = 0.0;
+                for w in cells.windows(2) {
+                    let (a, b) = (w[0], w[1]);
+                    let (dx, dy) = ((a % nx).abs_diff(b % nx), (a / nx).abs_diff(b / nx));
+                    prop_assert!(dx <= 1 && dy <= 1 && dx + dy > 0 && !g.is_blocked(b));
+                    sum += if dx + dy == 2 { std::f64::consts::SQRT_2 } else { 1.0 };
+                }
+                prop_assert!((sum - a.cost).abs() < 1e-9, "field's path {} vs A* {}", sum, a.cost);
+                // Cut short after `cut` metres: the same path's first cells, at least `cut` long.
+                let part = field.shortest_cells(&g, s, cut).unwrap();
+                prop_assert_eq!(&cells[..part.len()], &part[..]);
+                let len = (field.cost(&g, s) - field.cost(&g, *part.last().unwrap())) * g.res;
+                prop_assert!(len >= cut - 1e-9 || *part.last().unwrap() == t);
+            }
+            (None, None) => {}
+            (f, a) => prop_assert!(false, "field {:?} vs A* {:?}", f.is_some(), a.is_some()),
         }
     }
 }
