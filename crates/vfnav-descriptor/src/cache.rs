@@ -94,6 +94,14 @@ pub fn load(dir: &Path, plan_hash: u64, model_hash: u64) -> Option<MapDescriptor
     (checksum(&map) == head.checksum).then_some(map)
 }
 
+/// The temporary file a writer of the cache file `path` writes before renaming it into place:
+/// named by the process and the thread, so two writers of one entry never share a file.
+pub fn tmp_path(path: &Path) -> PathBuf {
+    let thread =
+        format!("{:?}", std::thread::current().id()).replace(|c: char| !c.is_ascii_alphanumeric(), "");
+    path.with_extension(format!("{}-{thread}.tmp", std::process::id()))
+}
+
 /// Writes an entry (through a temporary file named by the process and thread, so a cut-off
 /// write leaves no half file and two writers of one entry never share a file).
 pub fn store(dir: &Path, plan_hash: u64, model_hash: u64, map: &MapDescriptors) -> std::io::Result<()> {
@@ -119,9 +127,7 @@ pub fn store(dir: &Path, plan_hash: u64, model_hash: u64, map: &MapDescriptors) 
         bytes.extend_from_slice(&x.to_bits().to_le_bytes());
     }
     let path = cache_path(dir, plan_hash, model_hash);
-    let thread =
-        format!("{:?}", std::thread::current().id()).replace(|c: char| !c.is_ascii_alphanumeric(), "");
-    let tmp = path.with_extension(format!("{}-{thread}.tmp", std::process::id()));
+    let tmp = tmp_path(&path);
     std::fs::write(&tmp, bytes)?;
     std::fs::rename(&tmp, &path)?;
     trim(dir, max_bytes(), Some(&path)).map(|_| ())
@@ -151,10 +157,16 @@ pub struct CacheFile {
     pub modified: std::time::SystemTime,
 }
 
-/// Whether a file name is one vfnav's caches write (map descriptors, layout rays).
+/// Whether a file name is one vfnav's caches write (map descriptors, layout rays), or one of
+/// their temporary files.
 fn is_cache_file(name: &str) -> bool {
-    name.ends_with(".bin") && (name.starts_with("map-") || name.starts_with("layout-rays-"))
+    (name.ends_with(".bin") || name.ends_with(".tmp"))
+        && (name.starts_with("map-") || name.starts_with("layout-rays-"))
 }
+
+/// A temporary file this old is left by a write that was cut off (a write takes seconds), not
+/// one in progress: it is listed, counted against the cap and removed like an entry.
+const STALE_TMP: std::time::Duration = std::time::Duration::from_secs(3600);
 
 /// The cache files in `dir`, oldest first (none when the folder does not exist); other files in
 /// the folder are not vfnav's and are left out.
@@ -169,12 +181,10 @@ pub fn files(dir: &Path) -> std::io::Result<Vec<CacheFile>> {
         let e = e?;
         let name = e.file_name().to_string_lossy().into_owned();
         let meta = e.metadata()?;
-        if meta.is_file() && is_cache_file(&name) {
-            out.push(CacheFile {
-                path: e.path(),
-                bytes: meta.len(),
-                modified: meta.modified().unwrap_or(std::time::UNIX_EPOCH),
-            });
+        let modified = meta.modified().unwrap_or(std::time::UNIX_EPOCH);
+        let in_progress = name.ends_with(".tmp") && modified.elapsed().is_ok_and(|age| age < STALE_TMP);
+        if meta.is_file() && is_cache_file(&name) && !in_progress {
+            out.push(CacheFile { path: e.path(), bytes: meta.len(), modified });
         }
     }
     out.sort_by(|a, b| a.modified.cmp(&b.modified).then_with(|| a.path.cmp(&b.path)));
@@ -194,7 +204,11 @@ pub fn trim(dir: &Path, max_bytes: u64, keep: Option<&Path>) -> std::io::Result<
         if keep.is_some_and(|k| k == f.path) {
             continue;
         }
-        std::fs::remove_file(&f.path)?;
+        match std::fs::remove_file(&f.path) {
+            // Another run trimming the same folder took it first.
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            r => r?,
+        }
         total -= f.bytes;
         removed.push(f);
     }
@@ -288,5 +302,24 @@ mod tests {
         assert!(files(dir.path()).unwrap().is_empty());
         assert!(dir.path().join("notes.txt").exists(), "other files are left alone");
         assert!(files(&dir.path().join("absent")).unwrap().is_empty());
+    }
+
+    /// A temporary file left by a cut-off write is listed and cleared once it is an hour old;
+    /// a younger one (a write in progress) is left alone.
+    #[test]
+    fn temporary_files_of_cut_off_writes_are_cleared_once_stale() {
+        let dir = tempfile::tempdir().unwrap();
+        let stale = dir.path().join("map-00000000000000aa-00000000000000bb.123-ThreadId1.tmp");
+        let fresh = dir.path().join("map-00000000000000aa-00000000000000bb.456-ThreadId2.tmp");
+        for p in [&stale, &fresh] {
+            std::fs::write(p, vec![0u8; 1000]).unwrap();
+        }
+        let old = std::time::SystemTime::now() - STALE_TMP - std::time::Duration::from_secs(60);
+        std::fs::File::options().write(true).open(&stale).unwrap().set_modified(old).unwrap();
+        let listed: Vec<PathBuf> = files(dir.path()).unwrap().into_iter().map(|f| f.path).collect();
+        assert_eq!(listed, std::slice::from_ref(&stale));
+        assert_eq!(clear(dir.path()).unwrap().len(), 1);
+        assert!(!stale.exists());
+        assert!(fresh.exists(), "a write in progress is not touched");
     }
 }

@@ -154,7 +154,7 @@ impl PlanRays {
         let rays = Self::new(building);
         let entry = CacheEntry { magic: CACHE_MAGIC.into(), plan_hash, checksum: checksum(&rays), rays };
         if let Ok(bytes) = bincode::serde::encode_to_vec(&entry, cfg) {
-            let tmp = path.with_extension("tmp");
+            let tmp = vfnav_descriptor::cache::tmp_path(&path);
             if std::fs::create_dir_all(dir).is_ok()
                 && std::fs::write(&tmp, bytes).is_ok()
                 && std::fs::rename(&tmp, &path).is_ok()
