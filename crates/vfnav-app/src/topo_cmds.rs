@@ -176,8 +176,9 @@ fn time_ms(mut f: impl FnMut(), min_s: f64) -> (f64, usize) {
     (t0.elapsed().as_secs_f64() * 1e3 / n as f64, n)
 }
 
-/// A* from scratch against D* Lite repair on `plan`: start and goal are the anchors of the two
-/// rooms farthest apart; the change blocks a 0.6 m square on the path, 40 % of the way.
+/// A* from scratch against D* Lite repair, and the cost field the `astar` baseline walks, on
+/// `plan`: start and goal are the anchors of the two rooms farthest apart; the change blocks a
+/// 0.6 m square on the path, 40 % of the way.
 pub fn bench_plan(plan: &Path, seconds: f64, json: bool) -> anyhow::Result<()> {
     let plan_v = read_plan(plan)?;
     let g = TopoGraph::from_plan(plan_v.clone())?;

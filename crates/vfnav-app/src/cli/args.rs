@@ -162,7 +162,8 @@ pub enum BenchCmd {
         #[arg(long)]
         json: bool,
     },
-    /// A* from scratch against D* Lite repair after a blocked path, on a plan's grid.
+    /// A* from scratch against D* Lite repair after a blocked path, and the `astar` baseline's
+    /// cost field from the goal, on a plan's grid.
     Plan(BenchPlanArgs),
     /// The full score map against the bounded search for its best cell (what matching reads),
     /// one thread, on panoramas from evaluation start poses.
