@@ -94,18 +94,27 @@ pub fn load(dir: &Path, plan_hash: u64, model_hash: u64) -> Option<MapDescriptor
     (checksum(&map) == head.checksum).then_some(map)
 }
 
-/// The temporary file a writer of the cache file `path` writes before renaming it into place:
-/// named by the process and the thread, so two writers of one entry never share a file.
-pub fn tmp_path(path: &Path) -> PathBuf {
+/// Writes a cache file of `dir` (map descriptors, layout rays): through a temporary file named
+/// by the process and thread, renamed into place, so a cut-off write leaves no half file and two
+/// writers of one entry never share a file; then keeps the folder under its cap ([`max_bytes`]),
+/// never removing `path`.
+pub fn write_entry(dir: &Path, path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    std::fs::create_dir_all(dir)?;
+    let tmp = tmp_path(path);
+    std::fs::write(&tmp, bytes)?;
+    std::fs::rename(&tmp, path)?;
+    trim(dir, max_bytes(), Some(path)).map(|_| ())
+}
+
+/// The temporary file a writer of the cache file `path` writes before renaming it into place.
+fn tmp_path(path: &Path) -> PathBuf {
     let thread =
         format!("{:?}", std::thread::current().id()).replace(|c: char| !c.is_ascii_alphanumeric(), "");
     path.with_extension(format!("{}-{thread}.tmp", std::process::id()))
 }
 
-/// Writes an entry (through a temporary file named by the process and thread, so a cut-off
-/// write leaves no half file and two writers of one entry never share a file).
+/// Writes an entry ([`write_entry`]).
 pub fn store(dir: &Path, plan_hash: u64, model_hash: u64, map: &MapDescriptors) -> std::io::Result<()> {
-    std::fs::create_dir_all(dir)?;
     let head = Head {
         magic: MAGIC.into(),
         plan_hash,
@@ -126,11 +135,7 @@ pub fn store(dir: &Path, plan_hash: u64, model_hash: u64, map: &MapDescriptors) 
     for x in &map.spectrum {
         bytes.extend_from_slice(&x.to_bits().to_le_bytes());
     }
-    let path = cache_path(dir, plan_hash, model_hash);
-    let tmp = tmp_path(&path);
-    std::fs::write(&tmp, bytes)?;
-    std::fs::rename(&tmp, &path)?;
-    trim(dir, max_bytes(), Some(&path)).map(|_| ())
+    write_entry(dir, &cache_path(dir, plan_hash, model_hash), &bytes)
 }
 
 /// The default size cap of the cache folder: 4 GB.

@@ -154,14 +154,8 @@ impl PlanRays {
         let rays = Self::new(building);
         let entry = CacheEntry { magic: CACHE_MAGIC.into(), plan_hash, checksum: checksum(&rays), rays };
         if let Ok(bytes) = bincode::serde::encode_to_vec(&entry, cfg) {
-            let tmp = vfnav_descriptor::cache::tmp_path(&path);
-            if std::fs::create_dir_all(dir).is_ok()
-                && std::fs::write(&tmp, bytes).is_ok()
-                && std::fs::rename(&tmp, &path).is_ok()
-            {
-                // The descriptor cache's size cap covers this folder's rays too.
-                let _ = vfnav_descriptor::cache::trim(dir, vfnav_descriptor::cache::max_bytes(), Some(&path));
-            }
+            // The descriptor cache's writer: the same temporary files and size cap.
+            let _ = vfnav_descriptor::cache::write_entry(dir, &path, &bytes);
         }
         entry.rays
     }
