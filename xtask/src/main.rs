@@ -330,6 +330,9 @@ const EVAL_EPISODES_PER_BUILDING: usize = 30;
 const BUILDING_ARGS: [&str; 4] = ["--min-geodesic-m", "20", "--max-steps-per-m", "3"];
 /// The methods run on the buildings set.
 const BUILDING_METHODS: [&str; 4] = ["vfnav", "ddppo-gt", "astar", "dstar-lite"];
+/// `vfnav eval --batch` of the benchmark's navigation runs: network calls 4 rows a pass, 13 %
+/// less wall time than one at a time here, the same episodes (docs/BENCHMARKS.md).
+const EVAL_BATCH: &str = "4";
 const METHODS: [&str; 7] = [
     "vfnav",
     "vfnav-wo-topo",
@@ -422,7 +425,7 @@ fn eval(root: &Path, quick: bool, ablations: bool, robustness: bool) -> anyhow::
                 .args(["--method", m, "--episodes-per-plan", &n.to_string()])
                 .args(set_args)
                 .args(extra)
-                .args(["--seed", "0", "--out"])
+                .args(["--batch", EVAL_BATCH, "--seed", "0", "--out"])
                 .arg(&res))?;
             log_time(&out, &res, t0)?;
         }
