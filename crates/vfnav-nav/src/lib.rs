@@ -58,7 +58,7 @@ pub mod unstick;
 pub use doors::DoorCheckParams;
 pub use error::{NavError, Result};
 pub use localize::{Init, MapLocalizer, RelocParams, TruePose};
-pub use map::{GRID_RES_M, NavMap, ROBOT_RADIUS_M};
+pub use map::{GRID_RES_M, NavMap, ROBOT_RADIUS_M, SIGHT_END_M};
 pub use methods::{Localization, Method, Planning, goal_planner, pose_source};
 pub use modules::{
     Feedback, GoalPlanner, GoalStep, ImageDescriber, LocSnapshot, PoseInput, PoseSource, StopRule,

@@ -69,6 +69,10 @@ pub struct RelocParams {
     /// While finding the pose: checks in a row against the estimate after which the networks
     /// jump to the plan's best cell (a wrong place locked onto from a look-alike).
     pub jump_after: u32,
+    /// Walls count: a best cell behind a wall from the estimate counts as far however close
+    /// (a robot carried into the next room), and the estimate's own score is the best within
+    /// `far_m / 2` of it among the cells it can see ([`crate::NavMap::in_sight`]).
+    pub walls: bool,
 }
 
 impl Default for RelocParams {
@@ -85,6 +89,7 @@ impl Default for RelocParams {
             confirm: 3,
             max_acquire_steps: 40,
             jump_after: 3,
+            walls: true,
         }
     }
 }
@@ -205,7 +210,11 @@ impl<'m> MapLocalizer<'m> {
             return Ok(None);
         };
         let b = spec.center(best.i, best.j);
-        if vfnav_floorplan::dist(b, [est.x, est.y]) <= self.reloc.far_m {
+        let e = [est.x, est.y];
+        let walls = self.reloc.walls;
+        // Close and in sight (or walls not counted): not against the estimate.
+        let near = vfnav_floorplan::dist(b, e) <= self.reloc.far_m;
+        if near && (!walls || self.map.in_sight(e, b)) {
             return Ok(None);
         }
         // The best score within far_m / 2 of the estimate.
@@ -220,6 +229,9 @@ impl<'m> MapLocalizer<'m> {
         let mut here = 0.0f32;
         for j in j0..j1 {
             for i in i0..i1 {
+                if walls && !self.map.in_sight(e, spec.center(i, j)) {
+                    continue;
+                }
                 let k = j * spec.nx + i;
                 for &s in &self.scores.values[k * v..(k + 1) * v] {
                     here = here.max(s);

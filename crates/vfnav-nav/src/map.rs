@@ -12,6 +12,8 @@ use crate::error::Result;
 pub const GRID_RES_M: f64 = 0.05;
 /// Robot radius the occupancy grid is inflated by, metres.
 pub const ROBOT_RADIUS_M: f64 = 0.15;
+/// The ends of a line [`NavMap::in_sight`] does not check, metres.
+pub const SIGHT_END_M: f64 = 0.15;
 
 /// A floor plan as the navigator uses it: the building (rooms, doors, passable cells), its
 /// topological graph, the plan-only occupancy grid of the grid baselines and, for the methods
@@ -83,6 +85,26 @@ impl NavMap {
     /// checks need it; building it takes seconds on a 5,000 m² floor).
     pub fn peak_built(&self) -> bool {
         self.peak.get().is_some()
+    }
+
+    /// Whether the straight line from `a` to `b` runs over passable cells only (no wall, window,
+    /// closed door or outside between them), checked every half cell: what a bump of the
+    /// attractor networks could reach by moving straight, and what a panorama at `a` could see
+    /// of `b`. The first and last `SIGHT_END_M` are not checked (an estimate may stand a little
+    /// inside a wall's cells); a point off the grid is not in sight.
+    pub fn in_sight(&self, a: vfnav_core::Point, b: vfnav_core::Point) -> bool {
+        let spec = self.building.spec();
+        let pass = self.building.passable();
+        let len = vfnav_floorplan::dist(a, b);
+        let n = (2.0 * len / spec.res).ceil().max(1.0) as usize;
+        (0..=n).all(|k| {
+            let t = k as f64 / n as f64;
+            if t * len < SIGHT_END_M || (1.0 - t) * len < SIGHT_END_M {
+                return true;
+            }
+            let p = [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
+            spec.locate(p).is_some_and(|(i, j)| pass[spec.index(i, j)])
+        })
     }
 
     /// Cells that may hold the robot (interior floor and open doorways): a localizer's bump

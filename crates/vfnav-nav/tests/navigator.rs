@@ -782,3 +782,40 @@ fn lingering_in_the_goal_room_near_the_door_behind_is_not_a_shut_door() {
     assert_eq!(steps.len(), 400);
     assert!(!last.plan.no_way && nav.shut_doors().is_empty(), "{last:?}, shut {:?}", nav.shut_doors());
 }
+
+#[test]
+fn a_line_through_a_wall_is_out_of_sight_and_one_through_the_doorway_is_not() {
+    let map = NavMap::new(&two_rooms()).unwrap();
+    assert!(map.in_sight([1.0, 1.5], [3.0, 2.5]), "within a room");
+    assert!(map.in_sight([3.5, 1.5], [4.5, 1.5]), "through the open door");
+    assert!(!map.in_sight([3.5, 0.5], [4.5, 0.5]), "through the wall beside the door");
+    assert!(!map.in_sight([1.0, 1.5], [1.0, 5.0]), "out through the outer wall");
+    assert!(!map.in_sight([1.0, 1.5], [30.0, 1.5]), "off the grid");
+}
+
+/// Carried 1.2 m, through the wall beside the door into the other room: closer than `far_m`, so
+/// without `walls` no check is against the estimate and it stays where it was; with them the
+/// best cell behind the wall counts as far, the networks restart and find the new place.
+#[test]
+fn a_robot_carried_through_a_wall_into_the_next_room_is_noticed() {
+    let map = coded_map();
+    let start = Pose { x: 3.4, y: 0.5, yaw: 0.0 };
+    let always = vfnav_nav::RelocParams { after_known_start: true, ..vfnav_nav::RelocParams::default() };
+    for walls in [false, true] {
+        let reloc = vfnav_nav::RelocParams { walls, ..always };
+        let mut loc = MapLocalizer::new(&map, &LocalizerParams::default(), Init::Known, start)
+            .unwrap()
+            .with_relocalization(reloc);
+        assert!(watch(&mut loc, [3.4, 0.5], 30).iter().all(|&t| t));
+        let trust = watch(&mut loc, [4.6, 0.5], 80);
+        let e = loc.localizer().estimate();
+        if walls {
+            assert!(loc.restarts() >= 1, "noticed");
+            assert!(*trust.last().unwrap(), "trusted again");
+            assert!((e.x - 4.6).hypot(e.y - 0.5) < 0.5, "found: {e:?}");
+        } else {
+            assert_eq!(loc.restarts(), 0, "a best cell 1.2 m away never counts without walls");
+            assert!(trust.iter().all(|&t| t));
+        }
+    }
+}
