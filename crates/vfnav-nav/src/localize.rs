@@ -69,9 +69,12 @@ pub struct RelocParams {
     /// While finding the pose: checks in a row against the estimate after which the networks
     /// jump to the plan's best cell (a wrong place locked onto from a look-alike).
     pub jump_after: u32,
-    /// Walls count: a best cell behind a wall from the estimate counts as far however close
-    /// (a robot carried into the next room), and the estimate's own score is the best within
-    /// `far_m / 2` of it among the cells it can see ([`crate::NavMap::in_sight`]).
+    /// Walls count, after a known start (where the checks look for a robot carried away): a
+    /// best cell behind a wall from the estimate counts as far however close (a robot carried
+    /// into the next room), and the estimate's own score is the best within `far_m / 2` of it
+    /// among the cells it can see ([`crate::NavMap::in_sight`]). After an unknown start the
+    /// checks look for a wrong lock among look-alikes, and there walls counting added false
+    /// alarms (docs/RESULTS.md, "Relocalization").
     pub walls: bool,
 }
 
@@ -211,7 +214,7 @@ impl<'m> MapLocalizer<'m> {
         };
         let b = spec.center(best.i, best.j);
         let e = [est.x, est.y];
-        let walls = self.reloc.walls;
+        let walls = self.reloc.walls && self.known_start;
         // Close and in sight (or walls not counted): not against the estimate.
         let near = vfnav_floorplan::dist(b, e) <= self.reloc.far_m;
         if near && (!walls || self.map.in_sight(e, b)) {
