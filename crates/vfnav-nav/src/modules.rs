@@ -87,11 +87,13 @@ pub struct Feedback {
     pub action: Action,
     /// Whether a forward move was blocked (a bumper, or odometry that did not move).
     pub collided: bool,
+    /// How far the odometry says the robot moved in it, metres.
+    pub moved_m: f64,
 }
 
 impl Default for Feedback {
     fn default() -> Self {
-        Self { action: Action::Stop, collided: false }
+        Self { action: Action::Stop, collided: false, moved_m: 0.0 }
     }
 }
 

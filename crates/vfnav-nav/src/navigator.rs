@@ -255,6 +255,7 @@ impl<'a> Navigator<'a> {
             u.observe(self.last.action, obs.odometry.d, self.step_m);
         }
         self.last.collided = obs.collided;
+        self.last.moved_m = obs.odometry.d;
         self.localize(obs)?;
         Ok(self.est)
     }

@@ -119,7 +119,9 @@ impl<'m> TopoPlanner<'m> {
     /// The doors the watch says are shut this step that are on the robot's way: the current
     /// door, one handed over before it (the robot may be pressed against a door the plan counts
     /// as passed), or one the plan from the estimate goes through. Evidence on others is dropped.
-    fn shut_on_the_way(&mut self, est: Pose, last: Feedback) -> Vec<(usize, bool)> {
+    /// Each with whether it was pressed into (or slid through: strong evidence) and the point
+    /// to replan from (the estimate, or after a slide the dead-reckoned point).
+    fn shut_on_the_way(&mut self, est: Pose, last: Feedback) -> Vec<(usize, bool, Point)> {
         let Some((p, cur)) = self.state.as_ref() else { return Vec::new() };
         let mut out = Vec::new();
         // Staying near a door handed over before the current one counts only while the robot is
@@ -142,7 +144,18 @@ impl<'m> TopoPlanner<'m> {
                 self.recent.iter().rev().take(2).copied().filter(|&d| Some(d) == cur.door || !inside_current),
             )
             .collect();
-        for (d, pressed) in self.watch.observe(&self.doors, &self.spans, &near_goals, est, last) {
+        let slid = self.watch.slid(&self.doors, &self.spans, &near_goals, est, last);
+        let mut found: Vec<(usize, bool, Point)> = self
+            .watch
+            .observe(&self.doors, &self.spans, &near_goals, est, last)
+            .into_iter()
+            .map(|(d, pressed)| (d, pressed, xy(est)))
+            .collect();
+        if let Some((d, from)) = slid {
+            found.retain(|f| f.0 != d);
+            found.push((d, true, from));
+        }
+        for (d, pressed, from) in found {
             let on_path = || {
                 self.map
                     .topo()
@@ -151,7 +164,7 @@ impl<'m> TopoPlanner<'m> {
             };
             self.watch.clear(d);
             if cur.door == Some(d) || self.recent.contains(&d) || on_path() {
-                out.push((d, pressed));
+                out.push((d, pressed, from));
             }
         }
         out
@@ -227,13 +240,13 @@ impl GoalPlanner for TopoPlanner<'_> {
             }
         }
         if !self.no_way {
-            for (d, pressed) in self.shut_on_the_way(est, last) {
+            for (d, pressed, from) in self.shut_on_the_way(est, last) {
                 // The door is shut: round it, or nowhere.
                 let Some((p, cur)) = self.state.as_mut() else { break };
                 if !pressed {
                     self.stayed.push(d);
                 }
-                match p.mark_shut(d, xy(est)) {
+                match p.mark_shut(d, from) {
                     Ok(g) => *cur = g,
                     Err(vfnav_topo::TopoError::Unreachable { .. })
                         if !self.retried && !self.stayed.is_empty() =>
