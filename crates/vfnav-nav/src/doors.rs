@@ -36,7 +36,9 @@ pub struct DoorCheckParams {
     /// is more than this short of it, metres. The map's
     /// views see through a door the plan marks open, so in front of its shut leaf the estimate
     /// can drift through while the robot turns or presses. Counts as shut, the way replanned
-    /// from the dead-reckoned point. 0 turns it off.
+    /// from the dead-reckoned point. 0 (the default) turns it off: at 0.4 m it reported more
+    /// shut doors on validation, but with noisier odometry or after a kidnap it raised false
+    /// alarms (docs/PLANNING.md).
     pub slide_m: f64,
 }
 
@@ -49,7 +51,7 @@ impl Default for DoorCheckParams {
             jamb_m: 0.2,
             stall_steps: 100,
             near_m: 2.0,
-            slide_m: 0.4,
+            slide_m: 0.0,
         }
     }
 }
@@ -281,7 +283,7 @@ mod tests {
     /// follows, or a return to the side it came from, is none.
     #[test]
     fn an_estimate_crossing_a_door_the_robot_did_not_drive_through_is_a_slide() {
-        let p = DoorCheckParams::default();
+        let p = DoorCheckParams { slide_m: 0.4, ..DoorCheckParams::default() };
         let moved = |m: f64| Feedback { action: Action::Forward, collided: m == 0.0, moved_m: m };
         let walk = |w: &mut DoorWatch, xs: &[f64], m: f64| -> Vec<Option<(usize, Point)>> {
             xs.iter().map(|&x| w.slid(&p, &[DOOR], &[3], pose(x, 0.1, 0.0), moved(m))).collect()
