@@ -76,41 +76,37 @@ impl DoorSpan {
         [(self.a[0] + self.b[0]) / 2.0, (self.a[1] + self.b[1]) / 2.0]
     }
 
+    /// The door's centre, unit vectors along its line and across it (the normal), and its
+    /// length; `None` for a door of no length.
+    fn axes(&self) -> Option<(Point, Point, Point, f64)> {
+        let (dx, dy) = (self.b[0] - self.a[0], self.b[1] - self.a[1]);
+        let len = dx.hypot(dy);
+        (len >= 1e-9).then(|| (self.center(), [dx / len, dy / len], [-dy / len, dx / len], len))
+    }
+
     /// `p` in the door's frame: along the door line from its centre, and across it (along the
     /// normal), with the door's half length and unit normal; `None` for a door of no length.
     fn frame(&self, p: Point) -> Option<(f64, f64, f64, Point)> {
-        let c = self.center();
-        let (dx, dy) = (self.b[0] - self.a[0], self.b[1] - self.a[1]);
-        let len = dx.hypot(dy);
-        if len < 1e-9 {
-            return None;
-        }
-        let (u, n) = ([dx / len, dy / len], [-dy / len, dx / len]);
+        let (c, u, n, len) = self.axes()?;
         let (rx, ry) = (p[0] - c[0], p[1] - c[1]);
         Some((u[0] * rx + u[1] * ry, n[0] * rx + n[1] * ry, len / 2.0, n))
     }
 
-    /// The point `s` along the door line from its centre and `t` across it.
+    /// The point `s` along the door line from its centre and `t` across it (the centre for a
+    /// door of no length).
     fn at(&self, s: f64, t: f64) -> Point {
-        let c = self.center();
-        let (dx, dy) = (self.b[0] - self.a[0], self.b[1] - self.a[1]);
-        let len = dx.hypot(dy).max(1e-9);
-        let (u, n) = ([dx / len, dy / len], [-dy / len, dx / len]);
-        [c[0] + u[0] * s + n[0] * t, c[1] + u[1] * s + n[1] * t]
+        match self.axes() {
+            Some((c, u, n, _)) => [c[0] + u[0] * s + n[0] * t, c[1] + u[1] * s + n[1] * t],
+            None => self.center(),
+        }
     }
 
     /// Whether `pose` stands in the door's mouth facing through it.
     fn in_mouth_facing(&self, p: &DoorCheckParams, pose: Pose) -> bool {
-        let c = self.center();
-        let (dx, dy) = (self.b[0] - self.a[0], self.b[1] - self.a[1]);
-        let len = dx.hypot(dy);
-        if len < 1e-9 {
+        let Some((s, t, half, n)) = self.frame([pose.x, pose.y]) else {
             return false;
-        }
-        let (u, n) = ([dx / len, dy / len], [-dy / len, dx / len]);
-        let (rx, ry) = (pose.x - c[0], pose.y - c[1]);
-        let (s, t) = (u[0] * rx + u[1] * ry, n[0] * rx + n[1] * ry);
-        if s.abs() > len / 2.0 - p.jamb_m || t.abs() > p.mouth_m {
+        };
+        if s.abs() > half - p.jamb_m || t.abs() > p.mouth_m {
             return false;
         }
         // Facing the door line: along −n on the +n side, along +n on the other.
