@@ -165,10 +165,8 @@ impl PlanContext {
     ) -> anyhow::Result<Self> {
         let mut map = NavMap::from_building(building)?;
         if let Some(e) = encoders {
-            let d = e
-                .map_descriptors(map.building(), cache)
+            map = vfnav_models::describe_map(map, e, cache)
                 .with_context(|| format!("map descriptors of {what}"))?;
-            map = map.with_descriptors(d);
         }
         Ok(Self { world, map })
     }

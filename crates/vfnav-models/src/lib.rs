@@ -1,7 +1,8 @@
 //! The trained networks at run time: the models folder ([`ModelPaths`]), the image encoder and
 //! the policy behind the navigator's traits ([`EncoderDescriber`], and `TorchController`, which
 //! implements [`vfnav_core::Controller`] itself), the [`Batcher`] that gathers the network calls
-//! of episodes run side by side, and libtorch's set-up ([`set_threads`]).
+//! of episodes run side by side, the navigator's map with the encoders' descriptors
+//! ([`describe_map`]), and libtorch's set-up ([`set_threads`]).
 //!
 //! ```no_run
 //! use vfnav_models::{EncoderDescriber, ModelPaths, default_models_dir};
@@ -18,12 +19,14 @@
 
 pub mod batch;
 mod error;
+mod map;
 mod modules;
 mod paths;
 mod runtime;
 
 pub use batch::{Batcher, Member, Net};
 pub use error::{ModelsError, Result};
+pub use map::describe_map;
 pub use modules::{BatchedController, EncoderDescriber};
 pub use paths::{MODEL_FILES, ModelPaths, default_models_dir};
 pub use runtime::{TorchInfo, set_threads, torch_info, torchscript_round_trip};

@@ -40,6 +40,34 @@ pub struct DoorCheckParams {
     /// shut doors on validation, but with noisier odometry or after a kidnap it raised false
     /// alarms (docs/PLANNING.md).
     pub slide_m: f64,
+    /// Steps in a row the robot sees the leaf, after which the door counts as shut (strong
+    /// evidence, as pressing; 0 turns the sight check off): its panorama fits the plan with that
+    /// door closed better, by more than `seen_margin`, than the plan as it is
+    /// ([`crate::NavMap::door_looks_shut`]), while the door is a goal and the estimate within
+    /// `seen_m` of its centre. Needs the map's closed-door views ([`crate::NavMap::with_door_views`]).
+    pub seen_steps: u32,
+    /// The radius of the sight check, metres (beyond about 1.5 m an open and a shut door look
+    /// alike to the descriptors).
+    pub seen_m: f64,
+    /// How much better the closed-door view must fit, in score (Eq. 6) units.
+    pub seen_margin: f64,
+    /// The score the closed-door view itself must reach (Eq. 6, 1 = a perfect fit): a panorama
+    /// the plan does not explain near the estimate at all (a robot carried away unnoticed)
+    /// fits a closed door a little better by chance.
+    pub seen_floor: f64,
+    /// The sight check reads only an estimate from which the opening fills at least this angle
+    /// of the panorama, degrees: from beside the door, along its wall, the opening is hardly in
+    /// view (a leaf would change little of the panorama) and what stands behind it can look
+    /// like one.
+    pub seen_min_deg: f64,
+}
+
+impl DoorCheckParams {
+    /// Whether a closed-door reading counts as seeing the leaf: the closed door fits better by
+    /// more than `seen_margin` and reaches `seen_floor` itself.
+    pub fn sees_leaf(&self, look: crate::DoorLook) -> bool {
+        look.margin() > self.seen_margin && look.closed >= self.seen_floor
+    }
 }
 
 impl Default for DoorCheckParams {
@@ -52,6 +80,11 @@ impl Default for DoorCheckParams {
             stall_steps: 100,
             near_m: 2.0,
             slide_m: 0.0,
+            seen_steps: 3,
+            seen_m: 1.2,
+            seen_margin: 0.03,
+            seen_floor: 0.8,
+            seen_min_deg: 35.0,
         }
     }
 }
@@ -72,7 +105,7 @@ pub struct DoorSpan {
 }
 
 impl DoorSpan {
-    fn center(&self) -> Point {
+    pub(crate) fn center(&self) -> Point {
         [(self.a[0] + self.b[0]) / 2.0, (self.a[1] + self.b[1]) / 2.0]
     }
 
@@ -101,6 +134,18 @@ impl DoorSpan {
         }
     }
 
+    /// Whether `p` is within `seen_m` of the door's centre and the opening fills at least
+    /// `seen_min_deg` of the view from there (the angle between the two jambs): the sight
+    /// check's reach.
+    pub(crate) fn in_view_from(&self, params: &DoorCheckParams, p: Point) -> bool {
+        if dist(p, self.center()) > params.seen_m {
+            return false;
+        }
+        let (u, v) = ([self.a[0] - p[0], self.a[1] - p[1]], [self.b[0] - p[0], self.b[1] - p[1]]);
+        let angle = (u[0] * v[1] - u[1] * v[0]).abs().atan2(u[0] * v[0] + u[1] * v[1]);
+        angle >= params.seen_min_deg.to_radians()
+    }
+
     /// Whether `pose` stands in the door's mouth facing through it.
     fn in_mouth_facing(&self, p: &DoorCheckParams, pose: Pose) -> bool {
         let Some((s, t, half, n)) = self.frame([pose.x, pose.y]) else {
@@ -119,8 +164,8 @@ impl DoorSpan {
 /// The evidence per door, counted while the robot is at it.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct DoorWatch {
-    /// (door, blocked moves in the mouth, steps near).
-    seen: Vec<(usize, u32, u32)>,
+    /// (door, blocked moves in the mouth, steps near, steps in a row the leaf was seen).
+    seen: Vec<(usize, u32, u32, u32)>,
     /// The estimate inside a goal door's mouth: (door, the side it came in from, the robot's
     /// own position dead-reckoned from where the estimate came in).
     inside: Option<(usize, f64, Point)>,
@@ -175,8 +220,10 @@ impl DoorWatch {
 
     /// One step at `est` after an action with outcome `last`, among `doors` (the plan's open
     /// doors between rooms), the doors in `goals` being the robot's goals (steps near count for
-    /// those only). The doors that now count as shut, each with whether the robot pressed
-    /// into it (strong evidence) rather than stayed at it.
+    /// those only), and `sights` this step's closed-door readings (door, whether its leaf was
+    /// seen: [`DoorCheckParams::sees_leaf`]). The doors that now count as shut,
+    /// each with whether the robot pressed into it or saw its leaf (strong evidence) rather than
+    /// stayed at it.
     pub(crate) fn observe(
         &mut self,
         params: &DoorCheckParams,
@@ -184,6 +231,7 @@ impl DoorWatch {
         goals: &[usize],
         est: Pose,
         last: Feedback,
+        sights: &[(usize, bool)],
     ) -> Vec<(usize, bool)> {
         if !params.enabled {
             return Vec::new();
@@ -193,21 +241,29 @@ impl DoorWatch {
         for span in doors {
             let near = goals.contains(&span.door) && dist([est.x, est.y], span.center()) <= params.near_m;
             let mouth = blocked && span.in_mouth_facing(params, est);
-            if !near && !mouth {
+            let sight = sights.iter().find(|s| s.0 == span.door).map(|s| s.1);
+            let k = self.seen.iter().position(|s| s.0 == span.door);
+            if !near && !mouth && sight.is_none() {
+                // Out of sight: the leaf's evidence must come in a row.
+                if let Some(k) = k {
+                    self.seen[k].3 = 0;
+                }
                 continue;
             }
-            let k = match self.seen.iter().position(|s| s.0 == span.door) {
+            let k = match k {
                 Some(k) => k,
                 None => {
-                    self.seen.push((span.door, 0, 0));
+                    self.seen.push((span.door, 0, 0, 0));
                     self.seen.len() - 1
                 }
             };
             let e = &mut self.seen[k];
             e.1 += u32::from(mouth);
             e.2 += u32::from(near);
-            if e.1 >= params.blocked || e.2 >= params.stall_steps {
-                out.push((span.door, e.1 >= params.blocked));
+            e.3 = if sight == Some(true) { e.3 + 1 } else { 0 };
+            let seen = params.seen_steps > 0 && e.3 >= params.seen_steps;
+            if e.1 >= params.blocked || e.2 >= params.stall_steps || seen {
+                out.push((span.door, e.1 >= params.blocked || seen));
             }
         }
         out
@@ -241,42 +297,88 @@ mod tests {
         let blocked = fb(Action::Forward, true);
         // A bump at the jamb (0.35 m off the centre line), or facing along the wall: nothing.
         for _ in 0..10 {
-            assert!(w.observe(&p, &[DOOR], &[3], pose(-0.3, 0.35, 0.0), blocked).is_empty());
-            assert!(w.observe(&p, &[DOOR], &[3], pose(-0.3, 0.0, 90.0), blocked).is_empty());
+            assert!(w.observe(&p, &[DOOR], &[3], pose(-0.3, 0.35, 0.0), blocked, &[]).is_empty());
+            assert!(w.observe(&p, &[DOOR], &[3], pose(-0.3, 0.0, 90.0), blocked, &[]).is_empty());
         }
         // Square in the doorway, facing through it from either side: the third says shut.
         let mut w = DoorWatch::default();
-        assert!(w.observe(&p, &[DOOR], &[3], pose(-0.25, 0.1, 10.0), blocked).is_empty());
-        assert!(w.observe(&p, &[DOOR], &[3], pose(0.25, -0.1, 175.0), blocked).is_empty());
-        assert_eq!(w.observe(&p, &[DOOR], &[3], pose(-0.2, 0.0, 0.0), blocked), vec![(3, true)]);
+        assert!(w.observe(&p, &[DOOR], &[3], pose(-0.25, 0.1, 10.0), blocked, &[]).is_empty());
+        assert!(w.observe(&p, &[DOOR], &[3], pose(0.25, -0.1, 175.0), blocked, &[]).is_empty());
+        assert_eq!(w.observe(&p, &[DOOR], &[3], pose(-0.2, 0.0, 0.0), blocked, &[]), vec![(3, true)]);
         // Moves that were not blocked are no evidence; far away nothing counts.
         let mut w = DoorWatch::default();
         assert!((0..5).all(|_| {
-            w.observe(&p, &[DOOR], &[3], pose(-0.2, 0.0, 0.0), fb(Action::Forward, false)).is_empty()
+            w.observe(&p, &[DOOR], &[3], pose(-0.2, 0.0, 0.0), fb(Action::Forward, false), &[]).is_empty()
         }));
-        assert!((0..200).all(|_| w.observe(&p, &[DOOR], &[3], pose(-2.5, 0.0, 0.0), blocked).is_empty()));
-        // Near a door that is not a goal: no stall.
         assert!(
-            (0..200).all(|_| w
-                .observe(&p, &[DOOR], &[], pose(-0.6, 0.3, 0.0), fb(Action::Left, false))
-                .is_empty())
+            (0..200).all(|_| w.observe(&p, &[DOOR], &[3], pose(-2.5, 0.0, 0.0), blocked, &[]).is_empty())
         );
+        // Near a door that is not a goal: no stall.
+        assert!((0..200).all(|_| {
+            w.observe(&p, &[DOOR], &[], pose(-0.6, 0.3, 0.0), fb(Action::Left, false), &[]).is_empty()
+        }));
         // A long stay at the door: shut on the 100th step near it (5 counted already).
         for k in 6..=p.stall_steps {
-            let shut = w.observe(&p, &[DOOR], &[3], pose(-0.6, 0.3, 0.0), fb(Action::Left, false));
+            let shut = w.observe(&p, &[DOOR], &[3], pose(-0.6, 0.3, 0.0), fb(Action::Left, false), &[]);
             assert_eq!(shut, if k == p.stall_steps { vec![(3, false)] } else { vec![] }, "{k}");
         }
         w.clear(3);
-        assert!(w.observe(&p, &[DOOR], &[3], pose(-0.6, 0.3, 0.0), fb(Action::Left, false)).is_empty());
+        assert!(w.observe(&p, &[DOOR], &[3], pose(-0.6, 0.3, 0.0), fb(Action::Left, false), &[]).is_empty());
         // Off: never.
         let off = DoorCheckParams { enabled: false, ..p };
         let mut w = DoorWatch::default();
-        assert!((0..200).all(|_| w.observe(&off, &[DOOR], &[3], pose(-0.2, 0.0, 0.0), blocked).is_empty()));
+        assert!(
+            (0..200).all(|_| w.observe(&off, &[DOOR], &[3], pose(-0.2, 0.0, 0.0), blocked, &[]).is_empty())
+        );
     }
 
     /// The estimate crosses the doorway while the robot's own motion stays short of it: a slide
     /// through a shut leaf, reported with the dead-reckoned point; a crossing the odometry
     /// follows, or a return to the side it came from, is none.
+    #[test]
+    fn the_leaf_is_looked_for_where_the_opening_fills_the_view_not_along_its_wall() {
+        let p = DoorCheckParams::default();
+        // The 0.9 m door across x = 0: 48° of the view 1 m in front of it, 28° from 0.4 m out
+        // beside its jamb, 105° from 0.3 m in front.
+        assert!(DOOR.in_view_from(&p, [-1.0, 0.0]));
+        assert!(DOOR.in_view_from(&p, [0.3, 0.2]));
+        assert!(!DOOR.in_view_from(&p, [-0.4, 0.85]), "along the wall beside it");
+        assert!(!DOOR.in_view_from(&p, [-1.3, 0.0]), "beyond seen_m");
+        let loose = DoorCheckParams { seen_min_deg: 25.0, ..p };
+        assert!(DOOR.in_view_from(&loose, [-0.4, 0.85]));
+    }
+
+    #[test]
+    fn a_leaf_seen_steps_in_a_row_is_a_shut_door_and_a_break_starts_again() {
+        let p = DoorCheckParams::default();
+        let turn = fb(Action::Left, false);
+        let at = pose(-0.8, 0.0, 0.0);
+        // Two sightings, then one that fits the open door better: the count starts again.
+        let mut w = DoorWatch::default();
+        assert!(w.observe(&p, &[DOOR], &[3], at, turn, &[(3, true)]).is_empty());
+        assert!(w.observe(&p, &[DOOR], &[3], at, turn, &[(3, true)]).is_empty());
+        assert!(w.observe(&p, &[DOOR], &[3], at, turn, &[(3, false)]).is_empty());
+        assert!(w.observe(&p, &[DOOR], &[3], at, turn, &[(3, true)]).is_empty());
+        assert!(w.observe(&p, &[DOOR], &[3], at, turn, &[(3, true)]).is_empty());
+        // The third in a row: shut, as strong evidence as pressing.
+        assert_eq!(w.observe(&p, &[DOOR], &[3], at, turn, &[(3, true)]), vec![(3, true)]);
+        // A step without a reading (out of range) breaks the row too.
+        let mut w = DoorWatch::default();
+        assert!(w.observe(&p, &[DOOR], &[3], at, turn, &[(3, true)]).is_empty());
+        assert!(w.observe(&p, &[DOOR], &[3], at, turn, &[(3, true)]).is_empty());
+        assert!(w.observe(&p, &[DOOR], &[3], at, turn, &[]).is_empty());
+        assert!(w.observe(&p, &[DOOR], &[3], at, turn, &[(3, true)]).is_empty());
+        // The check off: never.
+        let off = DoorCheckParams { seen_steps: 0, ..p };
+        let mut w = DoorWatch::default();
+        assert!((0..50).all(|_| w.observe(&off, &[DOOR], &[3], at, turn, &[(3, true)]).is_empty()));
+        // A reading sees the leaf when the closed door fits better by the margin and well itself.
+        let look = |closed: f64, other: f64| crate::DoorLook { closed, other };
+        assert!(p.sees_leaf(look(0.9, 0.8)));
+        assert!(!p.sees_leaf(look(0.9, 0.89)), "within the margin");
+        assert!(!p.sees_leaf(look(0.7, 0.6)), "below the floor: the view fits nothing here");
+    }
+
     #[test]
     fn an_estimate_crossing_a_door_the_robot_did_not_drive_through_is_a_slide() {
         let p = DoorCheckParams { slide_m: 0.4, ..DoorCheckParams::default() };

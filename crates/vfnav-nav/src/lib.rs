@@ -58,7 +58,10 @@ pub mod unstick;
 pub use doors::DoorCheckParams;
 pub use error::{NavError, Result};
 pub use localize::{Init, MapLocalizer, RelocParams, TruePose};
-pub use map::{GRID_RES_M, NavMap, ROBOT_RADIUS_M, SIGHT_END_M};
+pub use map::{
+    DOOR_VIEW_GAP_M, DOOR_VIEW_RADIUS_M, DOOR_VIEW_READ_M, DOOR_VIEW_STRIDE, DoorLook, GRID_RES_M, NavMap,
+    ROBOT_RADIUS_M, SIGHT_END_M,
+};
 pub use methods::{Localization, Method, Planning, goal_planner, pose_source};
 pub use modules::{
     Feedback, GoalPlanner, GoalStep, ImageDescriber, LocSnapshot, PoseInput, PoseSource, StopRule,

@@ -382,6 +382,10 @@ impl PoseSource for MapLocalizer<'_> {
         self.phase == Phase::Tracking
     }
 
+    fn doubted(&self) -> bool {
+        self.checks.iter().any(|&c| c)
+    }
+
     fn restarts(&self) -> u32 {
         self.restarts
     }

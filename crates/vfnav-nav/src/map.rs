@@ -2,7 +2,7 @@
 
 use std::sync::OnceLock;
 
-use vfnav_descriptor::{MapDescriptors, PeakIndex};
+use vfnav_descriptor::{Descriptor, MapDescriptors, PeakIndex};
 use vfnav_floorplan::{Building, BuildingParams, FloorPlan};
 use vfnav_topo::{OccupancyGrid, TopoGraph};
 
@@ -14,6 +14,31 @@ pub const GRID_RES_M: f64 = 0.05;
 pub const ROBOT_RADIUS_M: f64 = 0.15;
 /// The ends of a line [`NavMap::in_sight`] does not check, metres.
 pub const SIGHT_END_M: f64 = 0.15;
+/// How far from a door's centre its closed-door view is sampled ([`NavMap::door_view_cells`]),
+/// metres: a little beyond where the check looks (`DoorCheckParams::seen_m`).
+pub const DOOR_VIEW_RADIUS_M: f64 = 1.5;
+/// The closed-door view takes every this many cells along each axis (0.2 m at 0.1 m cells).
+pub const DOOR_VIEW_STRIDE: usize = 2;
+/// The closed-door view leaves out cells this close to the door line, metres (inside the leaf).
+pub const DOOR_VIEW_GAP_M: f64 = 0.15;
+/// An estimate's closed-door evidence reads the view's cells within this of it, metres.
+pub const DOOR_VIEW_READ_M: f64 = 0.2;
+
+/// How a panorama fits a door's closed-door view ([`NavMap::door_looks_shut`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DoorLook {
+    /// The best score (Eq. 6) among the closed-door view's cells near the estimate.
+    pub closed: f64,
+    /// The best among the same cells as the plan has them and other doors' closed views.
+    pub other: f64,
+}
+
+impl DoorLook {
+    /// How much better the closed door fits.
+    pub fn margin(&self) -> f64 {
+        self.closed - self.other
+    }
+}
 
 /// A floor plan as the navigator uses it: the building (rooms, doors, passable cells), its
 /// topological graph, the plan-only occupancy grid of the grid baselines and, for the methods
@@ -23,6 +48,8 @@ pub struct NavMap {
     topo: TopoGraph,
     occupancy: OccupancyGrid,
     descriptors: Option<MapDescriptors>,
+    /// Per door (plan index): the map descriptors of cells near it with that door closed.
+    door_views: Vec<(usize, MapDescriptors)>,
     /// Bounds for finding a score map's best cell without the full map: built on first use
     /// (only matching needs it).
     peak: OnceLock<Option<PeakIndex>>,
@@ -45,7 +72,14 @@ impl NavMap {
     pub fn from_building(building: Building) -> Result<Self> {
         let topo = TopoGraph::new(building.clone())?;
         let occupancy = OccupancyGrid::from_plan(building.plan(), GRID_RES_M, ROBOT_RADIUS_M)?;
-        Ok(Self { building, topo, occupancy, descriptors: None, peak: OnceLock::new() })
+        Ok(Self {
+            building,
+            topo,
+            occupancy,
+            descriptors: None,
+            door_views: Vec::new(),
+            peak: OnceLock::new(),
+        })
     }
 
     /// With the plan's map descriptors (from the map branch of the same encoders that describe
@@ -54,6 +88,106 @@ impl NavMap {
         self.descriptors = Some(descriptors);
         self.peak = OnceLock::new();
         self
+    }
+
+    /// With closed-door views: per door (plan index), the map descriptors of its
+    /// [`NavMap::door_view_cells`] computed with that door closed (by the same map branch as
+    /// the map descriptors: `vfnav_descriptor::torch::Encoders::closed_door_descriptors`). They
+    /// let the planner see a shut leaf (`DoorCheckParams::seen_steps`); views of cells other than
+    /// the map's are ignored.
+    pub fn with_door_views(mut self, views: Vec<(usize, MapDescriptors)>) -> Self {
+        self.door_views = views;
+        self
+    }
+
+    /// The closed-door view of `door`, if the map has one.
+    pub fn door_view(&self, door: usize) -> Option<&MapDescriptors> {
+        self.door_views.iter().find(|(d, _)| *d == door).map(|(_, v)| v)
+    }
+
+    /// The cells a closed-door view of `door` describes: map sample cells within
+    /// `DOOR_VIEW_RADIUS_M` of the door's centre, every `DOOR_VIEW_STRIDE`-th along each axis,
+    /// leaving out those within `DOOR_VIEW_GAP_M` of the door line (sorted, row-major). Empty for
+    /// a door the plan does not have or of no length.
+    pub fn door_view_cells(&self, door: usize) -> Vec<u32> {
+        let plan = self.building.plan();
+        let Some(d) = plan.doors.get(door) else { return Vec::new() };
+        let (dx, dy) = (d.b[0] - d.a[0], d.b[1] - d.a[1]);
+        let len = dx.hypot(dy);
+        if len < 1e-9 {
+            return Vec::new();
+        }
+        let c = [(d.a[0] + d.b[0]) / 2.0, (d.a[1] + d.b[1]) / 2.0];
+        let n = [-dy / len, dx / len];
+        let spec = self.building.spec();
+        let pass = self.building.passable();
+        let r = (DOOR_VIEW_RADIUS_M / spec.res).ceil() as i64;
+        let (ci, cj) =
+            (((c[0] - spec.x0) / spec.res).floor() as i64, ((c[1] - spec.y0) / spec.res).floor() as i64);
+        let mut cells = Vec::new();
+        for j in (cj - r).max(0)..(cj + r + 1).min(spec.ny as i64) {
+            for i in (ci - r).max(0)..(ci + r + 1).min(spec.nx as i64) {
+                let (i, j) = (i as usize, j as usize);
+                if i % DOOR_VIEW_STRIDE != 0 || j % DOOR_VIEW_STRIDE != 0 || !pass[spec.index(i, j)] {
+                    continue;
+                }
+                let p = spec.center(i, j);
+                let (rx, ry) = (p[0] - c[0], p[1] - c[1]);
+                if rx.hypot(ry) <= DOOR_VIEW_RADIUS_M && (rx * n[0] + ry * n[1]).abs() >= DOOR_VIEW_GAP_M {
+                    cells.push(spec.index(i, j) as u32);
+                }
+            }
+        }
+        cells
+    }
+
+    /// How the panorama's descriptor `view` fits the plan with `door` closed against any other
+    /// reading of the place, at `at`: the best score over headings among the
+    /// closed-door view's cells within `DOOR_VIEW_READ_M` of `at`, minus the best of the same
+    /// cells in the map's descriptors (the plan as it is) and in the closed-door views of every
+    /// other door that has cells there (a shut door nearby changes the view around this one
+    /// too: the door whose closing fits best is the one seen shut). Positive: the robot sees a
+    /// leaf where the plan has this opening. `None` without a view of that door or a view cell
+    /// near `at`.
+    pub fn door_looks_shut(
+        &self,
+        door: usize,
+        view: &Descriptor,
+        at: vfnav_core::Point,
+    ) -> Result<Option<DoorLook>> {
+        let Some(open) = self.descriptors.as_ref() else { return Ok(None) };
+        if !self.door_views.iter().any(|(d, _)| *d == door) {
+            return Ok(None);
+        }
+        let (mut this, mut other) = (None::<f32>, f32::NEG_INFINITY);
+        for (d, closed) in &self.door_views {
+            let spec = closed.spec();
+            if spec != open.spec() {
+                continue;
+            }
+            let (mut near, mut as_plan) = (Vec::new(), Vec::new());
+            for (k, &c) in closed.cells.iter().enumerate() {
+                let (i, j) = spec.cell(c as usize);
+                if vfnav_floorplan::dist(spec.center(i, j), at) <= DOOR_VIEW_READ_M
+                    && let Some(p) = open.point_of_cell(c)
+                {
+                    near.push(k);
+                    as_plan.push(p);
+                }
+            }
+            if near.is_empty() {
+                continue;
+            }
+            let best = |s: Vec<f32>| s.into_iter().fold(f32::NEG_INFINITY, f32::max);
+            let shut = best(closed.best_scores(view, &near)?);
+            other = other.max(best(open.best_scores(view, &as_plan)?));
+            if *d == door {
+                this = Some(shut);
+            } else {
+                other = other.max(shut);
+            }
+        }
+        Ok(this.map(|s| DoorLook { closed: f64::from(s), other: f64::from(other) }))
     }
 
     /// The building.

@@ -43,6 +43,11 @@ pub trait PoseSource: Send {
     fn trusted(&self) -> bool {
         true
     }
+    /// Whether a recent check found evidence against the estimate while it is still trusted (a
+    /// source that may be losing track: the planner then reads no shut leaf from the panorama).
+    fn doubted(&self) -> bool {
+        false
+    }
     /// Times this source restarted after losing track.
     fn restarts(&self) -> u32 {
         0
@@ -139,6 +144,9 @@ pub trait GoalPlanner: Send {
     fn shut_doors(&self) -> Vec<usize> {
         Vec::new()
     }
+    /// This step's image descriptor, before [`GoalPlanner::update`], when the pose source
+    /// computed one (a planner may look at it: the topological planner sees shut doors with it).
+    fn see(&mut self, _view: &Descriptor) {}
 }
 
 impl<D: ImageDescriber + ?Sized> ImageDescriber for &mut D {

@@ -405,6 +405,13 @@ impl<'a> Navigator<'a> {
         {
             self.est = e;
         }
+        // The planner may look at the panorama for a shut leaf, unless the localizer's own
+        // checks have just found evidence against the estimate.
+        if let Some(d) = desc.as_ref()
+            && !self.m.pose.doubted()
+        {
+            self.m.planner.see(d);
+        }
         Ok(())
     }
 }

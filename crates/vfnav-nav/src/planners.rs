@@ -51,6 +51,10 @@ struct RoomField {
     field: CostField,
 }
 
+/// Updates after a start (the first plan, or a new one once a lost pose is found again) before
+/// the sight check for shut doors reads the panorama.
+pub const SIGHT_AFTER_START: u32 = 10;
+
 /// Algorithm 1 on the topological graph (with the optional door crossing and replanning off
 /// the path of [`PlannerParams`], and intermediate goals for far or hidden doors,
 /// [`WaypointParams`]).
@@ -75,6 +79,11 @@ pub struct TopoPlanner<'m> {
     stayed: Vec<usize>,
     retried: bool,
     no_way: bool,
+    /// This step's image descriptor, for the sight check.
+    view: Option<vfnav_descriptor::Descriptor>,
+    /// Updates left before the sight check reads again (after every start: a pose just found
+    /// may still be a little off, and a leaf read from a wrong place is a false alarm).
+    blind: u32,
 }
 
 impl<'m> TopoPlanner<'m> {
@@ -101,6 +110,8 @@ impl<'m> TopoPlanner<'m> {
             stayed: Vec::new(),
             retried: false,
             no_way: false,
+            view: None,
+            blind: 0,
         }
     }
 
@@ -145,9 +156,24 @@ impl<'m> TopoPlanner<'m> {
             )
             .collect();
         let slid = self.watch.slid(&self.doors, &self.spans, &near_goals, est, last);
+        // The sight check: how much better the panorama fits each goal door closed.
+        let mut sights = Vec::new();
+        let blind = self.blind > 0;
+        self.blind = self.blind.saturating_sub(1);
+        if let Some(view) =
+            self.view.take().filter(|_| self.doors.enabled && self.doors.seen_steps > 0 && !blind)
+        {
+            for span in self.spans.iter().filter(|s| near_goals.contains(&s.door)) {
+                if span.in_view_from(&self.doors, xy(est))
+                    && let Ok(Some(look)) = self.map.door_looks_shut(span.door, &view, xy(est))
+                {
+                    sights.push((span.door, self.doors.sees_leaf(look)));
+                }
+            }
+        }
         let mut found: Vec<(usize, bool, Point)> = self
             .watch
-            .observe(&self.doors, &self.spans, &near_goals, est, last)
+            .observe(&self.doors, &self.spans, &near_goals, est, last, &sights)
             .into_iter()
             .map(|(d, pressed)| (d, pressed, xy(est)))
             .collect();
@@ -220,6 +246,7 @@ impl GoalPlanner for TopoPlanner<'_> {
         let (p, first) = ShortTermGoalPlanner::new(self.map.topo(), self.params, xy(from), goal)?;
         self.last_door = first.door;
         self.state = Some((p, first));
+        self.blind = SIGHT_AFTER_START;
         Ok(())
     }
 
@@ -329,6 +356,12 @@ impl GoalPlanner for TopoPlanner<'_> {
 
     fn shut_doors(&self) -> Vec<usize> {
         self.state.as_ref().map(|(p, _)| p.shut_doors().to_vec()).unwrap_or_default()
+    }
+
+    fn see(&mut self, view: &vfnav_descriptor::Descriptor) {
+        if self.doors.enabled && self.doors.seen_steps > 0 {
+            self.view = Some(view.clone());
+        }
     }
 }
 

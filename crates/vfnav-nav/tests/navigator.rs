@@ -819,3 +819,109 @@ fn a_robot_carried_through_a_wall_into_the_next_room_is_noticed() {
         }
     }
 }
+
+/// What the robot sees where door `door` of [`coded_map`]'s plan is shut: another code than the
+/// plan's at the same place (as the map branch gives another descriptor with the door closed).
+fn leaf_code(p: Point) -> Vec<f32> {
+    code([p[0] + 2.5, p[1] - 1.7])
+}
+
+/// A closed-door view of `map`'s door: [`leaf_code`] at the door's view cells.
+fn leaf_view(map: &NavMap) -> vfnav_descriptor::MapDescriptors {
+    let spec = *map.building().spec();
+    let cells = map.door_view_cells(0);
+    let data: Vec<f32> = cells
+        .iter()
+        .flat_map(|&c| {
+            let (i, j) = spec.cell(c as usize);
+            leaf_code(spec.center(i, j))
+        })
+        .collect();
+    vfnav_descriptor::MapDescriptors::new(&spec, 8, 5, cells, data).unwrap()
+}
+
+/// [`coded_map`] with the closed-door view of its door ([`leaf_view`]).
+fn coded_map_with_leaf() -> NavMap {
+    let map = coded_map();
+    let view = leaf_view(&map);
+    map.with_door_views(vec![(0, view)])
+}
+
+#[test]
+fn a_door_view_samples_both_sides_of_the_door_near_it_and_not_its_line() {
+    let map = coded_map();
+    let spec = *map.building().spec();
+    let cells = map.door_view_cells(0);
+    assert!(cells.windows(2).all(|w| w[0] < w[1]), "sorted");
+    let pts: Vec<Point> = cells
+        .iter()
+        .map(|&c| {
+            let (i, j) = spec.cell(c as usize);
+            assert!(i % vfnav_nav::DOOR_VIEW_STRIDE == 0 && j % vfnav_nav::DOOR_VIEW_STRIDE == 0);
+            spec.center(i, j)
+        })
+        .collect();
+    assert!(pts.iter().all(|p| vfnav_floorplan::dist(*p, [4.0, 1.5]) <= vfnav_nav::DOOR_VIEW_RADIUS_M));
+    assert!(pts.iter().all(|p| (p[0] - 4.0).abs() >= vfnav_nav::DOOR_VIEW_GAP_M), "none on the door line");
+    assert!(pts.iter().any(|p| p[0] < 3.5) && pts.iter().any(|p| p[0] > 4.5), "both rooms");
+    assert!(map.door_view_cells(7).is_empty(), "no such door");
+}
+
+/// The panorama fits the closed-door view better where the door is shut, the plan better where
+/// it is open; a rival door whose closed view fits as well takes the evidence away.
+#[test]
+fn a_shut_leaf_fits_the_closed_door_view_and_an_open_door_the_plan() {
+    let map = coded_map_with_leaf();
+    let at = [3.3, 1.5];
+    let shut = vfnav_descriptor::Descriptor { v: 8, d: 5, data: leaf_code(at) };
+    let open = vfnav_descriptor::Descriptor { v: 8, d: 5, data: code(at) };
+    let s = map.door_looks_shut(0, &shut, at).unwrap().unwrap();
+    let o = map.door_looks_shut(0, &open, at).unwrap().unwrap();
+    assert!(s.margin() > 0.05 && o.margin() < -0.05, "shut {s:?}, open {o:?}");
+    assert!(s.closed > 0.99, "the leaf's own view fits exactly: {s:?}");
+    // Out of the view's reach, or a door without a view: no reading.
+    assert!(map.door_looks_shut(0, &shut, [1.0, 1.5]).unwrap().is_none());
+    assert!(coded_map().door_looks_shut(0, &shut, at).unwrap().is_none());
+    // Another door's closed view that explains the panorama as well: not this door.
+    let both = coded_map().with_door_views(vec![(0, leaf_view(&map)), (1, leaf_view(&map))]);
+    assert!(both.door_looks_shut(0, &shut, at).unwrap().unwrap().margin() <= 0.0);
+}
+
+/// The topological planner fed panoramas of the leaf while the robot waits 1 m before the door:
+/// the door counts as shut after `seen_steps` (once the first `SIGHT_AFTER_START` updates after
+/// the start have passed) and, the only way, the goal as unreachable; fed the plan's own view,
+/// nothing is marked.
+#[test]
+fn a_leaf_in_sight_marks_the_door_shut_and_the_plan_view_does_not() {
+    use vfnav_nav::{Feedback, GoalPlanner};
+    let map = coded_map_with_leaf();
+    let opts = NavOptions::default();
+    let at = Pose { x: 3.0, y: 1.5, yaw: 0.0 };
+    let run = |view: Vec<f32>| {
+        let mut p =
+            TopoPlanner::with_waypoints(&map, opts.planner, opts.waypoints).with_door_check(opts.doors);
+        p.start(Pose { x: 1.5, y: 1.5, yaw: 0.0 }, [6.5, 1.5]).unwrap();
+        let desc = vfnav_descriptor::Descriptor { v: 8, d: 5, data: view };
+        let turn = Feedback { action: Action::Left, ..Feedback::default() };
+        (0..30)
+            .map(|_| {
+                p.see(&desc);
+                p.update(at, turn).unwrap().no_way
+            })
+            .collect::<Vec<bool>>()
+    };
+    let seen = run(leaf_code([at.x, at.y]));
+    let first = seen.iter().position(|&n| n).expect("never reported");
+    let after = vfnav_nav::planners::SIGHT_AFTER_START as usize;
+    assert_eq!(first + 1, after + opts.doors.seen_steps as usize, "{seen:?}");
+    assert!(run(code([at.x, at.y])).iter().all(|&n| !n));
+    // Off: no sight check.
+    let off = vfnav_nav::DoorCheckParams { seen_steps: 0, ..opts.doors };
+    let mut p = TopoPlanner::with_waypoints(&map, opts.planner, opts.waypoints).with_door_check(off);
+    p.start(Pose { x: 1.5, y: 1.5, yaw: 0.0 }, [6.5, 1.5]).unwrap();
+    let desc = vfnav_descriptor::Descriptor { v: 8, d: 5, data: leaf_code([at.x, at.y]) };
+    for _ in 0..30 {
+        p.see(&desc);
+        assert!(!p.update(at, Feedback::default()).unwrap().no_way);
+    }
+}

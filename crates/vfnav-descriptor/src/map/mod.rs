@@ -322,6 +322,33 @@ impl MapDescriptors {
         &self.spectrum[at..at + self.d]
     }
 
+    /// The point of cell `cell` (row-major index), if the cell is one of the map's.
+    pub fn point_of_cell(&self, cell: u32) -> Option<usize> {
+        self.cells.binary_search(&cell).ok()
+    }
+
+    /// The best score over the V headings (Eq. 6) of each of `points`, equal to the score map's
+    /// values there; for a few points, without a score map of the plan's size.
+    pub fn best_scores(&self, image: &Descriptor, points: &[usize]) -> Result<Vec<f32>> {
+        let img = self.check_image(image)?;
+        let qy = self.query(&img);
+        let mut scratch = Vec::new();
+        let mut out = Vec::with_capacity(points.len());
+        for &p in points {
+            if p >= self.len() {
+                return Err(DescriptorError::Shape {
+                    what: "map point",
+                    expected: format!("< {}", self.len()),
+                    got: p,
+                });
+            }
+            self.score_points_with(&qy, p, p + 1, &mut scratch, |_, s| {
+                out.push(s.iter().copied().fold(f32::NEG_INFINITY, f32::max));
+            });
+        }
+        Ok(out)
+    }
+
     /// The full score map of an image descriptor (Eq. 5, 6).
     pub fn score_map(&self, image: &Descriptor) -> Result<ScoreMap> {
         let img = self.check_image(image)?;

@@ -226,3 +226,24 @@ fn score_map_peaks_at_the_true_rotation_and_reductions() {
     assert!(map.score_map(&Descriptor::new(V, 8, vec![0.0; V * 8]).unwrap()).is_err());
     assert!(Descriptor::new(V, 16, vec![f32::NAN; V * 16]).is_err());
 }
+
+#[test]
+fn best_scores_of_single_points_equal_the_score_maps_best_heading() {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let spec = GridSpec { x0: 0.0, y0: 0.0, res: 0.1, nx: 13, ny: 11 };
+    let cells: Vec<u32> = (0..spec.len() as u32).filter(|c| c % 4 != 1).collect();
+    let data: Vec<f32> = (0..cells.len() * V * D).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let map = MapDescriptors::new(&spec, V, D, cells.clone(), data).unwrap();
+    let img = random(V, D, &mut rng);
+    let full = map.score_map(&img).unwrap();
+    let points: Vec<usize> = (0..map.len()).rev().step_by(3).collect();
+    let best = map.best_scores(&img, &points).unwrap();
+    for (&p, &b) in points.iter().zip(&best) {
+        let c = cells[p] as usize;
+        let want = full.values[c * V..(c + 1) * V].iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        assert_eq!(b, want, "point {p}");
+        assert_eq!(map.point_of_cell(cells[p]), Some(p));
+    }
+    assert_eq!(map.point_of_cell(1), None, "not a sample cell");
+    assert!(map.best_scores(&img, &[map.len()]).is_err(), "no such point");
+}

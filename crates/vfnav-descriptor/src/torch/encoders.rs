@@ -134,14 +134,54 @@ impl Encoders {
     /// keyed by the plan's JSON and the map encoder's file).
     pub fn map_descriptors(&self, building: &Building, cache_dir: Option<&Path>) -> Result<MapDescriptors> {
         let plan_hash = vfnav_core::stable_hash(building.plan().to_json().as_bytes());
+        self.describe_cells(building.plan(), *building.spec(), sample_cells(building), plan_hash, cache_dir)
+    }
+
+    /// Map descriptors of `cells` (sorted cells of `building`'s grid) with door `door` of its plan
+    /// closed: what the robot would see there were the door shut (a door found shut by sight,
+    /// `vfnav_nav::DoorCheckParams::seen_steps`). Cached like [`Encoders::map_descriptors`],
+    /// keyed by the closed plan and the cells.
+    pub fn closed_door_descriptors(
+        &self,
+        building: &Building,
+        door: usize,
+        cells: Vec<u32>,
+        cache_dir: Option<&Path>,
+    ) -> Result<MapDescriptors> {
+        let mut plan = building.plan().clone();
+        let n = plan.doors.len();
+        plan.doors
+            .get_mut(door)
+            .ok_or_else(|| DescriptorError::Shape {
+                what: "door index",
+                expected: format!("< {n}"),
+                got: door,
+            })?
+            .open = false;
+        let mut key = plan.to_json().into_bytes();
+        key.extend(b"closed-door cells");
+        key.extend(cells.iter().flat_map(|c| c.to_le_bytes()));
+        let hash = vfnav_core::stable_hash(&key);
+        self.describe_cells(&plan, *building.spec(), cells, hash, cache_dir)
+    }
+
+    /// The map branch on `cells` of `spec` in `plan`, through the cache under `key`.
+    fn describe_cells(
+        &self,
+        plan: &vfnav_floorplan::FloorPlan,
+        s: vfnav_floorplan::GridSpec,
+        cells: Vec<u32>,
+        key: u64,
+        cache_dir: Option<&Path>,
+    ) -> Result<MapDescriptors> {
         if let Some(dir) = cache_dir
-            && let Some(m) = cache::load(dir, plan_hash, self.model_hash)
+            && let Some(m) = cache::load(dir, key, self.model_hash)
+            && m.cells == cells
+            && m.spec() == s
         {
             return Ok(m);
         }
-        let cells = sample_cells(building);
-        let caster = RayCaster::new(building.plan());
-        let s = building.spec();
+        let caster = RayCaster::new(plan);
         let (v, d) = (self.cfg.v as usize, self.cfg.d as usize);
         let mut data = Vec::with_capacity(cells.len() * v * d);
         let mut feats = vec![0.0f32; 1024 * RAYS * RAY_FEATURES];
@@ -164,10 +204,10 @@ impl Encoders {
             let out = tch::no_grad(|| self.map.forward_ts(&[x]))?;
             data.extend(Vec::<f32>::try_from(out.flatten(0, -1))?);
         }
-        let map = MapDescriptors::new(s, v, d, cells, data)?;
+        let map = MapDescriptors::new(&s, v, d, cells, data)?;
         if let Some(dir) = cache_dir {
             // A cache that cannot be written is only slower next time.
-            let _ = cache::store(dir, plan_hash, self.model_hash, &map);
+            let _ = cache::store(dir, key, self.model_hash, &map);
         }
         Ok(map)
     }
