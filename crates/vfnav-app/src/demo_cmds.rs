@@ -119,8 +119,16 @@ pub fn bench_step(plan: &Path, models: &Path, steps: u64, json: bool) -> anyhow:
 /// `vfnav bench score`: the full score map and its best cell against
 /// [`vfnav_descriptor::MapDescriptors::best_window`] (what matching reads), on panoramas from the
 /// start poses of evaluation episodes, one thread. Both must find the same cell; the report has
-/// both times and the share of points the bounds left to score.
-pub fn bench_score(plan: &Path, models: &Path, views: u64, json: bool) -> anyhow::Result<()> {
+/// both times and the share of points the bounds left to score. With `max_points`, also the
+/// budgeted search ([`vfnav_descriptor::MapDescriptors::best_window_within`]): its times, and in
+/// how many views it found the full map's cell and said it was complete.
+pub fn bench_score(
+    plan: &Path,
+    models: &Path,
+    views: u64,
+    max_points: Option<usize>,
+    json: bool,
+) -> anyhow::Result<()> {
     use std::time::Instant;
     use vfnav_descriptor::ScoreMap;
     use vfnav_sim::{Env, EnvConfig};
@@ -142,6 +150,7 @@ pub fn bench_score(plan: &Path, models: &Path, views: u64, json: bool) -> anyhow
     let mut env = Env::new(std::sync::Arc::clone(&ctx.world), cfg, 0);
     let (mut full_ms, mut best_ms, mut exact, mut differ) = (0.0, 0.0, 0usize, 0u64);
     let mut per_view = Vec::with_capacity(views as usize);
+    let (mut capped, mut same, mut complete) = (Vec::new(), 0u64, 0u64);
     let mut win = ScoreMap::zeros(map.spec(), map.v);
     for k in 0..views {
         let ep = sample_episode(&ctx.world, 0, k, &EpisodeParams::evaluation())?;
@@ -162,6 +171,13 @@ pub fn bench_score(plan: &Path, models: &Path, views: u64, json: bool) -> anyhow
         if map.spec().index(b.i, b.j) != top {
             differ += 1;
         }
+        if let Some(cap) = max_points {
+            let t0 = Instant::now();
+            let w = map.best_window_within(peak, &desc, 0, &mut win, cap)?.context("a map without points")?;
+            capped.push(t0.elapsed().as_secs_f64() * 1e3);
+            same += u64::from(map.spec().index(w.i, w.j) == top);
+            complete += u64::from(w.complete);
+        }
     }
     if differ > 0 {
         bail!("best_window found another cell than the full map in {differ} of {views} views");
@@ -170,12 +186,23 @@ pub fn bench_score(plan: &Path, models: &Path, views: u64, json: bool) -> anyhow
     per_view.sort_by(f64::total_cmp);
     let median = per_view.get(per_view.len() / 2).copied().unwrap_or(0.0);
     let max = per_view.last().copied().unwrap_or(0.0);
+    let budget = max_points.map(|cap| {
+        let mean = capped.iter().sum::<f64>() / n;
+        capped.sort_by(f64::total_cmp);
+        serde_json::json!({
+            "max_points": cap, "mean_ms": mean,
+            "median_ms": capped.get(capped.len() / 2).copied().unwrap_or(0.0),
+            "max_ms": capped.last().copied().unwrap_or(0.0),
+            "same_cell_as_full_map": same, "complete": complete,
+        })
+    });
     let report = serde_json::json!({
         "plan": plan.name, "views": views, "points": map.len(),
         "full_map_and_argmax_ms": full_ms / n, "best_window_ms": best_ms / n,
         "best_window_median_ms": median, "best_window_max_ms": max,
         "speedup": full_ms / best_ms.max(1e-9),
         "points_scored_share": exact as f64 / n / map.len().max(1) as f64,
+        "budgeted": budget,
     });
     if json {
         println!("{report}");

@@ -12,6 +12,12 @@ use crate::map::NavMap;
 use crate::modules::{PoseInput, PoseSource};
 use crate::times::StepTimes;
 
+/// The relocalization's global search reads at most this many points finely
+/// ([`vfnav_descriptor::MapDescriptors::best_window_within`]): a bounded time on the largest
+/// floors, where a view the bounds cannot prune would otherwise read most of the map
+/// (docs/BENCHMARKS.md). No house or apartment has that many points to read.
+pub const GLOBAL_SEARCH_POINTS: usize = 20_000;
+
 /// How the localization starts.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
@@ -209,7 +215,8 @@ impl<'m> MapLocalizer<'m> {
             return Ok(None);
         };
         let spec = map.spec();
-        let Some(best) = map.best_window(peak, desc, 0, &mut self.scores)? else {
+        let Some(best) = map.best_window_within(peak, desc, 0, &mut self.scores, GLOBAL_SEARCH_POINTS)?
+        else {
             return Ok(None);
         };
         let b = spec.center(best.i, best.j);

@@ -177,6 +177,11 @@ pub enum BenchCmd {
         /// Panoramas.
         #[arg(long, default_value_t = 50)]
         views: u64,
+        /// Also the budgeted search of the relocalization's checks (at most this many points
+        /// bounded finely and scored exactly; its default), reporting how often it finds the
+        /// full map's cell.
+        #[arg(long, default_missing_value = "20000", num_args = 0..=1)]
+        max_points: Option<usize>,
         /// Print one JSON line.
         #[arg(long)]
         json: bool,

@@ -661,8 +661,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Demo { plan, models, out, seed, method } => {
             crate::demo_cmds::demo(plan.as_deref(), &models, &out, seed, method).map(|_| ())
         }
-        Command::Bench(BenchCmd::Score { plan, models, views, json }) => {
-            crate::demo_cmds::bench_score(&plan, &models, views, json)
+        Command::Bench(BenchCmd::Score { plan, models, views, max_points, json }) => {
+            crate::demo_cmds::bench_score(&plan, &models, views, max_points, json)
         }
         Command::Bench(BenchCmd::Step { plan, models, steps, json }) => {
             crate::demo_cmds::bench_step(&plan, &models, steps, json)

@@ -128,6 +128,10 @@ pub struct BestCell {
     pub score: f32,
     /// Points scored exactly to find it (of the map's `len()`).
     pub exact_points: usize,
+    /// Whether it is certainly the full score map's best cell: always for
+    /// [`MapDescriptors::best_window`]; for [`MapDescriptors::best_window_within`], unless its
+    /// budget left out a point whose bound reached the score found.
+    pub complete: bool,
 }
 
 /// [`MapDescriptors::best_window`]'s cascade: the frequencies ω ≤ each level's entry computed
@@ -530,6 +534,23 @@ impl MapDescriptors {
         radius: usize,
         out: &mut ScoreMap,
     ) -> Result<Option<BestCell>> {
+        self.best_window_within(index, image, radius, out, usize::MAX)
+    }
+
+    /// [`MapDescriptors::best_window`] with a budget: at most `max_points` points get the finer
+    /// bounds (those of the highest coarse bounds) and at most `max_points` are scored exactly
+    /// after them (in order of their bounds), so a view the bounds cannot prune (a low best
+    /// score: most points reach it) costs a bounded time. The cell found is then the best of
+    /// the points read, exact where it was scored; [`BestCell::complete`] says whether a point
+    /// left out could have been better.
+    pub fn best_window_within(
+        &self,
+        index: &PeakIndex,
+        image: &Descriptor,
+        radius: usize,
+        out: &mut ScoreMap,
+        max_points: usize,
+    ) -> Result<Option<BestCell>> {
         let (v, d, n) = (self.v, self.d, self.len());
         let nw = v / 2 + 1;
         if index.n != n || index.nw != nw {
@@ -645,6 +666,7 @@ impl MapDescriptors {
         }
         let tile_floor = best.map_or(f32::NEG_INFINITY, |(b, _)| b);
         let mut cand: Vec<(f32, u32)> = Vec::with_capacity(n);
+        let mut left_out = f32::NEG_INFINITY;
         for (level, &low) in BOUND_LEVELS.iter().enumerate() {
             let low = low.min(nw - 1);
             if level == 0 {
@@ -668,15 +690,26 @@ impl MapDescriptors {
             }
             let floor = best.map_or(f32::NEG_INFINITY, |(b, _)| b);
             cand.retain(|c| c.0 >= floor);
+            // Over budget: the highest bounds go on; the best bound left out is remembered.
+            if cand.len() > max_points {
+                cand.select_nth_unstable_by(max_points, |a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+                left_out = cand[max_points..].iter().fold(left_out, |m, c| m.max(c.0));
+                cand.truncate(max_points);
+            }
         }
         cand.sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
-        for (b, p) in cand {
+        for (scored, (b, p)) in cand.into_iter().enumerate() {
             if best.is_some_and(|(s, _)| b < s) {
+                break;
+            }
+            if scored >= max_points {
+                left_out = left_out.max(b);
                 break;
             }
             score_exactly(p as usize, &mut best);
         }
         let Some((score, p)) = best else { return Ok(None) };
+        let complete = left_out < score;
         let spec = self.spec();
         let cell = self.cells[p] as usize;
         let (i, j) = (cell % spec.nx, cell / spec.nx);
@@ -688,7 +721,7 @@ impl MapDescriptors {
             j + radius + 1,
             out,
         )?;
-        Ok(Some(BestCell { i, j, score, exact_points: exact }))
+        Ok(Some(BestCell { i, j, score, exact_points: exact, complete }))
     }
 
     /// The score map by direct loops over Eq. 2 and Eq. 3 (reference for tests).

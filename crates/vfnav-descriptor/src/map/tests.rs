@@ -81,6 +81,7 @@ fn best_window_finds_the_full_maps_best_cell_and_equals_it_around() {
             data.push((0..4).map(|b| w[b] * bases[b][e]).sum::<f32>() + rng.random_range(-0.1..0.1));
         }
     }
+    let mut incomplete = 0;
     for round in 0..12 {
         let img = if round < 6 {
             random(V, D, &mut rng)
@@ -110,6 +111,23 @@ fn best_window_finds_the_full_maps_best_cell_and_equals_it_around() {
         let b = map.best_window(&index, &img, 4, &mut out).unwrap().unwrap();
         assert_eq!((b.i, b.j), (c % spec.nx, c / spec.nx), "round {round}");
         assert_eq!(b.score, score);
+        assert!(b.complete);
+        // With a budget: never more exact scores than it allows beyond the floors' points; when
+        // it says complete, the full map's cell; otherwise the best of the points it scored.
+        for cap in [3, 30, 300, usize::MAX] {
+            let mut o = ScoreMap::zeros(spec, V);
+            let w = map.best_window_within(&index, &img, 0, &mut o, cap).unwrap().unwrap();
+            let floors = FLOOR_TILES * BLOCK_CELLS * BLOCK_CELLS + FLOOR_POINTS * BOUND_LEVELS.len();
+            assert!(w.exact_points <= cap.saturating_add(floors), "round {round} cap {cap}");
+            assert!(w.score <= score);
+            if w.complete {
+                assert_eq!((w.i, w.j, w.score), (b.i, b.j, score), "round {round} cap {cap}");
+            }
+            incomplete += usize::from(!w.complete);
+            if cap == usize::MAX {
+                assert!(w.complete && (w.i, w.j) == (b.i, b.j));
+            }
+        }
         assert!(b.exact_points >= 1 && b.exact_points <= cells.len());
         if round >= 6 {
             assert!(b.exact_points < cells.len() / 2, "round {round}: {} of {}", b.exact_points, cells.len());
@@ -144,6 +162,7 @@ fn best_window_finds_the_full_maps_best_cell_and_equals_it_around() {
             )
             .is_err()
     );
+    assert!(incomplete > 0, "no budget was ever too small: the test does not reach the capped case");
 }
 
 #[test]
