@@ -132,8 +132,12 @@ impl<'m> TopoPlanner<'m> {
     /// as passed), or one the plan from the estimate goes through. Evidence on others is dropped.
     /// Each with whether it was pressed into (or slid through: strong evidence) and the point
     /// to replan from (the estimate, or after a slide the dead-reckoned point).
-    fn shut_on_the_way(&mut self, est: Pose, last: Feedback) -> Vec<(usize, bool, Point)> {
-        let Some((p, cur)) = self.state.as_ref() else { return Vec::new() };
+    fn shut_on_the_way(
+        &mut self,
+        est: Pose,
+        last: Feedback,
+    ) -> Result<Vec<(usize, bool, Point)>, ModuleError> {
+        let Some((p, cur)) = self.state.as_ref() else { return Ok(Vec::new()) };
         let mut out = Vec::new();
         // Staying near a door handed over before the current one counts only while the robot is
         // not yet in a room of the current door (on the last leg: in the goal's room): waiting at
@@ -165,7 +169,7 @@ impl<'m> TopoPlanner<'m> {
         {
             for span in self.spans.iter().filter(|s| near_goals.contains(&s.door)) {
                 if span.in_view_from(&self.doors, xy(est))
-                    && let Ok(Some(look)) = self.map.door_looks_shut(span.door, &view, xy(est))
+                    && let Some(look) = self.map.door_looks_shut(span.door, &view, xy(est))?
                 {
                     sights.push((span.door, self.doors.sees_leaf(look)));
                 }
@@ -193,7 +197,7 @@ impl<'m> TopoPlanner<'m> {
                 out.push((d, pressed, from));
             }
         }
-        out
+        Ok(out)
     }
 
     /// Whether the last update handed over an intermediate goal rather than Algorithm 1's.
@@ -267,7 +271,7 @@ impl GoalPlanner for TopoPlanner<'_> {
             }
         }
         if !self.no_way {
-            for (d, pressed, from) in self.shut_on_the_way(est, last) {
+            for (d, pressed, from) in self.shut_on_the_way(est, last)? {
                 // The door is shut: round it, or nowhere.
                 let Some((p, cur)) = self.state.as_mut() else { break };
                 if !pressed {
