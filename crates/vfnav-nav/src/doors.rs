@@ -111,7 +111,7 @@ impl DoorSpan {
 
     /// The door's centre, unit vectors along its line and across it (the normal), and its
     /// length; `None` for a door of no length.
-    fn axes(&self) -> Option<(Point, Point, Point, f64)> {
+    pub(crate) fn axes(&self) -> Option<(Point, Point, Point, f64)> {
         let (dx, dy) = (self.b[0] - self.a[0], self.b[1] - self.a[1]);
         let len = dx.hypot(dy);
         (len >= 1e-9).then(|| (self.center(), [dx / len, dy / len], [-dy / len, dx / len], len))

@@ -110,15 +110,10 @@ impl NavMap {
     /// leaving out those within `DOOR_VIEW_GAP_M` of the door line (sorted, row-major). Empty for
     /// a door the plan does not have or of no length.
     pub fn door_view_cells(&self, door: usize) -> Vec<u32> {
-        let plan = self.building.plan();
-        let Some(d) = plan.doors.get(door) else { return Vec::new() };
-        let (dx, dy) = (d.b[0] - d.a[0], d.b[1] - d.a[1]);
-        let len = dx.hypot(dy);
-        if len < 1e-9 {
+        let Some(d) = self.building.plan().doors.get(door) else { return Vec::new() };
+        let Some((c, _, n, _)) = (crate::doors::DoorSpan { door, a: d.a, b: d.b }).axes() else {
             return Vec::new();
-        }
-        let c = [(d.a[0] + d.b[0]) / 2.0, (d.a[1] + d.b[1]) / 2.0];
-        let n = [-dy / len, dx / len];
+        };
         let spec = self.building.spec();
         let pass = self.building.passable();
         let r = (DOOR_VIEW_RADIUS_M / spec.res).ceil() as i64;
@@ -156,16 +151,19 @@ impl NavMap {
         at: vfnav_core::Point,
     ) -> Result<Option<DoorLook>> {
         let Some(open) = self.descriptors.as_ref() else { return Ok(None) };
-        if !self.door_views.iter().any(|(d, _)| *d == door) {
+        if self.door_view(door).is_none() {
             return Ok(None);
         }
+        let best = |s: Vec<f32>| s.into_iter().fold(f32::NEG_INFINITY, f32::max);
         let (mut this, mut other) = (None::<f32>, f32::NEG_INFINITY);
+        // The map's points of every view cell read, each scored once (the views share cells).
+        let mut as_plan = Vec::new();
         for (d, closed) in &self.door_views {
             let spec = closed.spec();
             if spec != open.spec() {
                 continue;
             }
-            let (mut near, mut as_plan) = (Vec::new(), Vec::new());
+            let mut near = Vec::new();
             for (k, &c) in closed.cells.iter().enumerate() {
                 let (i, j) = spec.cell(c as usize);
                 if vfnav_floorplan::dist(spec.center(i, j), at) <= DOOR_VIEW_READ_M
@@ -178,15 +176,16 @@ impl NavMap {
             if near.is_empty() {
                 continue;
             }
-            let best = |s: Vec<f32>| s.into_iter().fold(f32::NEG_INFINITY, f32::max);
             let shut = best(closed.best_scores(view, &near)?);
-            other = other.max(best(open.best_scores(view, &as_plan)?));
             if *d == door {
                 this = Some(shut);
             } else {
                 other = other.max(shut);
             }
         }
+        as_plan.sort_unstable();
+        as_plan.dedup();
+        other = other.max(best(open.best_scores(view, &as_plan)?));
         Ok(this.map(|s| DoorLook { closed: f64::from(s), other: f64::from(other) }))
     }
 
