@@ -596,19 +596,27 @@ fn code(p: Point) -> Vec<f32> {
     (0..8).flat_map(|_| one.iter().map(|&v| v as f32)).collect()
 }
 
-/// The two rooms with map descriptors from [`code`].
-fn coded_map() -> NavMap {
-    let map = NavMap::new(&two_rooms()).unwrap();
+/// Map descriptors of `cells` of `map`'s grid, each from `code_of` at the cell's centre.
+fn coded_descriptors(
+    map: &NavMap,
+    cells: Vec<u32>,
+    code_of: fn(Point) -> Vec<f32>,
+) -> vfnav_descriptor::MapDescriptors {
     let spec = *map.building().spec();
-    let cells = vfnav_descriptor::sample_cells(map.building());
     let data: Vec<f32> = cells
         .iter()
         .flat_map(|&c| {
             let (i, j) = spec.cell(c as usize);
-            code(spec.center(i, j))
+            code_of(spec.center(i, j))
         })
         .collect();
-    let md = vfnav_descriptor::MapDescriptors::new(&spec, 8, 5, cells, data).unwrap();
+    vfnav_descriptor::MapDescriptors::new(&spec, 8, 5, cells, data).unwrap()
+}
+
+/// The two rooms with map descriptors from [`code`].
+fn coded_map() -> NavMap {
+    let map = NavMap::new(&two_rooms()).unwrap();
+    let md = coded_descriptors(&map, vfnav_descriptor::sample_cells(map.building()), code);
     map.with_descriptors(md)
 }
 
@@ -828,16 +836,7 @@ fn leaf_code(p: Point) -> Vec<f32> {
 
 /// A closed-door view of `map`'s door: [`leaf_code`] at the door's view cells.
 fn leaf_view(map: &NavMap) -> vfnav_descriptor::MapDescriptors {
-    let spec = *map.building().spec();
-    let cells = map.door_view_cells(0);
-    let data: Vec<f32> = cells
-        .iter()
-        .flat_map(|&c| {
-            let (i, j) = spec.cell(c as usize);
-            leaf_code(spec.center(i, j))
-        })
-        .collect();
-    vfnav_descriptor::MapDescriptors::new(&spec, 8, 5, cells, data).unwrap()
+    coded_descriptors(map, map.door_view_cells(0), leaf_code)
 }
 
 /// [`coded_map`] with the closed-door view of its door ([`leaf_view`]).
