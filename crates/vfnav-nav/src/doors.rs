@@ -60,6 +60,14 @@ pub struct DoorCheckParams {
     /// view (a leaf would change little of the panorama) and what stands behind it can look
     /// like one.
     pub seen_min_deg: f64,
+    /// The sight check's allowance for an estimate that is off unnoticed, metres (0 turns it
+    /// off): the closed-door view must also fit better, by more than `seen_margin`, than the
+    /// plan as it is anywhere within this of the estimate ([`crate::NavMap::plan_fit_near`]).
+    /// An estimate a metre or two off, which the localizer's checks do not flag, can stand
+    /// where the plan with a nearby door closed happens to fit better than the plan there. Off
+    /// by default (on validation it delayed the reports of truly shut doors); on for a robot
+    /// that may be carried away ([`crate::NavOptions::may_be_carried`]).
+    pub seen_near_m: f64,
 }
 
 impl DoorCheckParams {
@@ -67,6 +75,12 @@ impl DoorCheckParams {
     /// more than `seen_margin` and reaches `seen_floor` itself.
     pub fn sees_leaf(&self, look: crate::DoorLook) -> bool {
         look.margin() > self.seen_margin && look.closed >= self.seen_floor
+    }
+
+    /// Whether a reading that [`DoorCheckParams::sees_leaf`] still holds against `near`, the
+    /// plan's best fit within `seen_near_m` of the estimate (`None`: nothing to compare).
+    pub fn sees_leaf_near(&self, look: crate::DoorLook, near: Option<f64>) -> bool {
+        near.is_none_or(|n| look.closed - n > self.seen_margin)
     }
 }
 
@@ -85,6 +99,7 @@ impl Default for DoorCheckParams {
             seen_margin: 0.03,
             seen_floor: 0.8,
             seen_min_deg: 35.0,
+            seen_near_m: 0.0,
         }
     }
 }

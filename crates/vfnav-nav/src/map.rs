@@ -3,7 +3,7 @@
 use std::sync::OnceLock;
 
 use vfnav_descriptor::{Descriptor, MapDescriptors, PeakIndex};
-use vfnav_floorplan::{Building, BuildingParams, FloorPlan};
+use vfnav_floorplan::{Building, BuildingParams, FloorPlan, GridSpec};
 use vfnav_topo::{OccupancyGrid, TopoGraph};
 
 use crate::error::Result;
@@ -38,6 +38,21 @@ impl DoorLook {
     pub fn margin(&self) -> f64 {
         self.closed - self.other
     }
+}
+
+/// The cells of `spec` whose centres lie within `radius_m` of `c`, row by row.
+fn cells_within(
+    spec: &GridSpec,
+    c: vfnav_core::Point,
+    radius_m: f64,
+) -> impl Iterator<Item = (usize, usize)> + '_ {
+    let r = (radius_m / spec.res).ceil() as i64 + 1;
+    let (ci, cj) =
+        (((c[0] - spec.x0) / spec.res).floor() as i64, ((c[1] - spec.y0) / spec.res).floor() as i64);
+    let (i0, i1) = ((ci - r).max(0), (ci + r + 1).min(spec.nx as i64));
+    (((cj - r).max(0))..(cj + r + 1).min(spec.ny as i64))
+        .flat_map(move |j| (i0..i1.max(i0)).map(move |i| (i as usize, j as usize)))
+        .filter(move |&(i, j)| vfnav_floorplan::dist(spec.center(i, j), c) <= radius_m)
 }
 
 /// A floor plan as the navigator uses it: the building (rooms, doors, passable cells), its
@@ -116,24 +131,16 @@ impl NavMap {
         };
         let spec = self.building.spec();
         let pass = self.building.passable();
-        let r = (DOOR_VIEW_RADIUS_M / spec.res).ceil() as i64;
-        let (ci, cj) =
-            (((c[0] - spec.x0) / spec.res).floor() as i64, ((c[1] - spec.y0) / spec.res).floor() as i64);
-        let mut cells = Vec::new();
-        for j in (cj - r).max(0)..(cj + r + 1).min(spec.ny as i64) {
-            for i in (ci - r).max(0)..(ci + r + 1).min(spec.nx as i64) {
-                let (i, j) = (i as usize, j as usize);
-                if i % DOOR_VIEW_STRIDE != 0 || j % DOOR_VIEW_STRIDE != 0 || !pass[spec.index(i, j)] {
-                    continue;
-                }
+        cells_within(spec, c, DOOR_VIEW_RADIUS_M)
+            .filter(|&(i, j)| {
+                i % DOOR_VIEW_STRIDE == 0 && j % DOOR_VIEW_STRIDE == 0 && pass[spec.index(i, j)]
+            })
+            .filter(|&(i, j)| {
                 let p = spec.center(i, j);
-                let (rx, ry) = (p[0] - c[0], p[1] - c[1]);
-                if rx.hypot(ry) <= DOOR_VIEW_RADIUS_M && (rx * n[0] + ry * n[1]).abs() >= DOOR_VIEW_GAP_M {
-                    cells.push(spec.index(i, j) as u32);
-                }
-            }
-        }
-        cells
+                ((p[0] - c[0]) * n[0] + (p[1] - c[1]) * n[1]).abs() >= DOOR_VIEW_GAP_M
+            })
+            .map(|(i, j)| spec.index(i, j) as u32)
+            .collect()
     }
 
     /// How the panorama's descriptor `view` fits the plan with `door` closed against any other
@@ -187,6 +194,31 @@ impl NavMap {
         as_plan.dedup();
         other = other.max(best(open.best_scores(view, &as_plan)?));
         Ok(this.map(|s| DoorLook { closed: f64::from(s), other: f64::from(other) }))
+    }
+
+    /// The best score over headings (Eq. 6) of `view` among the map descriptors' points (the
+    /// plan as it is) within `radius_m` of `at`: how well the plan explains the panorama
+    /// anywhere the estimate could be off by that much unnoticed. `None` without map
+    /// descriptors or a point within the radius.
+    pub fn plan_fit_near(
+        &self,
+        view: &Descriptor,
+        at: vfnav_core::Point,
+        radius_m: f64,
+    ) -> Result<Option<f64>> {
+        let Some(open) = self.descriptors.as_ref() else { return Ok(None) };
+        let spec = open.spec();
+        if !(radius_m.is_finite() && radius_m >= 0.0) {
+            return Ok(None);
+        }
+        let points: Vec<usize> = cells_within(&spec, at, radius_m)
+            .filter_map(|(i, j)| open.point_of_cell(spec.index(i, j) as u32))
+            .collect();
+        if points.is_empty() {
+            return Ok(None);
+        }
+        let best = open.best_scores(view, &points)?.into_iter().fold(f32::NEG_INFINITY, f32::max);
+        Ok(Some(f64::from(best)))
     }
 
     /// The building.

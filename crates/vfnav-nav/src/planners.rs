@@ -171,7 +171,12 @@ impl<'m> TopoPlanner<'m> {
                 if span.in_view_from(&self.doors, xy(est))
                     && let Some(look) = self.map.door_looks_shut(span.door, &view, xy(est))?
                 {
-                    sights.push((span.door, self.doors.sees_leaf(look)));
+                    let mut seen = self.doors.sees_leaf(look);
+                    if seen && self.doors.seen_near_m > 0.0 {
+                        let near = self.map.plan_fit_near(&view, xy(est), self.doors.seen_near_m)?;
+                        seen = self.doors.sees_leaf_near(look, near);
+                    }
+                    sights.push((span.door, seen));
                 }
             }
         }

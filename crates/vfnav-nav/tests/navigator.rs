@@ -886,6 +886,58 @@ fn a_shut_leaf_fits_the_closed_door_view_and_an_open_door_the_plan() {
     assert!(both.door_looks_shut(0, &shut, at).unwrap().unwrap().margin() <= 0.0);
 }
 
+/// The plan's best fit near a point reads every map point within the radius and none beyond it.
+#[test]
+fn the_plans_fit_near_an_estimate_reads_the_points_within_the_radius() {
+    let map = coded_map();
+    let at = [3.0, 1.5];
+    let there = vfnav_descriptor::Descriptor { v: 8, d: 5, data: code([4.6, 1.5]) };
+    let wide = map.plan_fit_near(&there, at, 2.0).unwrap().unwrap();
+    let narrow = map.plan_fit_near(&there, at, 0.5).unwrap().unwrap();
+    assert!(wide > 0.99, "the place 1.6 m away is within 2 m: {wide}");
+    assert!(narrow < wide - 0.02, "but not within 0.5 m: {narrow} against {wide}");
+    let own = vfnav_descriptor::Descriptor { v: 8, d: 5, data: code(at) };
+    assert!(map.plan_fit_near(&own, at, 0.1).unwrap().unwrap() > 0.99);
+    assert!(map.plan_fit_near(&own, [40.0, 40.0], 1.0).unwrap().is_none(), "no point within reach");
+    assert!(NavMap::new(&two_rooms()).unwrap().plan_fit_near(&own, at, 2.0).unwrap().is_none());
+}
+
+/// A closed-door view that looks like the plan 1.2 m further on: what a robot sees whose estimate
+/// is 1.2 m short of where it stands, unnoticed, when the plan with a nearby door closed happens to
+/// fit better at the estimate than the plan itself.
+fn mimic_code(p: Point) -> Vec<f32> {
+    code([p[0] + 1.2, p[1]])
+}
+
+/// With `seen_near_m` the sight check holds out against a pose error: a panorama the plan explains
+/// within that radius of the estimate marks nothing, a leaf no place of the plan explains is still
+/// seen.
+#[test]
+fn the_sight_check_allows_for_an_estimate_off_by_up_to_seen_near_m() {
+    use vfnav_nav::{Feedback, GoalPlanner};
+    let base = coded_map();
+    let mimic = coded_descriptors(&base, base.door_view_cells(0), mimic_code);
+    let leafy = coded_map_with_leaf();
+    let mimicking = coded_map().with_door_views(vec![(0, mimic)]);
+    let opts = NavOptions::default();
+    let at = Pose { x: 3.0, y: 1.5, yaw: 0.0 };
+    let reported = |map: &NavMap, near_m: f64, view: Vec<f32>| {
+        let doors = vfnav_nav::DoorCheckParams { seen_near_m: near_m, ..opts.doors };
+        let mut p = TopoPlanner::with_waypoints(map, opts.planner, opts.waypoints).with_door_check(doors);
+        p.start(Pose { x: 1.5, y: 1.5, yaw: 0.0 }, [6.5, 1.5]).unwrap();
+        let desc = vfnav_descriptor::Descriptor { v: 8, d: 5, data: view };
+        let turn = Feedback { action: Action::Left, ..Feedback::default() };
+        (0..30).any(|_| {
+            p.see(&desc);
+            p.update(at, turn).unwrap().no_way
+        })
+    };
+    let off_by = mimic_code([at.x, at.y]);
+    assert!(reported(&mimicking, 0.0, off_by.clone()), "without the allowance the mimic is taken for a leaf");
+    assert!(!reported(&mimicking, 2.0, off_by), "the plan 1.2 m on explains it");
+    assert!(reported(&leafy, 2.0, leaf_code([at.x, at.y])), "a leaf nothing near explains is seen");
+}
+
 /// The topological planner fed panoramas of the leaf while the robot waits 1 m before the door:
 /// the door counts as shut after `seen_steps` (once the first `SIGHT_AFTER_START` updates after
 /// the start have passed) and, the only way, the goal as unreachable; fed the plan's own view,
@@ -923,4 +975,18 @@ fn a_leaf_in_sight_marks_the_door_shut_and_the_plan_view_does_not() {
         p.see(&desc);
         assert!(!p.update(at, Feedback::default()).unwrap().no_way);
     }
+}
+
+/// The options for a robot that may be carried away: checks after a known start, and the sight
+/// check's allowance as wide as the localizer's blind radius unless one was chosen.
+#[test]
+fn a_robot_that_may_be_carried_checks_its_pose_and_allows_for_its_error() {
+    let base = NavOptions::default();
+    assert!(!base.relocalize.after_known_start && base.doors.seen_near_m == 0.0, "off by default");
+    let c = base.clone().may_be_carried();
+    assert!(c.relocalize.after_known_start);
+    assert_eq!(c.doors.seen_near_m, base.relocalize.far_m);
+    let mut own = NavOptions::default();
+    own.doors.seen_near_m = 0.7;
+    assert_eq!(own.may_be_carried().doors.seen_near_m, 0.7, "a chosen allowance is kept");
 }
