@@ -102,8 +102,10 @@ mod tests {
         }
         assert!(n >= 7, "{n} configurations");
         let always = RunConfig::read(&dir.join("relocalize-always.toml")).unwrap_or_else(|e| panic!("{e:#}"));
-        assert!(!RunConfig::default().navigator.relocalize.after_known_start);
-        assert_eq!(always.navigator, NavOptions::default().may_be_carried(), "the kidnap row's options");
+        assert!(
+            always.navigator.relocalize.after_known_start
+                && !RunConfig::default().navigator.relocalize.after_known_start
+        );
     }
 
     /// docs/PROTOCOL.md's table of keys gives each one's default: every value it states is the

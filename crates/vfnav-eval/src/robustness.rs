@@ -88,8 +88,7 @@ pub struct RobustnessJob {
     pub seed: u64,
     /// Models folder.
     pub models: PathBuf,
-    /// The navigator's options (`--config`); the kidnap row runs them for a robot that may be
-    /// carried away ([`vfnav_nav::NavOptions::may_be_carried`]).
+    /// The navigator's options (`--config`); the kidnap row also relocalizes after a known start.
     pub config: RunConfig,
     /// Batched episodes per core (`vfnav eval --batch`).
     pub batch: usize,
@@ -153,7 +152,7 @@ impl RowResult {
 fn row_job(job: &RobustnessJob, spec: &RowSpec) -> EvalJob {
     let mut config = job.config.clone();
     if spec.kidnap {
-        config.navigator = config.navigator.may_be_carried();
+        config.navigator.relocalize.after_known_start = true;
     }
     EvalJob {
         plans: job.plans.clone(),

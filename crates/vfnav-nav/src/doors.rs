@@ -60,13 +60,14 @@ pub struct DoorCheckParams {
     /// view (a leaf would change little of the panorama) and what stands behind it can look
     /// like one.
     pub seen_min_deg: f64,
-    /// The sight check's allowance for an estimate that is off unnoticed, metres (0 turns it
-    /// off): the closed-door view must also fit better, by more than `seen_margin`, than the
-    /// plan as it is anywhere within this of the estimate ([`crate::NavMap::plan_fit_near`]).
-    /// An estimate a metre or two off, which the localizer's checks do not flag, can stand
-    /// where the plan with a nearby door closed happens to fit better than the plan there. Off
-    /// by default (on validation it delayed the reports of truly shut doors); on for a robot
-    /// that may be carried away ([`crate::NavOptions::may_be_carried`]).
+    /// The sight check's allowance for an estimate found by a search of the plan (after an
+    /// unknown start or a restart, [`crate::PoseSource::searched`]), metres (0 turns it off):
+    /// the closed-door view must also fit better, by more than `seen_margin`, than the plan as
+    /// it is anywhere within this of the estimate ([`crate::NavMap::plan_fit_near`]). Such an
+    /// estimate can settle a metre or two off, nearer than the localizer's checks tell
+    /// (`relocalize.far_m`, the default here too), where the plan with a nearby door closed
+    /// may fit better than the plan itself. An estimate tracked from a known start is read
+    /// without it: there it only delayed the reports of truly shut doors (docs/PLANNING.md).
     pub seen_near_m: f64,
 }
 
@@ -99,7 +100,7 @@ impl Default for DoorCheckParams {
             seen_margin: 0.03,
             seen_floor: 0.8,
             seen_min_deg: 35.0,
-            seen_near_m: 0.0,
+            seen_near_m: 2.0,
         }
     }
 }

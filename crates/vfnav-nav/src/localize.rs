@@ -397,6 +397,10 @@ impl PoseSource for MapLocalizer<'_> {
         self.restarts
     }
 
+    fn searched(&self) -> bool {
+        self.first_fix || self.restarts > 0
+    }
+
     fn verify(&mut self) -> Result<bool, ModuleError> {
         let Some((d, est)) = self.last.take() else {
             return Ok(true);

@@ -52,6 +52,12 @@ pub trait PoseSource: Send {
     fn restarts(&self) -> u32 {
         0
     }
+    /// Whether the estimate was found by a search of the whole plan (after an unknown start,
+    /// by matching, or after a restart) rather than tracked from a known start: such an
+    /// estimate may have settled a metre or two off, nearer than any check can tell.
+    fn searched(&self) -> bool {
+        false
+    }
     /// A check of the estimate on the last panorama before the robot stops for good: `false`
     /// when the evidence is against it (the source then restarts and is not trusted).
     fn verify(&mut self) -> Result<bool, ModuleError> {
@@ -145,8 +151,9 @@ pub trait GoalPlanner: Send {
         Vec::new()
     }
     /// This step's image descriptor, before [`GoalPlanner::update`], when the pose source
-    /// computed one (a planner may look at it: the topological planner sees shut doors with it).
-    fn see(&mut self, _view: &Descriptor) {}
+    /// computed one (a planner may look at it: the topological planner sees shut doors with it),
+    /// and whether the estimate was found by a search ([`PoseSource::searched`]).
+    fn see(&mut self, _view: &Descriptor, _searched: bool) {}
 }
 
 impl<D: ImageDescriber + ?Sized> ImageDescriber for &mut D {

@@ -57,21 +57,6 @@ pub struct NavOptions {
     pub step_m: f64,
 }
 
-impl NavOptions {
-    /// The options for a robot that may be carried away unnoticed (`vfnav eval --kidnap`,
-    /// `fixtures/configs/relocalize-always.toml`): the localizer's checks after a known start too,
-    /// and, unless set already, the sight check's allowance for an estimate off by less than the
-    /// checks can tell (`doors.seen_near_m` = `relocalize.far_m`): after a relocalization the
-    /// estimate may settle a metre or two off, where a door nearby "looks shut".
-    pub fn may_be_carried(mut self) -> Self {
-        self.relocalize.after_known_start = true;
-        if self.doors.seen_near_m == 0.0 {
-            self.doors.seen_near_m = self.relocalize.far_m;
-        }
-        self
-    }
-}
-
 impl Default for NavOptions {
     fn default() -> Self {
         Self {
@@ -425,7 +410,7 @@ impl<'a> Navigator<'a> {
         if let Some(d) = desc.as_ref()
             && !self.m.pose.doubted()
         {
-            self.m.planner.see(d);
+            self.m.planner.see(d, self.m.pose.searched());
         }
         Ok(())
     }

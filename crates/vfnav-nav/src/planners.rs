@@ -79,8 +79,9 @@ pub struct TopoPlanner<'m> {
     stayed: Vec<usize>,
     retried: bool,
     no_way: bool,
-    /// This step's image descriptor, for the sight check.
-    view: Option<vfnav_descriptor::Descriptor>,
+    /// This step's image descriptor, for the sight check, and whether the estimate was found by
+    /// a search ([`crate::PoseSource::searched`]).
+    view: Option<(vfnav_descriptor::Descriptor, bool)>,
     /// Updates left before the sight check reads again (after every start: a pose just found
     /// may still be a little off, and a leaf read from a wrong place is a false alarm).
     blind: u32,
@@ -164,7 +165,7 @@ impl<'m> TopoPlanner<'m> {
         let mut sights = Vec::new();
         let blind = self.blind > 0;
         self.blind = self.blind.saturating_sub(1);
-        if let Some(view) =
+        if let Some((view, searched)) =
             self.view.take().filter(|_| self.doors.enabled && self.doors.seen_steps > 0 && !blind)
         {
             for span in self.spans.iter().filter(|s| near_goals.contains(&s.door)) {
@@ -172,7 +173,7 @@ impl<'m> TopoPlanner<'m> {
                     && let Some(look) = self.map.door_looks_shut(span.door, &view, xy(est))?
                 {
                     let mut seen = self.doors.sees_leaf(look);
-                    if seen && self.doors.seen_near_m > 0.0 {
+                    if seen && searched && self.doors.seen_near_m > 0.0 {
                         let near = self.map.plan_fit_near(&view, xy(est), self.doors.seen_near_m)?;
                         seen = self.doors.sees_leaf_near(look, near);
                     }
@@ -367,9 +368,9 @@ impl GoalPlanner for TopoPlanner<'_> {
         self.state.as_ref().map(|(p, _)| p.shut_doors().to_vec()).unwrap_or_default()
     }
 
-    fn see(&mut self, view: &vfnav_descriptor::Descriptor) {
+    fn see(&mut self, view: &vfnav_descriptor::Descriptor, searched: bool) {
         if self.doors.enabled && self.doors.seen_steps > 0 {
-            self.view = Some(view.clone());
+            self.view = Some((view.clone(), searched));
         }
     }
 }

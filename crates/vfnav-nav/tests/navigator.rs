@@ -654,6 +654,7 @@ fn tracking_from_a_known_start_does_not_build_the_global_search_index() {
 
 #[test]
 fn a_kidnapped_localizer_notices_restarts_and_finds_the_pose() {
+    use vfnav_nav::PoseSource;
     let map = coded_map();
     let start = Pose { x: 1.5, y: 1.5, yaw: 0.0 };
     // After a known start relocalization is off unless asked for (a kidnap is the reason).
@@ -689,6 +690,7 @@ fn a_kidnapped_localizer_notices_restarts_and_finds_the_pose() {
     assert!(!trust[0] && *trust.last().unwrap(), "{trust:?}");
     let e = global.localizer().estimate();
     assert!((e.x - 2.5).hypot(e.y - 2.0) < 1.0, "found: {e:?}");
+    assert!(global.searched() && loc.searched() && !blind.searched(), "found by a search, or tracked");
 }
 
 /// After a known start the checks come every `check_every_known_start` steps (a robot that may
@@ -806,6 +808,7 @@ fn a_line_through_a_wall_is_out_of_sight_and_one_through_the_doorway_is_not() {
 /// best cell behind the wall counts as far, the networks restart and find the new place.
 #[test]
 fn a_robot_carried_through_a_wall_into_the_next_room_is_noticed() {
+    use vfnav_nav::PoseSource;
     let map = coded_map();
     let start = Pose { x: 3.4, y: 0.5, yaw: 0.0 };
     let always = vfnav_nav::RelocParams { after_known_start: true, ..vfnav_nav::RelocParams::default() };
@@ -815,8 +818,10 @@ fn a_robot_carried_through_a_wall_into_the_next_room_is_noticed() {
             .unwrap()
             .with_relocalization(reloc);
         assert!(watch(&mut loc, [3.4, 0.5], 30).iter().all(|&t| t));
+        assert!(!loc.searched(), "tracked from the known start");
         let trust = watch(&mut loc, [4.6, 0.5], 80);
         let e = loc.localizer().estimate();
+        assert_eq!(loc.searched(), loc.restarts() > 0, "found again by a search after a restart");
         if walls {
             assert!(loc.restarts() >= 1, "noticed");
             assert!(*trust.last().unwrap(), "trusted again");
@@ -909,9 +914,10 @@ fn mimic_code(p: Point) -> Vec<f32> {
     code([p[0] + 1.2, p[1]])
 }
 
-/// With `seen_near_m` the sight check holds out against a pose error: a panorama the plan explains
-/// within that radius of the estimate marks nothing, a leaf no place of the plan explains is still
-/// seen.
+/// With `seen_near_m` the sight check holds out against the error of an estimate found by a
+/// search: a panorama the plan explains within that radius of the estimate marks nothing, a leaf no
+/// place of the plan explains is still seen; an estimate tracked from a known start is read without
+/// the allowance.
 #[test]
 fn the_sight_check_allows_for_an_estimate_off_by_up_to_seen_near_m() {
     use vfnav_nav::{Feedback, GoalPlanner};
@@ -921,21 +927,28 @@ fn the_sight_check_allows_for_an_estimate_off_by_up_to_seen_near_m() {
     let mimicking = coded_map().with_door_views(vec![(0, mimic)]);
     let opts = NavOptions::default();
     let at = Pose { x: 3.0, y: 1.5, yaw: 0.0 };
-    let reported = |map: &NavMap, near_m: f64, view: Vec<f32>| {
+    let reported = |map: &NavMap, near_m: f64, searched: bool, view: Vec<f32>| {
         let doors = vfnav_nav::DoorCheckParams { seen_near_m: near_m, ..opts.doors };
         let mut p = TopoPlanner::with_waypoints(map, opts.planner, opts.waypoints).with_door_check(doors);
         p.start(Pose { x: 1.5, y: 1.5, yaw: 0.0 }, [6.5, 1.5]).unwrap();
         let desc = vfnav_descriptor::Descriptor { v: 8, d: 5, data: view };
         let turn = Feedback { action: Action::Left, ..Feedback::default() };
         (0..30).any(|_| {
-            p.see(&desc);
+            p.see(&desc, searched);
             p.update(at, turn).unwrap().no_way
         })
     };
     let off_by = mimic_code([at.x, at.y]);
-    assert!(reported(&mimicking, 0.0, off_by.clone()), "without the allowance the mimic is taken for a leaf");
-    assert!(!reported(&mimicking, 2.0, off_by), "the plan 1.2 m on explains it");
-    assert!(reported(&leafy, 2.0, leaf_code([at.x, at.y])), "a leaf nothing near explains is seen");
+    assert!(
+        reported(&mimicking, 0.0, true, off_by.clone()),
+        "without the allowance the mimic is taken for a leaf"
+    );
+    assert!(!reported(&mimicking, 2.0, true, off_by.clone()), "the plan 1.2 m on explains it");
+    assert!(
+        reported(&mimicking, 2.0, false, off_by),
+        "an estimate tracked from a known start is read as it is"
+    );
+    assert!(reported(&leafy, 2.0, true, leaf_code([at.x, at.y])), "a leaf nothing near explains is seen");
 }
 
 /// The topological planner fed panoramas of the leaf while the robot waits 1 m before the door:
@@ -956,7 +969,7 @@ fn a_leaf_in_sight_marks_the_door_shut_and_the_plan_view_does_not() {
         let turn = Feedback { action: Action::Left, ..Feedback::default() };
         (0..30)
             .map(|_| {
-                p.see(&desc);
+                p.see(&desc, false);
                 p.update(at, turn).unwrap().no_way
             })
             .collect::<Vec<bool>>()
@@ -972,21 +985,7 @@ fn a_leaf_in_sight_marks_the_door_shut_and_the_plan_view_does_not() {
     p.start(Pose { x: 1.5, y: 1.5, yaw: 0.0 }, [6.5, 1.5]).unwrap();
     let desc = vfnav_descriptor::Descriptor { v: 8, d: 5, data: leaf_code([at.x, at.y]) };
     for _ in 0..30 {
-        p.see(&desc);
+        p.see(&desc, false);
         assert!(!p.update(at, Feedback::default()).unwrap().no_way);
     }
-}
-
-/// The options for a robot that may be carried away: checks after a known start, and the sight
-/// check's allowance as wide as the localizer's blind radius unless one was chosen.
-#[test]
-fn a_robot_that_may_be_carried_checks_its_pose_and_allows_for_its_error() {
-    let base = NavOptions::default();
-    assert!(!base.relocalize.after_known_start && base.doors.seen_near_m == 0.0, "off by default");
-    let c = base.clone().may_be_carried();
-    assert!(c.relocalize.after_known_start);
-    assert_eq!(c.doors.seen_near_m, base.relocalize.far_m);
-    let mut own = NavOptions::default();
-    own.doors.seen_near_m = 0.7;
-    assert_eq!(own.may_be_carried().doors.seen_near_m, 0.7, "a chosen allowance is kept");
 }
