@@ -64,8 +64,8 @@ pub struct DoorCheckParams {
     /// unknown start or a restart, [`crate::PoseSource::searched`]), metres (0 turns it off):
     /// the closed-door view must also fit better, by more than `seen_margin`, than the plan as
     /// it is anywhere within this of the estimate ([`crate::NavMap::plan_fit_near`]). Such an
-    /// estimate can settle a metre or two off, nearer than the localizer's checks tell
-    /// (`relocalize.far_m`, the default here too), where the plan with a nearby door closed
+    /// estimate can settle a metre or two off, where the localizer's checks (`relocalize.far_m`)
+    /// tell little, and the plan with a nearby door closed
     /// may fit better than the plan itself. An estimate tracked from a known start is read
     /// without it: there it only delayed the reports of truly shut doors (docs/PLANNING.md).
     pub seen_near_m: f64,

@@ -60,7 +60,10 @@ pub struct RelocParams {
     /// kidnapped robot sooner than 3; after an unknown start on office floors, checks that
     /// often restart on look-alike offices (docs/RESULTS.md, "Relocalization").
     pub check_every_known_start: u32,
-    /// How far the best cell must be from the estimate to count against it, metres.
+    /// How far the best cell must be from the estimate to count against it, metres (half of it:
+    /// the radius of the estimate's own best score). Chosen on validation: 1.5 found a kidnapped
+    /// robot's pose better than 2.0, where an estimate settled 1.5–2 m off stayed unnoticed
+    /// (docs/LOCALIZATION.md).
     pub far_m: f64,
     /// How much better its score must be (scores are in [0, 1]).
     pub margin: f32,
@@ -91,7 +94,7 @@ impl Default for RelocParams {
             after_known_start: false,
             check_every: 3,
             check_every_known_start: 2,
-            far_m: 2.0,
+            far_m: 1.5,
             margin: 0.02,
             window: 5,
             lost_after: 3,
