@@ -183,16 +183,17 @@ pub fn bench_score(
         bail!("best_window found another cell than the full map in {differ} of {views} views");
     }
     let n = views.max(1) as f64;
-    per_view.sort_by(f64::total_cmp);
-    let median = per_view.get(per_view.len() / 2).copied().unwrap_or(0.0);
-    let max = per_view.last().copied().unwrap_or(0.0);
+    // The median and the slowest of a run's per-view times (0 without views).
+    let median_max = |t: &mut Vec<f64>| {
+        t.sort_by(f64::total_cmp);
+        (t.get(t.len() / 2).copied().unwrap_or(0.0), t.last().copied().unwrap_or(0.0))
+    };
+    let (median, max) = median_max(&mut per_view);
     let budget = max_points.map(|cap| {
         let mean = capped.iter().sum::<f64>() / n;
-        capped.sort_by(f64::total_cmp);
+        let (median, max) = median_max(&mut capped);
         serde_json::json!({
-            "max_points": cap, "mean_ms": mean,
-            "median_ms": capped.get(capped.len() / 2).copied().unwrap_or(0.0),
-            "max_ms": capped.last().copied().unwrap_or(0.0),
+            "max_points": cap, "mean_ms": mean, "median_ms": median, "max_ms": max,
             "same_cell_as_full_map": same, "complete": complete,
         })
     });

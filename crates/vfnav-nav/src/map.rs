@@ -40,6 +40,11 @@ impl DoorLook {
     }
 }
 
+/// The highest of `scores` (−∞ for none).
+fn best_of(scores: Vec<f32>) -> f32 {
+    scores.into_iter().fold(f32::NEG_INFINITY, f32::max)
+}
+
 /// The cells of `spec` whose centres lie within `radius_m` of `c`, row by row.
 fn cells_within(
     spec: &GridSpec,
@@ -161,7 +166,6 @@ impl NavMap {
         if self.door_view(door).is_none() {
             return Ok(None);
         }
-        let best = |s: Vec<f32>| s.into_iter().fold(f32::NEG_INFINITY, f32::max);
         let (mut this, mut other) = (None::<f32>, f32::NEG_INFINITY);
         // The map's points of every view cell read, each scored once (the views share cells).
         let mut as_plan = Vec::new();
@@ -183,7 +187,7 @@ impl NavMap {
             if near.is_empty() {
                 continue;
             }
-            let shut = best(closed.best_scores(view, &near)?);
+            let shut = best_of(closed.best_scores(view, &near)?);
             if *d == door {
                 this = Some(shut);
             } else {
@@ -192,7 +196,7 @@ impl NavMap {
         }
         as_plan.sort_unstable();
         as_plan.dedup();
-        other = other.max(best(open.best_scores(view, &as_plan)?));
+        other = other.max(best_of(open.best_scores(view, &as_plan)?));
         Ok(this.map(|s| DoorLook { closed: f64::from(s), other: f64::from(other) }))
     }
 
@@ -217,8 +221,7 @@ impl NavMap {
         if points.is_empty() {
             return Ok(None);
         }
-        let best = open.best_scores(view, &points)?.into_iter().fold(f32::NEG_INFINITY, f32::max);
-        Ok(Some(f64::from(best)))
+        Ok(Some(f64::from(best_of(open.best_scores(view, &points)?))))
     }
 
     /// The building.
