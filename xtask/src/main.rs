@@ -160,6 +160,17 @@ fn cargo() -> Command {
     cmd
 }
 
+/// Disk space the torch install needs at its peak: the installed ~5 GB plus the downloaded wheels.
+const TORCH_INSTALL_GIB: f64 = 9.0;
+
+/// Free space, in GiB, on the file system holding `path` (from `df`; `None` when `df` cannot tell).
+fn free_gib(path: &Path) -> Option<f64> {
+    let out = Command::new("df").arg("-Pk").arg(path).output().ok()?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    let kib: f64 = text.lines().nth(1)?.split_whitespace().nth(3)?.parse().ok()?;
+    Some(kib / (1024.0 * 1024.0))
+}
+
 /// Whether `.libtorch` already points at a torch of the right version.
 fn libtorch_ready(root: &Path) -> bool {
     std::fs::read_to_string(root.join(".libtorch/version.py"))
@@ -185,9 +196,25 @@ fn setup(root: &Path) -> anyhow::Result<()> {
     let have = output(Command::new(&python).args(["-c", "import torch; print(torch.__version__)"])).ok();
     if !have.as_deref().is_some_and(|v| v.starts_with(TORCH_VERSION)) {
         say(&format!("installing torch=={TORCH_VERSION} into .venv (about 5 GB, a few minutes)"));
+        let free = free_gib(root);
+        if let Some(free) = free.filter(|&f| f < TORCH_INSTALL_GIB) {
+            say(&format!(
+                "warning: {free:.1} GiB free on the disk of {}; installing torch needs about {TORCH_INSTALL_GIB:.0} GiB",
+                root.display()
+            ));
+        }
+        // No pip cache: it would keep a second copy of the ~3 GB of wheels, on a disk that may be
+        // short of space.
         run(Command::new(&python)
-            .args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check"])
-            .arg(format!("torch=={TORCH_VERSION}")))?;
+            .args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check", "--no-cache-dir"])
+            .arg(format!("torch=={TORCH_VERSION}")))
+        .with_context(|| {
+            let free = free_gib(root).map_or_else(|| "unknown".to_string(), |f| format!("{f:.1} GiB"));
+            format!(
+                "installing torch into .venv failed (free disk space now: {free}; the install needs about \
+                 {TORCH_INSTALL_GIB:.0} GiB, including pip's temporary files in $TMPDIR)"
+            )
+        })?;
     }
     let torch_dir = output(Command::new(&python).args([
         "-c",
