@@ -65,33 +65,50 @@ pub fn cache_path(dir: &Path, plan_hash: u64, model_hash: u64) -> PathBuf {
 }
 
 /// Reads a cached entry if it exists, matches both hashes and its checksum; `None` otherwise.
+/// The arrays are read in pieces straight into the map, so a large floor's file (1.6 GB for
+/// 5,000 m²) is never in memory twice.
 pub fn load(dir: &Path, plan_hash: u64, model_hash: u64) -> Option<MapDescriptors> {
-    let bytes = std::fs::read(cache_path(dir, plan_hash, model_hash)).ok()?;
-    let (head, at): (Head, usize) =
-        bincode::serde::decode_from_slice(&bytes, bincode::config::standard()).ok()?;
+    use std::io::{Read, Seek};
+    let file = std::fs::File::open(cache_path(dir, plan_hash, model_hash)).ok()?;
+    let len = file.metadata().ok()?.len();
+    let mut r = std::io::BufReader::with_capacity(1 << 20, file);
+    let head: Head = bincode::serde::decode_from_std_read(&mut r, bincode::config::standard()).ok()?;
     if head.magic != MAGIC || head.plan_hash != plan_hash || head.model_hash != model_hash {
         return None;
     }
     let cell_bytes = head.cells.checked_mul(4)?;
     let spectrum_bytes = head.spectrum.checked_mul(2)?;
-    let rest = bytes.get(at..)?;
-    if rest.len() != cell_bytes.checked_add(spectrum_bytes)?
+    // The sizes the head claims must be what the file holds (checked before allocating them).
+    let at = r.stream_position().ok()?;
+    if len.checked_sub(at)? != u64::try_from(cell_bytes.checked_add(spectrum_bytes)?).ok()?
         || head.spectrum != head.cells.checked_mul(head.v)?.checked_mul(head.d)?
     {
         return None;
     }
-    let (cell_part, spectrum_part) = rest.split_at(cell_bytes);
-    let map = MapDescriptors {
-        grid: head.grid,
-        v: head.v,
-        d: head.d,
-        cells: cell_part.chunks_exact(4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect(),
-        spectrum: spectrum_part
-            .chunks_exact(2)
-            .map(|b| bf16::from_bits(u16::from_le_bytes([b[0], b[1]])))
-            .collect(),
-    };
+    let cells = read_words(&mut r, head.cells, |b: [u8; 4]| u32::from_le_bytes(b))?;
+    let spectrum = read_words(&mut r, head.spectrum, |b: [u8; 2]| bf16::from_bits(u16::from_le_bytes(b)))?;
+    // Nothing after the arrays (the file may have grown since its length was read).
+    if r.read(&mut [0u8; 1]).ok()? != 0 {
+        return None;
+    }
+    let map = MapDescriptors { grid: head.grid, v: head.v, d: head.d, cells, spectrum };
     (checksum(&map) == head.checksum).then_some(map)
+}
+
+/// `n` little-endian words of `N` bytes from `r`, in pieces of 1 MiB.
+fn read_words<T, const N: usize>(
+    r: &mut impl std::io::Read,
+    n: usize,
+    word: impl Fn([u8; N]) -> T,
+) -> Option<Vec<T>> {
+    let mut out = Vec::with_capacity(n);
+    let mut buf = vec![0u8; (1 << 20) / N * N];
+    while out.len() < n {
+        let take = ((n - out.len()) * N).min(buf.len());
+        r.read_exact(&mut buf[..take]).ok()?;
+        out.extend(buf[..take].chunks_exact(N).map(|b| word(b.try_into().unwrap_or([0; N]))));
+    }
+    Some(out)
 }
 
 /// Writes a cache file of `dir` (map descriptors, layout rays): through a temporary file named
@@ -99,10 +116,29 @@ pub fn load(dir: &Path, plan_hash: u64, model_hash: u64) -> Option<MapDescriptor
 /// writers of one entry never share a file; then keeps the folder under its cap ([`max_bytes`]),
 /// never removing `path`.
 pub fn write_entry(dir: &Path, path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    write_entry_with(dir, path, |w| w.write_all(bytes))
+}
+
+/// [`write_entry`] with the file's bytes written by `write` (through a buffer), so that a large
+/// entry need not be built in memory first. A failed write (a full disk) removes its temporary
+/// file.
+pub fn write_entry_with(
+    dir: &Path,
+    path: &Path,
+    write: impl FnOnce(&mut dyn std::io::Write) -> std::io::Result<()>,
+) -> std::io::Result<()> {
+    use std::io::Write;
     std::fs::create_dir_all(dir)?;
     let tmp = tmp_path(path);
-    std::fs::write(&tmp, bytes)?;
-    std::fs::rename(&tmp, path)?;
+    let written = std::fs::File::create(&tmp).and_then(|f| {
+        let mut w = std::io::BufWriter::with_capacity(1 << 20, f);
+        write(&mut w)?;
+        w.flush()
+    });
+    if let Err(e) = written.and_then(|()| std::fs::rename(&tmp, path)) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
+    }
     trim(dir, max_bytes(), Some(path)).map(|_| ())
 }
 
@@ -113,7 +149,8 @@ fn tmp_path(path: &Path) -> PathBuf {
     path.with_extension(format!("{}-{thread}.tmp", std::process::id()))
 }
 
-/// Writes an entry ([`write_entry`]).
+/// Writes an entry ([`write_entry_with`]), the arrays in pieces: never a second copy of the map
+/// in memory.
 pub fn store(dir: &Path, plan_hash: u64, model_hash: u64, map: &MapDescriptors) -> std::io::Result<()> {
     let head = Head {
         magic: MAGIC.into(),
@@ -126,16 +163,23 @@ pub fn store(dir: &Path, plan_hash: u64, model_hash: u64, map: &MapDescriptors) 
         cells: map.cells.len(),
         spectrum: map.spectrum.len(),
     };
-    let mut bytes =
+    let head =
         bincode::serde::encode_to_vec(&head, bincode::config::standard()).map_err(std::io::Error::other)?;
-    bytes.reserve(map.cells.len() * 4 + map.spectrum.len() * 2);
-    for c in &map.cells {
-        bytes.extend_from_slice(&c.to_le_bytes());
-    }
-    for x in &map.spectrum {
-        bytes.extend_from_slice(&x.to_bits().to_le_bytes());
-    }
-    write_entry(dir, &cache_path(dir, plan_hash, model_hash), &bytes)
+    write_entry_with(dir, &cache_path(dir, plan_hash, model_hash), |w| {
+        w.write_all(&head)?;
+        let mut buf = Vec::with_capacity(1 << 20);
+        for part in map.cells.chunks(1 << 18) {
+            buf.clear();
+            buf.extend(part.iter().flat_map(|c| c.to_le_bytes()));
+            w.write_all(&buf)?;
+        }
+        for part in map.spectrum.chunks(1 << 19) {
+            buf.clear();
+            buf.extend(part.iter().flat_map(|x| x.to_bits().to_le_bytes()));
+            w.write_all(&buf)?;
+        }
+        Ok(())
+    })
 }
 
 /// The default size cap of the cache folder: 4 GB.
@@ -271,6 +315,39 @@ mod tests {
                 .unwrap()
                 .all(|e| { !e.unwrap().file_name().to_string_lossy().ends_with(".tmp") })
         );
+    }
+
+    /// Arrays longer than the 1 MiB pieces they are written and read in come back whole, and the
+    /// file is the head followed by the raw little-endian words.
+    #[test]
+    fn large_entries_round_trip_in_pieces() {
+        let dir = tempfile::tempdir().unwrap();
+        let spec = GridSpec { x0: 0.0, y0: 0.0, res: 0.1, nx: 700, ny: 700 };
+        let cells: Vec<u32> = (0..300_000).map(|k| k + k / 3).collect();
+        let (v, d) = (2, 2);
+        let values: Vec<f32> = (0..cells.len() * v * d).map(|k| (k % 1000) as f32 * 0.01).collect();
+        let m = MapDescriptors::new(&spec, v, d, cells, values).unwrap();
+        store(dir.path(), 7, 8, &m).unwrap();
+        assert_eq!(load(dir.path(), 7, 8), Some(m.clone()));
+        let bytes = std::fs::read(cache_path(dir.path(), 7, 8)).unwrap();
+        let tail = m.cells.len() * 4 + m.spectrum.len() * 2;
+        let words = &bytes[bytes.len() - tail..];
+        assert_eq!(words[..4], m.cells[0].to_le_bytes());
+        let last = m.spectrum[m.spectrum.len() - 1].to_bits().to_le_bytes();
+        assert_eq!(words[tail - 2..], last);
+    }
+
+    /// A write that fails part-way (a full disk) leaves neither the entry nor its temporary file.
+    #[test]
+    fn a_failed_write_leaves_nothing_behind() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = cache_path(dir.path(), 1, 1);
+        let err = write_entry_with(dir.path(), &path, |w| {
+            w.write_all(&[0u8; 3_000_000])?;
+            Err(std::io::Error::other("no space left on device"))
+        });
+        assert!(err.is_err());
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
     }
 
     #[test]

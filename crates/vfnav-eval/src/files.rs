@@ -24,16 +24,25 @@ pub fn ensure_parent(path: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Writes through a temporary file in the same folder, then renames.
+/// Writes through a temporary file in the same folder, then renames: a reader sees the old file
+/// or the new one, never part of one. The temporary file is named by the process and thread, so
+/// two writers of the same path never write into one file, and it is removed if writing fails.
 pub fn write_atomic(path: &Path, text: &str) -> anyhow::Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
+    let thread =
+        format!("{:?}", std::thread::current().id()).replace(|c: char| !c.is_ascii_alphanumeric(), "");
     let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
+    tmp.push(format!(".{}-{thread}.tmp", std::process::id()));
     let tmp = PathBuf::from(tmp);
-    std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))
+    let written = std::fs::write(&tmp, text)
+        .with_context(|| format!("writing {}", tmp.display()))
+        .and_then(|()| std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display())));
+    if written.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    written
 }
 
 /// Reads plans from files and folders (recursively, `*.json`), sorted by name; plan names must
@@ -142,6 +151,34 @@ mod tests {
         ensure_parent(&file).unwrap();
         assert!(dir.join("a/b").is_dir());
         ensure_parent(Path::new("bare.json")).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn writers_of_one_path_never_mix_and_leave_no_temporary_files() {
+        let dir = std::env::temp_dir().join(format!("vfnav-atomic-{}", std::process::id()));
+        let file = dir.join("results.json");
+        let texts: Vec<String> = (0..4).map(|k| format!("{k}").repeat(200_000)).collect();
+        std::thread::scope(|s| {
+            for t in &texts {
+                let file = &file;
+                s.spawn(move || {
+                    for _ in 0..20 {
+                        write_atomic(file, t).unwrap();
+                    }
+                });
+            }
+        });
+        let got = std::fs::read_to_string(&file).unwrap();
+        assert!(texts.contains(&got), "a mixed file of {} bytes", got.len());
+        let names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+        assert_eq!(names, vec![std::ffi::OsString::from("results.json")]);
+        // A write that cannot be renamed into place (the path is a folder) fails and cleans up.
+        let blocked = dir.join("taken");
+        std::fs::create_dir_all(blocked.join("inside")).unwrap();
+        assert!(write_atomic(&blocked, "x").is_err());
+        let left = std::fs::read_dir(&dir).unwrap().count();
+        assert_eq!(left, 2, "a temporary file was left behind");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
