@@ -36,6 +36,12 @@ pub struct HeadDirectionParams {
     /// in place, until it wins and the estimate walks backwards (docs/LOCALIZATION.md).
     #[serde(default = "default_input_window_deg")]
     pub input_window_deg: f32,
+    /// The heading scores onto the ring by trigonometric (band-limited) interpolation of the
+    /// `v` rotations instead of linear: the correlation of two circular descriptors holds no
+    /// frequency above `v / 2`, so the sum of its Fourier terms is its value between rotations,
+    /// where linear interpolation puts every peak on a rotation (`360° / v` apart).
+    #[serde(default)]
+    pub smooth_input: bool,
 }
 
 fn default_input_window_deg() -> f32 {
@@ -54,6 +60,7 @@ impl Default for HeadDirectionParams {
             subtract_min: true,
             kernel_cutoff: 1e-4,
             input_window_deg: 90.0,
+            smooth_input: false,
         }
     }
 }
@@ -190,15 +197,21 @@ impl HeadDirection {
         };
         let peak = self.peak();
         let half = window_rad * self.cells_per_rad();
+        let smooth = self.params.smooth_input.then(|| trig_interpolate(heading_scores, n));
         for c in 0..n {
             let d = (c as f64 - peak as f64).rem_euclid(n as f64);
             if d.min(n as f64 - d) > half + 1e-9 {
                 continue;
             }
-            let u = c as f64 * v as f64 / n as f64;
-            let k0 = u.floor() as usize % v;
-            let w = (u - u.floor()) as f32;
-            let s = (1.0 - w) * heading_scores[k0] + w * heading_scores[(k0 + 1) % v];
+            let s = match &smooth {
+                Some(t) => t[c],
+                None => {
+                    let u = c as f64 * v as f64 / n as f64;
+                    let k0 = u.floor() as usize % v;
+                    let w = (u - u.floor()) as f32;
+                    (1.0 - w) * heading_scores[k0] + w * heading_scores[(k0 + 1) % v]
+                }
+            };
             let x = self.p[c] + self.params.input_gain * (s - lo);
             self.p[c] = x.max(0.0);
         }
@@ -259,6 +272,35 @@ impl HeadDirection {
     }
 }
 
+/// The `v` samples `h` (sample k at angle `2πk/v`) at `n` equally spaced angles (cell c at
+/// `2πc/n`) by trigonometric interpolation: the sum of their discrete Fourier terms, the
+/// Nyquist term (even `v`) as a cosine. Exact at the samples' angles when `n` is a multiple of `v`.
+pub(crate) fn trig_interpolate(h: &[f32], n: usize) -> Vec<f32> {
+    let v = h.len();
+    let tau = std::f64::consts::TAU;
+    let mut re = vec![0.0f64; v / 2 + 1];
+    let mut im = vec![0.0f64; v / 2 + 1];
+    for w in 0..=v / 2 {
+        for (k, &x) in h.iter().enumerate() {
+            let a = tau * (w * k) as f64 / v as f64;
+            re[w] += f64::from(x) * a.cos();
+            im[w] -= f64::from(x) * a.sin();
+        }
+    }
+    (0..n)
+        .map(|c| {
+            let t = tau * c as f64 / n as f64;
+            let mut s = re[0];
+            for w in 1..=v / 2 {
+                let (c_, s_) = ((w as f64 * t).cos(), (w as f64 * t).sin());
+                let term = re[w] * c_ - im[w] * s_;
+                s += if 2 * w == v { term } else { 2.0 * term };
+            }
+            (s / v as f64) as f32
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -316,5 +358,43 @@ mod tests {
         h.activate(&s);
         h.dynamics();
         assert!((h.decode(4).0 - std::f64::consts::FRAC_PI_2).abs() < 0.05, "{}", h.decode(4).0);
+    }
+
+    /// Trigonometric interpolation returns the samples at their own angles and any band-limited
+    /// curve (frequencies below `v / 2`) exactly between them.
+    #[test]
+    fn trigonometric_interpolation_is_exact_for_band_limited_scores() {
+        let f = |t: f64| 0.5 + 0.2 * (t - 0.3).cos() + 0.1 * (3.0 * t + 1.0).cos() + 0.05 * (7.0 * t).sin();
+        let v = 16;
+        let h: Vec<f32> = (0..v).map(|k| f(TAU * k as f64 / v as f64) as f32).collect();
+        let at_samples = trig_interpolate(&h, 64);
+        for k in 0..v {
+            assert!((at_samples[4 * k] - h[k]).abs() < 1e-5, "sample {k}");
+        }
+        for (c, &x) in trig_interpolate(&h, 72).iter().enumerate() {
+            let want = f(TAU * c as f64 / 72.0) as f32;
+            assert!((x - want).abs() < 1e-5, "cell {c}: {x} against {want}");
+        }
+    }
+
+    /// Both interpolations pass through the scores at the rotations; between them the linear
+    /// one never falls below the smallest score, so activation never lowers a cell, while the
+    /// trigonometric one dips below it beside a sharp peak and there lowers the activity.
+    #[test]
+    fn smooth_input_can_lower_cells_beside_a_sharp_peak_and_linear_input_cannot() {
+        let peak = TAU * 4.4 / 16.0;
+        let s: Vec<f32> = (0..16)
+            .map(|k| (0.5 + 0.3 * (20.0 * ((TAU * k as f64 / 16.0 - peak).cos() - 1.0)).exp()) as f32)
+            .collect();
+        let lowered = |smooth_input: bool| {
+            let params = HeadDirectionParams { smooth_input, ..Default::default() };
+            let mut h = HeadDirection::new(params).unwrap();
+            h.set_bump(peak);
+            let before = h.activity().to_vec();
+            h.activate(&s);
+            h.activity().iter().zip(&before).filter(|(a, b)| a < b).count()
+        };
+        assert_eq!(lowered(false), 0);
+        assert!(lowered(true) > 0);
     }
 }

@@ -106,6 +106,11 @@ mod tests {
             always.navigator.relocalize.after_known_start
                 && !RunConfig::default().navigator.relocalize.after_known_start
         );
+        let smooth = RunConfig::read(&dir.join("smooth-heading.toml")).unwrap_or_else(|e| panic!("{e:#}"));
+        assert!(
+            smooth.navigator.localizer.hd.smooth_input
+                && !RunConfig::default().navigator.localizer.hd.smooth_input
+        );
     }
 
     /// docs/PROTOCOL.md's table of keys gives each one's default: every value it states is the

@@ -343,6 +343,19 @@ pub struct LocEvalArgs {
     /// Override the score floor of Eq. 14.
     #[arg(long)]
     pub score_floor: Option<f32>,
+    /// Override how the heading scores reach the head-direction ring: `linear` or
+    /// `trigonometric` interpolation between the descriptor's rotations (docs/LOCALIZATION.md).
+    #[arg(long)]
+    pub hd_interpolation: Option<HdInterpolation>,
+}
+
+/// How the heading scores reach the head-direction ring (`hd.smooth_input`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum HdInterpolation {
+    /// Linear between rotations.
+    Linear,
+    /// The sum of the scores' Fourier terms.
+    Trigonometric,
 }
 
 /// `vfnav bench plan`.

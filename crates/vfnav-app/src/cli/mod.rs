@@ -624,6 +624,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             if let Some(f) = a.score_floor {
                 params.grid.score_floor = f;
             }
+            if let Some(i) = a.hd_interpolation {
+                params.hd.smooth_input = i == args::HdInterpolation::Trigonometric;
+            }
             let job = vfnav_eval::LocJob {
                 plans: a.plans,
                 methods: a.method,
