@@ -38,8 +38,9 @@ pub struct HeadDirectionParams {
     pub input_window_deg: f32,
     /// The heading scores onto the ring by trigonometric (band-limited) interpolation of the
     /// `v` rotations instead of linear: the correlation of two circular descriptors holds no
-    /// frequency above `v / 2`, so the sum of its Fourier terms is its value between rotations,
-    /// where linear interpolation puts every peak on a rotation (`360° / v` apart).
+    /// frequency above `v / 2`, so the sum of its Fourier terms is its value between rotations.
+    /// Beside a sharp peak it dips below the smallest score, where linear input never does
+    /// (an option, off by default: docs/LOCALIZATION.md, "Heading input on office floors").
     #[serde(default)]
     pub smooth_input: bool,
 }
