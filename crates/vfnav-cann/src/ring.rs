@@ -398,4 +398,34 @@ mod tests {
         assert_eq!(lowered(false), 0);
         assert!(lowered(true) > 0);
     }
+
+    /// A single peak between two rotations, held for many steps: the ring settles at the same
+    /// heading with either input, within a degree of the peak (the bump decodes the input's
+    /// centre, not its maximum), so the two differ only while the robot moves.
+    #[test]
+    fn a_static_peak_between_rotations_settles_alike_with_either_input() {
+        let peak = TAU * 4.4 / 16.0; // 99°, between the rotations at 90° and 112.5°
+        let s: Vec<f32> = (0..16)
+            .map(|k| (0.5 + 0.3 * (6.0 * ((TAU * k as f64 / 16.0 - peak).cos() - 1.0)).exp()) as f32)
+            .collect();
+        let settle = |smooth_input: bool| {
+            let params = HeadDirectionParams { smooth_input, ..Default::default() };
+            let mut h = HeadDirection::new(params).unwrap();
+            h.set_bump(peak + 0.3);
+            for _ in 0..200 {
+                h.activate(&s);
+                h.dynamics();
+            }
+            h.decode(4).0
+        };
+        let (linear, smooth) = (settle(false), settle(true));
+        for x in [linear, smooth] {
+            assert!(
+                (x - peak).abs() < 1f64.to_radians(),
+                "{:.2}° against {:.2}°",
+                x.to_degrees(),
+                peak.to_degrees()
+            );
+        }
+    }
 }
