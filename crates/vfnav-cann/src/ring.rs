@@ -378,15 +378,21 @@ mod tests {
         }
     }
 
+    /// Heading scores of 16 rotations peaked at `peak` (radians), 0.5 far from it and 0.8 at it,
+    /// the sharper the larger `kappa` (a von Mises shape).
+    fn peaked_scores(peak: f64, kappa: f64) -> Vec<f32> {
+        (0..16)
+            .map(|k| (0.5 + 0.3 * (kappa * ((TAU * k as f64 / 16.0 - peak).cos() - 1.0)).exp()) as f32)
+            .collect()
+    }
+
     /// Both interpolations pass through the scores at the rotations; between them the linear
     /// one never falls below the smallest score, so activation never lowers a cell, while the
     /// trigonometric one dips below it beside a sharp peak and there lowers the activity.
     #[test]
     fn smooth_input_can_lower_cells_beside_a_sharp_peak_and_linear_input_cannot() {
         let peak = TAU * 4.4 / 16.0;
-        let s: Vec<f32> = (0..16)
-            .map(|k| (0.5 + 0.3 * (20.0 * ((TAU * k as f64 / 16.0 - peak).cos() - 1.0)).exp()) as f32)
-            .collect();
+        let s = peaked_scores(peak, 20.0);
         let lowered = |smooth_input: bool| {
             let params = HeadDirectionParams { smooth_input, ..Default::default() };
             let mut h = HeadDirection::new(params).unwrap();
@@ -405,9 +411,7 @@ mod tests {
     #[test]
     fn a_static_peak_between_rotations_settles_alike_with_either_input() {
         let peak = TAU * 4.4 / 16.0; // 99°, between the rotations at 90° and 112.5°
-        let s: Vec<f32> = (0..16)
-            .map(|k| (0.5 + 0.3 * (6.0 * ((TAU * k as f64 / 16.0 - peak).cos() - 1.0)).exp()) as f32)
-            .collect();
+        let s = peaked_scores(peak, 6.0);
         let settle = |smooth_input: bool| {
             let params = HeadDirectionParams { smooth_input, ..Default::default() };
             let mut h = HeadDirection::new(params).unwrap();

@@ -142,11 +142,17 @@ pub fn write_entry_with(
     trim(dir, max_bytes(), Some(path)).map(|_| ())
 }
 
-/// The temporary file a writer of the cache file `path` writes before renaming it into place.
-fn tmp_path(path: &Path) -> PathBuf {
+/// This process and thread as a part of a file name (`<pid>-<thread>`): what names a writer's
+/// temporary file, so that two writers of one file never share one.
+pub fn writer_tag() -> String {
     let thread =
         format!("{:?}", std::thread::current().id()).replace(|c: char| !c.is_ascii_alphanumeric(), "");
-    path.with_extension(format!("{}-{thread}.tmp", std::process::id()))
+    format!("{}-{thread}", std::process::id())
+}
+
+/// The temporary file a writer of the cache file `path` writes before renaming it into place.
+fn tmp_path(path: &Path) -> PathBuf {
+    path.with_extension(format!("{}.tmp", writer_tag()))
 }
 
 /// Writes an entry ([`write_entry_with`]), the arrays in pieces: never a second copy of the map

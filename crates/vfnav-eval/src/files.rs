@@ -31,10 +31,8 @@ pub fn write_atomic(path: &Path, text: &str) -> anyhow::Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    let thread =
-        format!("{:?}", std::thread::current().id()).replace(|c: char| !c.is_ascii_alphanumeric(), "");
     let mut tmp = path.as_os_str().to_owned();
-    tmp.push(format!(".{}-{thread}.tmp", std::process::id()));
+    tmp.push(format!(".{}.tmp", vfnav_descriptor::cache::writer_tag()));
     let tmp = PathBuf::from(tmp);
     let written = std::fs::write(&tmp, text)
         .with_context(|| format!("writing {}", tmp.display()))
