@@ -14,7 +14,7 @@ use crate::error::Result;
 pub fn describe_map(map: NavMap, encoders: &Encoders, cache: Option<&Path>) -> Result<NavMap> {
     let descriptors = encoders.map_descriptors(map.building(), cache)?;
     let map = map.with_descriptors(descriptors);
-    let doors: Vec<usize> = map.topo().doors().map(|e| e.id).collect();
+    let doors = map.topo().door_ids();
     let mut views = Vec::with_capacity(doors.len());
     for door in doors {
         let cells = map.door_view_cells(door);

@@ -120,10 +120,12 @@ impl<'m> TopoPlanner<'m> {
     #[must_use]
     pub fn with_door_check(self, doors: DoorCheckParams) -> Self {
         let plan = self.map.building().plan();
-        let spans = self.map.topo().doors().map(|e| DoorSpan {
-            door: e.id,
-            a: plan.doors[e.id].a,
-            b: plan.doors[e.id].b,
+        // One span per door: a door that joins three rooms is three edges of the graph, and its
+        // evidence must not be counted once per edge.
+        let spans = self.map.topo().door_ids().into_iter().map(|door| DoorSpan {
+            door,
+            a: plan.doors[door].a,
+            b: plan.doors[door].b,
         });
         Self { doors, spans: spans.collect(), ..self }
     }
@@ -147,10 +149,7 @@ impl<'m> TopoPlanner<'m> {
         let building = self.map.building();
         let here = building.room_at(xy(est));
         let inside_current = match cur.door {
-            Some(d) => {
-                let rooms = self.map.topo().doors().find(|e| e.id == d).map(|e| e.rooms);
-                matches!((here, rooms), (Some(r), Some(rs)) if rs.contains(&r))
-            }
+            Some(d) => here.is_some_and(|r| self.map.topo().door_rooms(d).contains(&r)),
             None => here.is_some() && here == building.room_at(p.goal()),
         };
         let near_goals: Vec<usize> = cur

@@ -465,6 +465,71 @@ fn staying_at_a_shut_door_marks_that_door_not_the_one_behind() {
     assert!(steps.iter().any(|s| s.0.y > 3.0 && s.0.x < 3.0), "it went round through C");
 }
 
+/// Rooms A (x 0–3, y 0–3) and B (x 3–6, y 0–3) below C (x 0–6, y 3–6); one wide door (x 2–4
+/// on y = 3) opens from both A and B into C, as real plans draw a wide opening over a partition.
+fn wide_door_over_two_rooms() -> FloorPlan {
+    FloorPlan {
+        name: "wide-door".into(),
+        walls: vec![
+            wall([0.0, 0.0], [6.0, 0.0]),
+            wall([6.0, 0.0], [6.0, 6.0]),
+            wall([6.0, 6.0], [0.0, 6.0]),
+            wall([0.0, 6.0], [0.0, 0.0]),
+            wall([3.0, 0.0], [3.0, 3.0]),
+            wall([0.0, 3.0], [6.0, 3.0]),
+        ],
+        doors: vec![Door { a: [2.0, 3.0], b: [4.0, 3.0], open: true }],
+        windows: vec![],
+        rooms: vec![],
+        ceiling_m: None,
+    }
+}
+
+/// Steers as [`Steer`] does but never comes within 1.3 m of a goal: it turns in place there.
+struct Timid;
+
+impl Controller for Timid {
+    fn reset(&mut self) {}
+
+    fn act(&mut self, input: &ControlInput<'_>) -> Result<Action, ModuleError> {
+        let g = input.goal;
+        Ok(if g.rho_m < 1.3 { Action::Left } else { steer(g.rho_m, g.phi_rad) })
+    }
+}
+
+/// A door that joins three rooms is two edges of the graph; its evidence counts once a step.
+/// The robot waits short of the wide door (it never comes within 1.3 m): the door is marked
+/// shut after `stall_steps` steps near it, tried once more, and after as many again the robot
+/// reports that no way is left.
+#[test]
+fn a_stay_at_a_door_of_three_rooms_counts_once_a_step() {
+    let plan = wide_door_over_two_rooms();
+    let map = NavMap::new(&plan).unwrap();
+    assert_eq!(map.topo().door_rooms(0).len(), 3, "the door joins A, B and C");
+    assert_eq!(map.topo().doors().count(), 2, "A and B each to C");
+    assert_eq!(map.topo().door_ids(), vec![0]);
+    let opts = NavOptions::default();
+    let (start, goal) = (Pose { x: 1.0, y: 1.0, yaw: 0.0 }, [1.5, 5.0]);
+    let modules = Modules {
+        describer: None,
+        pose: Box::new(TruePose),
+        planner: Box::new(
+            TopoPlanner::with_waypoints(&map, opts.planner, opts.waypoints).with_door_check(opts.doors),
+        ),
+        controller: Box::new(Timid),
+    };
+    let mut nav = Navigator::new(modules, goal, start, &opts);
+    let (steps, _, last) = run_shut(&mut nav, &plan, &[], start, 600);
+    let last = last.unwrap();
+    assert!(last.plan.no_way && last.action == Action::Stop, "{last:?}");
+    assert_eq!(nav.shut_doors(), vec![0]);
+    let door = [3.0, 3.0];
+    let near =
+        steps.iter().filter(|s| vfnav_floorplan::dist([s.0.x, s.0.y], door) <= opts.doors.near_m).count();
+    let stall = opts.doors.stall_steps as usize;
+    assert!((2 * stall..2 * stall + 5).contains(&near), "{near} steps near the door, {} in all", steps.len());
+}
+
 /// The true pose, but untrusted on the steps `lost` (as a localizer that lost track and is
 /// finding the pose again, one restart counted from then), and `wrong_at` instead on the steps
 /// `wrong` (trusted or not); `first_fix`: whether it needs a fix before the first move.

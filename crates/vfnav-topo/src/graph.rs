@@ -29,7 +29,8 @@ pub struct RoomNode {
     pub label: Option<String>,
     /// Its doors that are edges (open, joining it to another room), plan door indices.
     pub doors: Vec<usize>,
-    /// Geodesic distances (m) inside the room between those doors' centres, row per door.
+    /// Geodesic distances (m) inside the room between those doors' centres (a door of three
+    /// rooms: between its points of [`DoorEdge::center`] in this room, the nearer), row per door.
     pub door_distances_m: Vec<Vec<f64>>,
 }
 
@@ -38,9 +39,10 @@ pub struct RoomNode {
 pub struct DoorEdge {
     /// Plan door index.
     pub id: usize,
-    /// Door centre.
+    /// The point to pass: the door's centre; for a door of three rooms (a wide door drawn over
+    /// a partition), the middle of the part of it between these two rooms.
     pub center: Point,
-    /// Width of the opening, m.
+    /// Width of the opening (of that part of it), m.
     pub width_m: f64,
     /// The two rooms, smaller index first.
     pub rooms: [usize; 2],
@@ -57,7 +59,8 @@ pub struct TopoPath {
     pub doors: Vec<usize>,
     /// The rooms visited: `from_room`, the room after each door, …, `to_room` (n + 1 entries).
     pub rooms: Vec<usize>,
-    /// Their centres, p_1 … p_n of Algorithm 1.
+    /// The points to pass them by, p_1 … p_n of Algorithm 1: each door's centre (for a door of
+    /// three rooms, [`DoorEdge::center`] of the two rooms it is passed between).
     pub points: Vec<Point>,
     /// Length: start → p_1 → … → p_n → goal, each leg the geodesic inside its room.
     pub cost_m: f64,
@@ -68,15 +71,100 @@ pub struct TopoPath {
 pub struct TopoGraph {
     building: Building,
     graph: UnGraph<RoomNode, DoorEdge>,
-    /// Door graph for Dijkstra: a node per edge door, an edge per pair of doors sharing a room.
-    door_graph: UnGraph<usize, (f64, usize)>,
-    door_node: HashMap<usize, NodeIndex>,
+    /// Door graph for Dijkstra: a node per door edge (a door of three rooms has one per pair of
+    /// rooms it joins), an edge per pair of them sharing a room (weight: the geodesic inside it,
+    /// the room).
+    door_graph: UnGraph<Port, (f64, usize)>,
+    /// Per room: its nodes of the door graph.
+    room_ports: Vec<Vec<NodeIndex>>,
     door_edge: HashMap<usize, EdgeIndex>,
     /// Per cell: which edge door it belongs to (door cells of open interior doors).
     door_of_cell: Vec<u32>,
 }
 
 const NONE: u32 = u32::MAX;
+
+/// Cells along a door a room must border from one side to face it ([`door_ports`]).
+const FACING_CELLS: f64 = 3.0;
+
+/// A way through a door from one room to another: the door, the two rooms, and the point to
+/// pass (the door's centre, or for a door of three rooms the middle of the part between the two).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Port {
+    door: usize,
+    rooms: [usize; 2],
+    point: Point,
+}
+
+/// Where a room meets a door: the side of the door line its cells lie on (the sum of the signs,
+/// along the door's normal) and the stretch of the door they border (along the door from `a`).
+#[derive(Clone, Copy, Debug)]
+struct Reach {
+    side: f64,
+    lo: f64,
+    hi: f64,
+}
+
+/// The ways through a door joining `rooms` (sorted, at least two): rooms on opposite sides of
+/// the door line, each pair through the part of the door both border. A door of two rooms is
+/// one way through its centre. A wide door drawn over a partition (a room on one side, two on
+/// the other) joins the one to each of the two, through its own part, and not the two to each
+/// other: the partition stands between them. When no pair qualifies, every pair through the
+/// centre.
+fn door_ports(
+    door: usize,
+    rooms: &[usize],
+    reach: &HashMap<usize, Reach>,
+    plan_door: &vfnav_floorplan::Door,
+    link: &vfnav_floorplan::DoorLink,
+    res: f64,
+) -> Vec<(Port, f64)> {
+    let all = || {
+        let mut v = Vec::new();
+        for (k, &a) in rooms.iter().enumerate() {
+            for &b in &rooms[k + 1..] {
+                v.push((Port { door, rooms: [a, b], point: link.center }, link.width_m));
+            }
+        }
+        v
+    };
+    let (ax, ay) = (plan_door.b[0] - plan_door.a[0], plan_door.b[1] - plan_door.a[1]);
+    let len = ax.hypot(ay);
+    if rooms.len() == 2 || len < 1e-9 {
+        return all();
+    }
+    let whole = Reach { side: 0.0, lo: 0.0, hi: len };
+    // A room that borders the door from one side along a few cells at least faces it; one that
+    // touches it only at an end (across a jamb) does not, and is joined through the centre.
+    let side = |r: &Reach| {
+        if r.side >= FACING_CELLS {
+            1
+        } else if r.side <= -FACING_CELLS {
+            -1
+        } else {
+            0
+        }
+    };
+    let mut v = Vec::new();
+    for (k, &a) in rooms.iter().enumerate() {
+        for &b in &rooms[k + 1..] {
+            let (ra, rb) = (reach.get(&a).copied().unwrap_or(whole), reach.get(&b).copied().unwrap_or(whole));
+            let (sa, sb) = (side(&ra), side(&rb));
+            if sa * sb > 0 {
+                continue;
+            }
+            if sa == 0 || sb == 0 {
+                v.push((Port { door, rooms: [a, b], point: link.center }, link.width_m));
+                continue;
+            }
+            let (lo, hi) = (ra.lo.max(rb.lo), ra.hi.min(rb.hi));
+            let t = (0.5 * (lo + hi)).clamp(0.0, len);
+            let point = [plan_door.a[0] + ax / len * t, plan_door.a[1] + ay / len * t];
+            v.push((Port { door, rooms: [a, b], point }, (hi - lo + res).clamp(res, link.width_m)));
+        }
+    }
+    if v.is_empty() { all() } else { v }
+}
 
 impl TopoGraph {
     /// Analyses `plan` on the default 0.1 m grid and builds its graph.
@@ -101,14 +189,36 @@ impl TopoGraph {
         }
         // The rooms each open door touches: the two sides the building found, and any other
         // room whose cells border the door's cells (a wide door drawn past a closet).
+        // Where each touches the door: its side of the door line and the stretch it borders.
+        let plan_doors = &building.plan().doors;
         let mut touching: Vec<Vec<usize>> = vec![Vec::new(); building.doors().len()];
+        let mut reach: Vec<HashMap<usize, Reach>> = vec![HashMap::new(); building.doors().len()];
         for c in 0..spec.len() {
             if let Some(d) = building.raster().door_at(c) {
+                let door = &plan_doors[d];
+                let (ax, ay) = (door.b[0] - door.a[0], door.b[1] - door.a[1]);
+                let len = ax.hypot(ay).max(1e-9);
+                let (u, n) = ([ax / len, ay / len], [-ay / len, ax / len]);
+                let pc = spec.center(c % spec.nx, c / spec.nx);
+                let t = (pc[0] - door.a[0]) * u[0] + (pc[1] - door.a[1]) * u[1];
                 for v in spec.neighbours4(c) {
-                    if let Some(r) = building.room_of_cell(v)
-                        && !touching[d].contains(&r)
-                    {
-                        touching[d].push(r);
+                    if let Some(r) = building.room_of_cell(v) {
+                        if !touching[d].contains(&r) {
+                            touching[d].push(r);
+                        }
+                        let pv = spec.center(v % spec.nx, v / spec.nx);
+                        let off = (pv[0] - pc[0]) * n[0] + (pv[1] - pc[1]) * n[1];
+                        let side = if off > 1e-9 {
+                            1.0
+                        } else if off < -1e-9 {
+                            -1.0
+                        } else {
+                            0.0
+                        };
+                        let e = reach[d].entry(r).or_insert(Reach { side: 0.0, lo: t, hi: t });
+                        e.side += side;
+                        e.lo = e.lo.min(t);
+                        e.hi = e.hi.max(t);
                     }
                 }
             }
@@ -116,6 +226,7 @@ impl TopoGraph {
         let mut door_of_cell = vec![NONE; spec.len()];
         let mut edges = Vec::new();
         let mut door_edge = HashMap::new();
+        let mut ports = Vec::new();
         for link in building.doors() {
             if !link.open {
                 continue;
@@ -133,17 +244,26 @@ impl TopoGraph {
                 continue;
             }
             edges.push(link.door);
-            for (k, &a) in rooms.iter().enumerate() {
-                for &b in &rooms[k + 1..] {
-                    let e = graph.add_edge(
-                        NodeIndex::new(a),
-                        NodeIndex::new(b),
-                        DoorEdge { id: link.door, center: link.center, width_m: link.width_m, rooms: [a, b] },
-                    );
-                    door_edge.entry(link.door).or_insert(e);
+            let mut joined = Vec::new();
+            for (port, width_m) in
+                door_ports(link.door, &rooms, &reach[link.door], &plan_doors[link.door], link, spec.res)
+            {
+                let [a, b] = port.rooms;
+                let e = graph.add_edge(
+                    NodeIndex::new(a),
+                    NodeIndex::new(b),
+                    DoorEdge { id: link.door, center: port.point, width_m, rooms: [a, b] },
+                );
+                door_edge.entry(link.door).or_insert(e);
+                for r in [a, b] {
+                    if !joined.contains(&r) {
+                        joined.push(r);
+                    }
                 }
+                ports.push(port);
             }
-            for &r in &rooms {
+            joined.sort_unstable();
+            for r in joined {
                 graph[NodeIndex::new(r)].doors.push(link.door);
             }
         }
@@ -155,33 +275,49 @@ impl TopoGraph {
             }
         }
         let mut door_graph = UnGraph::new_undirected();
-        let mut door_node = HashMap::new();
-        for &d in &edges {
-            door_node.insert(d, door_graph.add_node(d));
+        let mut room_ports = vec![Vec::new(); graph.node_count()];
+        for port in ports {
+            let n = door_graph.add_node(port);
+            for r in port.rooms {
+                room_ports[r].push(n);
+            }
         }
-        let mut t = Self { building, graph, door_graph, door_node, door_edge, door_of_cell };
-        // Door-to-door geodesics inside each room.
+        let mut t = Self { building, graph, door_graph, room_ports, door_edge, door_of_cell };
+        // Geodesics inside each room between its ways through doors.
         for r in 0..t.graph.node_count() {
-            let doors = t.graph[NodeIndex::new(r)].doors.clone();
-            let mut m = vec![vec![0.0; doors.len()]; doors.len()];
-            for (a, &da) in doors.iter().enumerate() {
-                let field = t.room_field(r, t.door_center(da));
-                for (b, &db) in doors.iter().enumerate().skip(a + 1) {
-                    let d = t.field_at(&field, t.door_center(db)).unwrap_or_else(|| {
-                        // Not joined inside the room on the grid (a raster pinch): straight line.
-                        dist(t.door_center(da), t.door_center(db))
-                    });
+            let nodes = t.room_ports[r].clone();
+            let points: Vec<Point> = nodes.iter().map(|&n| t.door_graph[n].point).collect();
+            let mut m = vec![vec![0.0; nodes.len()]; nodes.len()];
+            for a in 0..nodes.len() {
+                let field = t.room_field(r, points[a]);
+                for b in a + 1..nodes.len() {
+                    // Not joined inside the room on the grid (a raster pinch): straight line.
+                    let d = t.field_at(&field, points[b]).unwrap_or_else(|| dist(points[a], points[b]));
                     m[a][b] = d;
                     m[b][a] = d;
+                    t.door_graph.add_edge(nodes[a], nodes[b], (d, r));
                 }
             }
-            for a in 0..doors.len() {
-                for b in a + 1..doors.len() {
-                    let (na, nb) = (t.door_node[&doors[a]], t.door_node[&doors[b]]);
-                    t.door_graph.add_edge(na, nb, (m[a][b], r));
+            // Per door of the room (a door of three rooms can be two ways out of one room: the
+            // nearer of them).
+            let doors = t.graph[NodeIndex::new(r)].doors.clone();
+            let door_of: Vec<usize> = nodes.iter().map(|&n| t.door_graph[n].door).collect();
+            let mut dm = vec![vec![0.0; doors.len()]; doors.len()];
+            for (i, &da) in doors.iter().enumerate() {
+                for (j, &db) in doors.iter().enumerate() {
+                    if da == db {
+                        continue;
+                    }
+                    let mut best = f64::INFINITY;
+                    for a in (0..nodes.len()).filter(|&a| door_of[a] == da) {
+                        for b in (0..nodes.len()).filter(|&b| door_of[b] == db) {
+                            best = best.min(m[a][b]);
+                        }
+                    }
+                    dm[i][j] = best;
                 }
             }
-            t.graph[NodeIndex::new(r)].door_distances_m = m;
+            t.graph[NodeIndex::new(r)].door_distances_m = dm;
         }
         Ok(t)
     }
@@ -201,9 +337,26 @@ impl TopoGraph {
         self.graph.node_weights()
     }
 
-    /// The door edges.
+    /// The door edges: one per pair of rooms a door joins, so a wide door that touches three
+    /// rooms is three edges (each door once: [`Self::door_ids`]).
     pub fn doors(&self) -> impl Iterator<Item = &DoorEdge> {
         self.graph.edge_weights()
+    }
+
+    /// The plan doors of the graph, each once, in plan order.
+    pub fn door_ids(&self) -> Vec<usize> {
+        let mut ids: Vec<usize> = self.door_edge.keys().copied().collect();
+        ids.sort_unstable();
+        ids
+    }
+
+    /// Every room plan door `d` joins, sorted: two, or more for a wide door (empty for a door
+    /// that is not in the graph).
+    pub fn door_rooms(&self, d: usize) -> Vec<usize> {
+        let mut rooms: Vec<usize> = self.doors().filter(|e| e.id == d).flat_map(|e| e.rooms).collect();
+        rooms.sort_unstable();
+        rooms.dedup();
+        rooms
     }
 
     fn door_center(&self, d: usize) -> Point {
@@ -370,22 +523,24 @@ impl TopoGraph {
         let mut g = self.door_graph.clone();
         if !shut.is_empty() {
             g.retain_edges(|g, e| {
-                g.edge_endpoints(e).is_some_and(|(a, b)| !shut.contains(&g[a]) && !shut.contains(&g[b]))
+                g.edge_endpoints(e)
+                    .is_some_and(|(a, b)| !shut.contains(&g[a].door) && !shut.contains(&g[b].door))
             });
         }
-        let s = g.add_node(usize::MAX);
-        let t = g.add_node(usize::MAX);
+        let end = |point| Port { door: usize::MAX, rooms: [usize::MAX; 2], point };
+        let s = g.add_node(end(from));
+        let t = g.add_node(end(to));
         let ff = self.room_field(rf, from);
-        for &d in self.graph[NodeIndex::new(rf)].doors.iter().filter(|d| !shut.contains(d)) {
-            let c = self.door_center(d);
+        for &n in self.room_ports[rf].iter().filter(|&&n| !shut.contains(&self.door_graph[n].door)) {
+            let c = self.door_graph[n].point;
             let w = self.field_at(&ff, c).unwrap_or_else(|| dist(from, c));
-            g.add_edge(s, self.door_node[&d], (w, rf));
+            g.add_edge(s, n, (w, rf));
         }
         let ft = self.room_field(rt, to);
-        for &d in self.graph[NodeIndex::new(rt)].doors.iter().filter(|d| !shut.contains(d)) {
-            let c = self.door_center(d);
+        for &n in self.room_ports[rt].iter().filter(|&&n| !shut.contains(&self.door_graph[n].door)) {
+            let c = self.door_graph[n].point;
             let w = self.field_at(&ft, c).unwrap_or_else(|| dist(to, c));
-            g.add_edge(self.door_node[&d], t, (w, rt));
+            g.add_edge(n, t, (w, rt));
         }
         let (cost, nodes) = petgraph::algo::astar(&g, s, |n| n == t, |e| e.weight().0, |_| 0.0)
             .ok_or(TopoError::Unreachable { from: rf, to: rt })?;
@@ -396,8 +551,8 @@ impl TopoGraph {
                 .min_by(|x, y| x.0.total_cmp(&y.0))
                 .map_or(rt, |w| w.1)
         };
-        let doors: Vec<usize> = nodes[1..nodes.len() - 1].iter().map(|&n| g[n]).collect();
-        let points = doors.iter().map(|&d| self.door_center(d)).collect();
+        let doors: Vec<usize> = nodes[1..nodes.len() - 1].iter().map(|&n| g[n].door).collect();
+        let points = nodes[1..nodes.len() - 1].iter().map(|&n| g[n].point).collect();
         let rooms: Vec<usize> = nodes.windows(2).map(|w| leg_room(w[0], w[1])).collect();
         Ok(TopoPath { from_room: rf, to_room: rt, doors, rooms, points, cost_m: cost })
     }
@@ -409,8 +564,14 @@ impl TopoGraph {
 
     /// The point `push_m` past the centre of door `d`, along its normal, on the side of `room`.
     pub fn past_door(&self, d: usize, room: usize, push_m: f64) -> Point {
+        self.past_point(d, self.door_center(d), room, push_m)
+    }
+
+    /// The point `push_m` past `at` (a point of door `d`'s line: a path's point of it), along
+    /// the door's normal, on the side of `room`.
+    pub fn past_point(&self, d: usize, at: Point, room: usize, push_m: f64) -> Point {
         let door = &self.building.plan().doors[d];
-        let c = self.door_center(d);
+        let c = at;
         let (dx, dy) = (door.b[0] - door.a[0], door.b[1] - door.a[1]);
         let len = dx.hypot(dy);
         if len < 1e-9 {

@@ -91,9 +91,9 @@ pub struct ShortTermGoalPlanner<'g> {
     params: PlannerParams,
     goal: Point,
     goal_room: usize,
-    /// The current short-term goal: the door centre (or g_f), its door, and the room it leads
-    /// into.
-    current: (Point, Option<usize>, Option<usize>),
+    /// The current short-term goal: the door's point (or g_f), its door, the room it leads
+    /// into and the room it is approached from.
+    current: (Point, Option<usize>, Option<usize>, Option<usize>),
     /// While the current door is being crossed (`cross_m`; g_s is the point past it): the room
     /// being left.
     crossing: Option<usize>,
@@ -137,14 +137,14 @@ impl<'g> ShortTermGoalPlanner<'g> {
             params,
             goal,
             goal_room,
-            current: (goal, None, None),
+            current: (goal, None, None, None),
             crossing: None,
             off_path: 0,
             shut: Vec::new(),
         };
         let vx = graph.l2t(start)?;
         let out = if vx == goal_room {
-            p.current = (goal, None, None);
+            p.current = (goal, None, None, None);
             p.emit(Branch::SameRoom)
         } else {
             let path = graph.door_path(start, goal)?;
@@ -198,7 +198,7 @@ impl<'g> ShortTermGoalPlanner<'g> {
     fn replan_round_shut(&mut self, x: Point) -> Result<ShortTermGoal> {
         let vx = self.graph.l2t(x)?;
         if vx == self.goal_room {
-            self.current = (self.goal, None, None);
+            self.current = (self.goal, None, None, None);
             self.crossing = None;
             return Ok(self.emit(Branch::SameRoom));
         }
@@ -233,7 +233,7 @@ impl<'g> ShortTermGoalPlanner<'g> {
         }
         let vx = self.graph.l2t(x)?;
         if vx == self.goal_room {
-            self.current = (self.goal, None, None);
+            self.current = (self.goal, None, None, None);
             self.crossing = None;
             return Ok(self.emit(Branch::SameRoom));
         }
@@ -276,7 +276,7 @@ impl<'g> ShortTermGoalPlanner<'g> {
     fn after_door(&mut self, path: &crate::graph::TopoPath, at_first: bool) -> ShortTermGoal {
         if at_first {
             if path.doors.len() < 2 {
-                self.current = (self.goal, None, None);
+                self.current = (self.goal, None, None, None);
                 self.emit(Branch::LastDoor)
             } else {
                 self.current = door_goal(path, 1);
@@ -290,16 +290,14 @@ impl<'g> ShortTermGoalPlanner<'g> {
 
     /// The room the current door is approached from (the side it does not lead into).
     fn room_before_door(&self) -> Option<usize> {
-        let (d, into) = (self.current.1?, self.current.2?);
-        let r = self.graph.edge(d)?.rooms;
-        Some(if r[0] == into { r[1] } else { r[0] })
+        self.current.1.and(self.current.3)
     }
 
     fn emit(&self, branch: Branch) -> ShortTermGoal {
-        let (c, door, into) = self.current;
+        let (c, door, into, _) = self.current;
         let point = match (door, into) {
             (Some(d), Some(room)) if self.crossing.is_some() => {
-                self.graph.past_door(d, room, self.params.cross_m)
+                self.graph.past_point(d, c, room, self.params.cross_m)
             }
             _ => c,
         };
@@ -307,8 +305,11 @@ impl<'g> ShortTermGoalPlanner<'g> {
     }
 }
 
-/// The `k`-th door of `path` as the planner's current goal: its centre, the door, and the room
-/// it leads into.
-fn door_goal(path: &crate::graph::TopoPath, k: usize) -> (Point, Option<usize>, Option<usize>) {
-    (path.points[k], Some(path.doors[k]), Some(path.rooms[k + 1]))
+/// The `k`-th door of `path` as the planner's current goal: its point, the door, the room it
+/// leads into and the room before it.
+fn door_goal(
+    path: &crate::graph::TopoPath,
+    k: usize,
+) -> (Point, Option<usize>, Option<usize>, Option<usize>) {
+    (path.points[k], Some(path.doors[k]), Some(path.rooms[k + 1]), Some(path.rooms[k]))
 }

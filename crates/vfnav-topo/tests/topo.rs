@@ -64,6 +64,61 @@ fn the_row_has_the_graph_it_should() {
     assert!((d01 - 3.0).abs() < 0.15, "{d01}");
 }
 
+/// A wide door over a partition (x 2–4 on y = 3, the partition x = 3 below it) joins three
+/// rooms: the room above to each of the two below, each through its own half of the door, not
+/// the two below to each other (the partition stands between them); the door itself once.
+#[test]
+fn a_door_of_three_rooms_is_three_edges_and_one_door() {
+    let plan = FloorPlan {
+        name: "wide".into(),
+        walls: vec![
+            wall([0.0, 0.0], [6.0, 0.0]),
+            wall([6.0, 0.0], [6.0, 6.0]),
+            wall([6.0, 6.0], [0.0, 6.0]),
+            wall([0.0, 6.0], [0.0, 0.0]),
+            wall([3.0, 0.0], [3.0, 3.0]),
+            wall([0.0, 3.0], [6.0, 3.0]),
+        ],
+        doors: vec![Door { a: [2.0, 3.0], b: [4.0, 3.0], open: true }],
+        windows: vec![],
+        rooms: vec![],
+        ceiling_m: None,
+    };
+    let g = TopoGraph::from_plan(plan).unwrap();
+    let rooms: Vec<usize> = [[1.5, 1.5], [4.5, 1.5], [3.0, 4.5]].iter().map(|&p| g.l2t(p).unwrap()).collect();
+    let mut sorted = rooms.clone();
+    sorted.sort_unstable();
+    sorted.dedup();
+    assert_eq!(sorted.len(), 3, "{rooms:?}");
+    let (a, b, c) = (rooms[0], rooms[1], rooms[2]);
+    let edges: Vec<_> = g.doors().collect();
+    assert_eq!(edges.len(), 2, "{edges:?}");
+    assert_eq!(g.door_ids(), vec![0]);
+    assert_eq!(g.door_rooms(0), sorted);
+    assert!(g.door_rooms(1).is_empty());
+    // Each way through its own half: x 2–3 from A, x 3–4 from B.
+    for e in &edges {
+        assert!(e.rooms.contains(&c), "{e:?}");
+        let x = e.center[0];
+        if e.rooms.contains(&a) {
+            assert!((2.0..3.0).contains(&x) && (e.center[1] - 3.0).abs() < 1e-9, "{e:?}");
+        } else {
+            assert!(e.rooms.contains(&b) && (3.0..=4.0).contains(&x), "{e:?}");
+        }
+    }
+    // From A to C through A's half, the way round the partition's end from A to B through both.
+    let up = g.door_path([1.5, 1.5], [3.0, 4.5]).unwrap();
+    assert_eq!(up.doors, vec![0]);
+    assert!(up.points[0][0] < 3.0, "{up:?}");
+    let across = g.door_path([1.5, 1.5], [4.5, 1.5]).unwrap();
+    assert_eq!(across.doors, vec![0, 0]);
+    assert_eq!(across.rooms, vec![a, c, b]);
+    assert!(across.points[0][0] < 3.0 && across.points[1][0] > 3.0, "{across:?}");
+    // Algorithm 1 crossing from A: the point past the door lies above A's half.
+    let past = g.past_point(0, up.points[0], a, 0.8);
+    assert!((past[1] - 2.2).abs() < 1e-9 && past[0] < 3.0, "{past:?}");
+}
+
 #[test]
 fn door_paths_are_shortest_and_unreachable_goals_are_errors() {
     let g = TopoGraph::from_plan(row()).unwrap();
