@@ -3,7 +3,8 @@
 //! while facing through it (an open doorway does not block a robot square in it), or many steps
 //! spent at the door without getting through. The planner then marks the door shut and replans
 //! round it over the topological graph, or reports that no other way exists. A door found shut
-//! by staying alone is weak evidence: before reporting, the robot tries such doors once more.
+//! by staying alone is weak evidence: before reporting, the robot tries such doors once more,
+//! and it never reports no way on a stay at a door its panorama showed open.
 
 use vfnav_core::{Action, Point, Pose};
 use vfnav_floorplan::dist;
@@ -69,6 +70,14 @@ pub struct DoorCheckParams {
     /// may fit better than the plan itself. An estimate tracked from a known start is read
     /// without it: there it only delayed the reports of truly shut doors (docs/PLANNING.md).
     pub seen_near_m: f64,
+    /// No way is reported on a door found shut by staying at it (after the retry) when the
+    /// sight check read that door open in at least this many of the steps at it (0 turns this
+    /// off): another reading (the plan as drawn, or another door closed) fitting the panorama
+    /// better than the door closed, by more than `seen_margin` ([`Self::reads_open`]). The door
+    /// counts as open again and the robot keeps trying: a robot lingering at an open door it
+    /// cannot get through (a tight doorway, furniture behind it) sees it open. A stay still
+    /// marks such a door shut while another way is left (that replan often helps).
+    pub stay_open_sights: u32,
 }
 
 impl DoorCheckParams {
@@ -76,6 +85,12 @@ impl DoorCheckParams {
     /// more than `seen_margin` and reaches `seen_floor` itself.
     pub fn sees_leaf(&self, look: crate::DoorLook) -> bool {
         look.margin() > self.seen_margin && look.closed >= self.seen_floor
+    }
+
+    /// Whether a closed-door reading counts as seeing the door open: another reading fits
+    /// better than the door closed, by more than `seen_margin`.
+    pub fn reads_open(&self, look: crate::DoorLook) -> bool {
+        look.margin() < -self.seen_margin
     }
 
     /// Whether a reading that [`DoorCheckParams::sees_leaf`] still holds against `near`, the
@@ -101,8 +116,19 @@ impl Default for DoorCheckParams {
             seen_floor: 0.8,
             seen_min_deg: 35.0,
             seen_near_m: 2.0,
+            stay_open_sights: 10,
         }
     }
+}
+
+/// One step's closed-door reading of a goal door ([`crate::NavMap::door_looks_shut`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Sight {
+    pub door: usize,
+    /// The leaf seen: [`DoorCheckParams::sees_leaf`] (and its allowance).
+    pub leaf: bool,
+    /// The door read open: [`DoorCheckParams::reads_open`].
+    pub open: bool,
 }
 
 /// How far on the side it came from a robot that slid through a door is put for replanning,
@@ -180,8 +206,9 @@ impl DoorSpan {
 /// The evidence per door, counted while the robot is at it.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct DoorWatch {
-    /// (door, blocked moves in the mouth, steps near, steps in a row the leaf was seen).
-    seen: Vec<(usize, u32, u32, u32)>,
+    /// (door, blocked moves in the mouth, steps near, steps in a row the leaf was seen, steps
+    /// it was read open).
+    seen: Vec<(usize, u32, u32, u32, u32)>,
     /// The estimate inside a goal door's mouth: (door, the side it came in from, the robot's
     /// own position dead-reckoned from where the estimate came in).
     inside: Option<(usize, f64, Point)>,
@@ -247,7 +274,7 @@ impl DoorWatch {
         goals: &[usize],
         est: Pose,
         last: Feedback,
-        sights: &[(usize, bool)],
+        sights: &[Sight],
     ) -> Vec<(usize, bool)> {
         if !params.enabled {
             return Vec::new();
@@ -257,7 +284,8 @@ impl DoorWatch {
         for span in doors {
             let near = goals.contains(&span.door) && dist([est.x, est.y], span.center()) <= params.near_m;
             let mouth = blocked && span.in_mouth_facing(params, est);
-            let sight = sights.iter().find(|s| s.0 == span.door).map(|s| s.1);
+            let reading = sights.iter().find(|s| s.door == span.door);
+            let sight = reading.map(|s| s.leaf);
             let k = self.seen.iter().position(|s| s.0 == span.door);
             if !near && !mouth && sight.is_none() {
                 // Out of sight: the leaf's evidence must come in a row.
@@ -269,7 +297,7 @@ impl DoorWatch {
             let k = match k {
                 Some(k) => k,
                 None => {
-                    self.seen.push((span.door, 0, 0, 0));
+                    self.seen.push((span.door, 0, 0, 0, 0));
                     self.seen.len() - 1
                 }
             };
@@ -277,12 +305,19 @@ impl DoorWatch {
             e.1 += u32::from(mouth);
             e.2 += u32::from(near);
             e.3 = if sight == Some(true) { e.3 + 1 } else { 0 };
+            e.4 += u32::from(reading.is_some_and(|s| s.open));
             let seen = params.seen_steps > 0 && e.3 >= params.seen_steps;
             if e.1 >= params.blocked || e.2 >= params.stall_steps || seen {
                 out.push((span.door, e.1 >= params.blocked || seen));
             }
         }
         out
+    }
+
+    /// Whether the sight check has read `door` open in at least `stay_open_sights` steps since
+    /// its evidence was last cleared (never with `stay_open_sights` 0).
+    pub(crate) fn read_open(&self, params: &DoorCheckParams, door: usize) -> bool {
+        params.stay_open_sights > 0 && self.seen.iter().any(|s| s.0 == door && s.4 >= params.stay_open_sights)
     }
 
     /// Forget the evidence on `door` (it was marked shut, or it is not on the way).
@@ -348,6 +383,33 @@ mod tests {
         );
     }
 
+    /// The open readings are counted per door (ten or more with `stay_open_sights` 10) and
+    /// forgotten with its evidence; the stay marks the door shut either way.
+    #[test]
+    fn open_readings_are_counted_per_door_and_a_stay_still_marks_it() {
+        let p = DoorCheckParams { stay_open_sights: 10, ..DoorCheckParams::default() };
+        let at = pose(-0.6, 0.3, 0.0);
+        let turn = fb(Action::Left, false);
+        let open = [Sight { door: 3, leaf: false, open: true }];
+        let mut w = DoorWatch::default();
+        for k in 0..p.stall_steps {
+            let sights: &[Sight] = if k < 9 { &open } else { &[neither(3)] };
+            let shut = w.observe(&p, &[DOOR], &[3], at, turn, sights);
+            assert_eq!(shut, if k + 1 == p.stall_steps { vec![(3, false)] } else { vec![] }, "{k}");
+        }
+        assert!(!w.read_open(&p, 3), "nine open readings");
+        w.observe(&p, &[DOOR], &[3], at, turn, &open);
+        assert!(w.read_open(&p, 3), "ten");
+        assert!(!w.read_open(&p, 4), "another door");
+        assert!(!w.read_open(&DoorCheckParams { stay_open_sights: 0, ..p }, 3), "off");
+        w.clear(3);
+        assert!(!w.read_open(&p, 3), "forgotten with the evidence");
+        // A reading reads the door open when another fits better than it closed by the margin.
+        let look = |closed: f64, other: f64| crate::DoorLook { closed, other };
+        assert!(p.reads_open(look(0.8, 0.9)));
+        assert!(!p.reads_open(look(0.8, 0.82)), "within the margin");
+    }
+
     /// The estimate crosses the doorway while the robot's own motion stays short of it: a slide
     /// through a shut leaf, reported with the dead-reckoned point; a crossing the odometry
     /// follows, or a return to the side it came from, is none.
@@ -364,6 +426,14 @@ mod tests {
         assert!(DOOR.in_view_from(&loose, [-0.4, 0.85]));
     }
 
+    fn leaf(door: usize) -> Sight {
+        Sight { door, leaf: true, open: false }
+    }
+
+    fn neither(door: usize) -> Sight {
+        Sight { door, leaf: false, open: false }
+    }
+
     #[test]
     fn a_leaf_seen_steps_in_a_row_is_a_shut_door_and_a_break_starts_again() {
         let p = DoorCheckParams::default();
@@ -371,23 +441,23 @@ mod tests {
         let at = pose(-0.8, 0.0, 0.0);
         // Two sightings, then one that fits the open door better: the count starts again.
         let mut w = DoorWatch::default();
-        assert!(w.observe(&p, &[DOOR], &[3], at, turn, &[(3, true)]).is_empty());
-        assert!(w.observe(&p, &[DOOR], &[3], at, turn, &[(3, true)]).is_empty());
-        assert!(w.observe(&p, &[DOOR], &[3], at, turn, &[(3, false)]).is_empty());
-        assert!(w.observe(&p, &[DOOR], &[3], at, turn, &[(3, true)]).is_empty());
-        assert!(w.observe(&p, &[DOOR], &[3], at, turn, &[(3, true)]).is_empty());
+        assert!(w.observe(&p, &[DOOR], &[3], at, turn, &[leaf(3)]).is_empty());
+        assert!(w.observe(&p, &[DOOR], &[3], at, turn, &[leaf(3)]).is_empty());
+        assert!(w.observe(&p, &[DOOR], &[3], at, turn, &[neither(3)]).is_empty());
+        assert!(w.observe(&p, &[DOOR], &[3], at, turn, &[leaf(3)]).is_empty());
+        assert!(w.observe(&p, &[DOOR], &[3], at, turn, &[leaf(3)]).is_empty());
         // The third in a row: shut, as strong evidence as pressing.
-        assert_eq!(w.observe(&p, &[DOOR], &[3], at, turn, &[(3, true)]), vec![(3, true)]);
+        assert_eq!(w.observe(&p, &[DOOR], &[3], at, turn, &[leaf(3)]), vec![(3, true)]);
         // A step without a reading (out of range) breaks the row too.
         let mut w = DoorWatch::default();
-        assert!(w.observe(&p, &[DOOR], &[3], at, turn, &[(3, true)]).is_empty());
-        assert!(w.observe(&p, &[DOOR], &[3], at, turn, &[(3, true)]).is_empty());
+        assert!(w.observe(&p, &[DOOR], &[3], at, turn, &[leaf(3)]).is_empty());
+        assert!(w.observe(&p, &[DOOR], &[3], at, turn, &[leaf(3)]).is_empty());
         assert!(w.observe(&p, &[DOOR], &[3], at, turn, &[]).is_empty());
-        assert!(w.observe(&p, &[DOOR], &[3], at, turn, &[(3, true)]).is_empty());
+        assert!(w.observe(&p, &[DOOR], &[3], at, turn, &[leaf(3)]).is_empty());
         // The check off: never.
         let off = DoorCheckParams { seen_steps: 0, ..p };
         let mut w = DoorWatch::default();
-        assert!((0..50).all(|_| w.observe(&off, &[DOOR], &[3], at, turn, &[(3, true)]).is_empty()));
+        assert!((0..50).all(|_| w.observe(&off, &[DOOR], &[3], at, turn, &[leaf(3)]).is_empty()));
         // A reading sees the leaf when the closed door fits better by the margin and well itself.
         let look = |closed: f64, other: f64| crate::DoorLook { closed, other };
         assert!(p.sees_leaf(look(0.9, 0.8)));

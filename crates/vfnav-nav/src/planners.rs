@@ -139,7 +139,7 @@ impl<'m> TopoPlanner<'m> {
         &mut self,
         est: Pose,
         last: Feedback,
-    ) -> Result<Vec<(usize, bool, Point)>, ModuleError> {
+    ) -> Result<Vec<(usize, bool, Point, bool)>, ModuleError> {
         let Some((p, cur)) = self.state.as_ref() else { return Ok(Vec::new()) };
         let mut out = Vec::new();
         // Staying near a door handed over before the current one counts only while the robot is
@@ -176,7 +176,8 @@ impl<'m> TopoPlanner<'m> {
                         let near = self.map.plan_fit_near(&view, xy(est), self.doors.seen_near_m)?;
                         seen = self.doors.sees_leaf_near(look, near);
                     }
-                    sights.push((span.door, seen));
+                    let open = self.doors.reads_open(look);
+                    sights.push(crate::doors::Sight { door: span.door, leaf: seen, open });
                 }
             }
         }
@@ -197,9 +198,10 @@ impl<'m> TopoPlanner<'m> {
                     .door_path_avoiding(xy(est), p.goal(), p.shut_doors())
                     .is_ok_and(|path| path.doors.contains(&d))
             };
+            let read_open = self.watch.read_open(&self.doors, d);
             self.watch.clear(d);
             if cur.door == Some(d) || self.recent.contains(&d) || on_path() {
-                out.push((d, pressed, from));
+                out.push((d, pressed, from, read_open));
             }
         }
         Ok(out)
@@ -276,7 +278,7 @@ impl GoalPlanner for TopoPlanner<'_> {
             }
         }
         if !self.no_way {
-            for (d, pressed, from) in self.shut_on_the_way(est, last)? {
+            for (d, pressed, from, read_open) in self.shut_on_the_way(est, last)? {
                 // The door is shut: round it, or nowhere.
                 let Some((p, cur)) = self.state.as_mut() else { break };
                 if !pressed {
@@ -291,6 +293,16 @@ impl GoalPlanner for TopoPlanner<'_> {
                         self.retried = true;
                         let stayed = std::mem::take(&mut self.stayed);
                         match p.reopen(&stayed, xy(est)) {
+                            Ok(g) => *cur = g,
+                            Err(vfnav_topo::TopoError::Unreachable { .. }) => self.no_way = true,
+                            Err(e) => return Err(e.into()),
+                        }
+                    }
+                    Err(vfnav_topo::TopoError::Unreachable { .. }) if !pressed && read_open => {
+                        // Only a stay at a door the robot saw open says no way is left: it
+                        // counts as open again, and the robot keeps trying.
+                        self.stayed.retain(|&s| s != d);
+                        match p.reopen(&[d], xy(est)) {
                             Ok(g) => *cur = g,
                             Err(vfnav_topo::TopoError::Unreachable { .. }) => self.no_way = true,
                             Err(e) => return Err(e.into()),

@@ -1016,6 +1016,33 @@ fn the_sight_check_allows_for_an_estimate_off_by_up_to_seen_near_m() {
     assert!(reported(&leafy, 2.0, true, leaf_code([at.x, at.y])), "a leaf nothing near explains is seen");
 }
 
+/// The robot waits 1 m before the only door, its panoramas the plan's own view (the door seen
+/// open): the stays mark the door shut and, after the retry, would report no way; with
+/// `stay_open_sights` (the default) the door counts as open again each time and no way is never
+/// reported; without it, it is after two stays.
+#[test]
+fn a_stay_at_a_door_seen_open_never_reports_no_way() {
+    use vfnav_nav::{Feedback, GoalPlanner};
+    let map = coded_map_with_leaf();
+    let opts = NavOptions::default();
+    assert!(opts.doors.stay_open_sights > 0);
+    let at = Pose { x: 3.0, y: 1.5, yaw: 0.0 };
+    let run = |doors: vfnav_nav::DoorCheckParams| {
+        let mut p = TopoPlanner::with_waypoints(&map, opts.planner, opts.waypoints).with_door_check(doors);
+        p.start(Pose { x: 1.5, y: 1.5, yaw: 0.0 }, [6.5, 1.5]).unwrap();
+        let desc = vfnav_descriptor::Descriptor { v: 8, d: 5, data: code([at.x, at.y]) };
+        let turn = Feedback { action: Action::Left, ..Feedback::default() };
+        (0..500).position(|_| {
+            p.see(&desc, false);
+            p.update(at, turn).unwrap().no_way
+        })
+    };
+    assert_eq!(run(opts.doors), None, "never reported");
+    let off = vfnav_nav::DoorCheckParams { stay_open_sights: 0, ..opts.doors };
+    let stall = opts.doors.stall_steps as usize;
+    assert_eq!(run(off), Some(2 * stall - 1), "two stays, then no way");
+}
+
 /// The topological planner fed panoramas of the leaf while the robot waits 1 m before the door:
 /// the door counts as shut after `seen_steps` (once the first `SIGHT_AFTER_START` updates after
 /// the start have passed) and, the only way, the goal as unreachable; fed the plan's own view,
