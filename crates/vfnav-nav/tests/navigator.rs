@@ -465,24 +465,12 @@ fn staying_at_a_shut_door_marks_that_door_not_the_one_behind() {
     assert!(steps.iter().any(|s| s.0.y > 3.0 && s.0.x < 3.0), "it went round through C");
 }
 
-/// Rooms A (x 0–3, y 0–3) and B (x 3–6, y 0–3) below C (x 0–6, y 3–6); one wide door (x 2–4
-/// on y = 3) opens from both A and B into C, as real plans draw a wide opening over a partition.
+/// Rooms A and B below C, one wide door over the partition between A and B
+/// (`fixtures/plans/tests/wide-door.json`).
 fn wide_door_over_two_rooms() -> FloorPlan {
-    FloorPlan {
-        name: "wide-door".into(),
-        walls: vec![
-            wall([0.0, 0.0], [6.0, 0.0]),
-            wall([6.0, 0.0], [6.0, 6.0]),
-            wall([6.0, 6.0], [0.0, 6.0]),
-            wall([0.0, 6.0], [0.0, 0.0]),
-            wall([3.0, 0.0], [3.0, 3.0]),
-            wall([0.0, 3.0], [6.0, 3.0]),
-        ],
-        doors: vec![Door { a: [2.0, 3.0], b: [4.0, 3.0], open: true }],
-        windows: vec![],
-        rooms: vec![],
-        ceiling_m: None,
-    }
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/plans/tests/wide-door.json");
+    FloorPlan::read(&path).unwrap()
 }
 
 /// Steers as [`Steer`] does but never comes within 1.3 m of a goal: it turns in place there.

@@ -69,21 +69,8 @@ fn the_row_has_the_graph_it_should() {
 /// the two below to each other (the partition stands between them); the door itself once.
 #[test]
 fn a_door_of_three_rooms_is_three_edges_and_one_door() {
-    let plan = FloorPlan {
-        name: "wide".into(),
-        walls: vec![
-            wall([0.0, 0.0], [6.0, 0.0]),
-            wall([6.0, 0.0], [6.0, 6.0]),
-            wall([6.0, 6.0], [0.0, 6.0]),
-            wall([0.0, 6.0], [0.0, 0.0]),
-            wall([3.0, 0.0], [3.0, 3.0]),
-            wall([0.0, 3.0], [6.0, 3.0]),
-        ],
-        doors: vec![Door { a: [2.0, 3.0], b: [4.0, 3.0], open: true }],
-        windows: vec![],
-        rooms: vec![],
-        ceiling_m: None,
-    };
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/plans/tests/wide-door.json");
+    let plan = FloorPlan::read(&path).unwrap();
     let g = TopoGraph::from_plan(plan).unwrap();
     let rooms: Vec<usize> = [[1.5, 1.5], [4.5, 1.5], [3.0, 4.5]].iter().map(|&p| g.l2t(p).unwrap()).collect();
     let mut sorted = rooms.clone();
