@@ -120,8 +120,8 @@ impl<'m> TopoPlanner<'m> {
     #[must_use]
     pub fn with_door_check(self, doors: DoorCheckParams) -> Self {
         let plan = self.map.building().plan();
-        // One span per door: a door that joins three rooms is three edges of the graph, and its
-        // evidence must not be counted once per edge.
+        // One span per door: a door that joins three rooms is two or three edges of the graph,
+        // and its evidence must not be counted once per edge.
         let spans = self.map.topo().door_ids().into_iter().map(|door| DoorSpan {
             door,
             a: plan.doors[door].a,

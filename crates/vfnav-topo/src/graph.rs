@@ -160,7 +160,7 @@ fn door_ports(
             let (lo, hi) = (ra.lo.max(rb.lo), ra.hi.min(rb.hi));
             let t = (0.5 * (lo + hi)).clamp(0.0, len);
             let point = [plan_door.a[0] + ax / len * t, plan_door.a[1] + ay / len * t];
-            v.push((Port { door, rooms: [a, b], point }, (hi - lo + res).clamp(res, link.width_m)));
+            v.push((Port { door, rooms: [a, b], point }, (hi - lo + res).min(link.width_m).max(0.0)));
         }
     }
     if v.is_empty() { all() } else { v }
@@ -337,8 +337,8 @@ impl TopoGraph {
         self.graph.node_weights()
     }
 
-    /// The door edges: one per pair of rooms a door joins, so a wide door that touches three
-    /// rooms is three edges (each door once: [`Self::door_ids`]).
+    /// The door edges: one per pair of rooms a door joins, so a wide door over a partition is two
+    /// edges, one to each room beyond the partition (each door once: [`Self::door_ids`]).
     pub fn doors(&self) -> impl Iterator<Item = &DoorEdge> {
         self.graph.edge_weights()
     }

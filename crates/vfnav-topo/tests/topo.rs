@@ -68,7 +68,7 @@ fn the_row_has_the_graph_it_should() {
 /// rooms: the room above to each of the two below, each through its own half of the door, not
 /// the two below to each other (the partition stands between them); the door itself once.
 #[test]
-fn a_door_of_three_rooms_is_three_edges_and_one_door() {
+fn a_door_over_a_partition_is_two_edges_and_one_door() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/plans/tests/wide-door.json");
     let plan = FloorPlan::read(&path).unwrap();
     let g = TopoGraph::from_plan(plan).unwrap();
