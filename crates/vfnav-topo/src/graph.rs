@@ -118,12 +118,12 @@ fn door_ports(
     plan_door: &vfnav_floorplan::Door,
     link: &vfnav_floorplan::DoorLink,
     res: f64,
-) -> Vec<(Port, f64, Vec<usize>)> {
+) -> Vec<(Port, f64)> {
     let all = || {
         let mut v = Vec::new();
         for (k, &a) in rooms.iter().enumerate() {
             for &b in &rooms[k + 1..] {
-                v.push((Port { door, rooms: [a, b], point: link.center }, link.width_m, Vec::new()));
+                v.push((Port { door, rooms: [a, b], point: link.center }, link.width_m));
             }
         }
         v
@@ -154,18 +154,13 @@ fn door_ports(
                 continue;
             }
             if sa == 0 || sb == 0 {
-                let ends = [(a, sa), (b, sb)].into_iter().filter(|r| r.1 == 0).map(|r| r.0).collect();
-                v.push((Port { door, rooms: [a, b], point: link.center }, link.width_m, ends));
+                v.push((Port { door, rooms: [a, b], point: link.center }, link.width_m));
                 continue;
             }
             let (lo, hi) = (ra.lo.max(rb.lo), ra.hi.min(rb.hi));
             let t = (0.5 * (lo + hi)).clamp(0.0, len);
             let point = [plan_door.a[0] + ax / len * t, plan_door.a[1] + ay / len * t];
-            v.push((
-                Port { door, rooms: [a, b], point },
-                (hi - lo + res).min(link.width_m).max(0.0),
-                Vec::new(),
-            ));
+            v.push((Port { door, rooms: [a, b], point }, (hi - lo + res).min(link.width_m).max(0.0)));
         }
     }
     if v.is_empty() { all() } else { v }
@@ -232,7 +227,6 @@ impl TopoGraph {
         let mut edges = Vec::new();
         let mut door_edge = HashMap::new();
         let mut ports = Vec::new();
-        let mut candidates = Vec::new();
         for link in building.doors() {
             if !link.open {
                 continue;
@@ -250,51 +244,17 @@ impl TopoGraph {
                 continue;
             }
             edges.push(link.door);
-            candidates.push((
-                link.door,
-                door_ports(link.door, &rooms, &reach[link.door], &plan_doors[link.door], link, spec.res),
-            ));
-        }
-        // A room that touches a door only at its end is joined through it only where nothing else
-        // joins the two rooms' pieces of the graph: R2V draws doors a little past a wall's end, and
-        // the join is then a shortcut through a jamb.
-        let mut piece: Vec<usize> = (0..graph.node_count()).collect();
-        fn root(piece: &mut [usize], mut r: usize) -> usize {
-            while piece[r] != r {
-                piece[r] = piece[piece[r]];
-                r = piece[r];
-            }
-            r
-        }
-        for (_, found) in &candidates {
-            for (port, ..) in found.iter().filter(|p| p.2.is_empty()) {
-                let (x, y) = (root(&mut piece, port.rooms[0]), root(&mut piece, port.rooms[1]));
-                piece[x] = y;
-            }
-        }
-        let mut keep_end = std::collections::HashSet::new();
-        for (door, found) in &candidates {
-            for (port, ..) in found.iter().filter(|p| !p.2.is_empty()) {
-                let (x, y) = (root(&mut piece, port.rooms[0]), root(&mut piece, port.rooms[1]));
-                if x != y {
-                    piece[x] = y;
-                    keep_end.insert((*door, port.rooms));
-                }
-            }
-        }
-        for (door, found) in candidates {
             let mut joined = Vec::new();
-            for (port, width_m, ends) in found {
-                if !ends.is_empty() && !keep_end.contains(&(door, port.rooms)) {
-                    continue;
-                }
+            for (port, width_m) in
+                door_ports(link.door, &rooms, &reach[link.door], &plan_doors[link.door], link, spec.res)
+            {
                 let [a, b] = port.rooms;
                 let e = graph.add_edge(
                     NodeIndex::new(a),
                     NodeIndex::new(b),
-                    DoorEdge { id: door, center: port.point, width_m, rooms: [a, b] },
+                    DoorEdge { id: link.door, center: port.point, width_m, rooms: [a, b] },
                 );
-                door_edge.entry(door).or_insert(e);
+                door_edge.entry(link.door).or_insert(e);
                 for r in [a, b] {
                     if !joined.contains(&r) {
                         joined.push(r);
@@ -304,7 +264,7 @@ impl TopoGraph {
             }
             joined.sort_unstable();
             for r in joined {
-                graph[NodeIndex::new(r)].doors.push(door);
+                graph[NodeIndex::new(r)].doors.push(link.door);
             }
         }
         for (c, slot) in door_of_cell.iter_mut().enumerate() {

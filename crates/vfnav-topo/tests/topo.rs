@@ -106,27 +106,6 @@ fn a_door_over_a_partition_is_two_edges_and_one_door() {
     assert!((past[1] - 2.2).abs() < 1e-9 && past[0] < 3.0, "{past:?}");
 }
 
-/// A room that touches a wide door only at its end (R2V draws doors a little past a wall's end)
-/// is not joined through it where another door leads in. The committed R2V plan at position 285
-/// (a validation plan): room 3 touches the lower end of door 4 (between rooms 0 and 4) and has its
-/// own door 2 into room 4; from room 3 into room 0 the way is door 2, then door 4, not door 4
-/// alone through its jamb.
-#[test]
-fn a_room_touching_a_door_at_its_end_goes_in_by_its_own_door() {
-    let f = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../fixtures/plans/r2v/plans/07/e6/36b5eaa494a1f1c480c8d758a0b1/0002.txt");
-    let text = std::fs::read_to_string(f).unwrap();
-    let plan = import_r2v(&text, &R2vParams { m_per_px: None, name: "r2v-285".into() }).unwrap().plan;
-    let g = TopoGraph::from_plan(plan).unwrap();
-    let (from, to) = ([7.3, 2.4], [3.0, 3.0]);
-    let (r3, r0) = (g.l2t(from).unwrap(), g.l2t(to).unwrap());
-    assert!(g.doors().all(|e| !(e.id == 4 && e.rooms.contains(&r3))), "no edge of door 4 into room {r3}");
-    let path = g.door_path(from, to).unwrap();
-    assert_eq!(path.doors, vec![2, 4], "{path:?}");
-    assert_eq!(path.rooms.first(), Some(&r3));
-    assert_eq!(path.rooms.last(), Some(&r0));
-}
-
 #[test]
 fn door_paths_are_shortest_and_unreachable_goals_are_errors() {
     let g = TopoGraph::from_plan(row()).unwrap();
