@@ -284,30 +284,25 @@ impl GoalPlanner for TopoPlanner<'_> {
                 if !pressed {
                     self.stayed.push(d);
                 }
-                match p.mark_shut(d, from) {
-                    Ok(g) => *cur = g,
+                let marked = match p.mark_shut(d, from) {
                     Err(vfnav_topo::TopoError::Unreachable { .. })
                         if !self.retried && !self.stayed.is_empty() =>
                     {
                         // No way left, but some doors only looked shut: try them once more.
                         self.retried = true;
                         let stayed = std::mem::take(&mut self.stayed);
-                        match p.reopen(&stayed, xy(est)) {
-                            Ok(g) => *cur = g,
-                            Err(vfnav_topo::TopoError::Unreachable { .. }) => self.no_way = true,
-                            Err(e) => return Err(e.into()),
-                        }
+                        p.reopen(&stayed, xy(est))
                     }
                     Err(vfnav_topo::TopoError::Unreachable { .. }) if !pressed && read_open => {
                         // Only a stay at a door the robot saw open says no way is left: it
                         // counts as open again, and the robot keeps trying.
                         self.stayed.retain(|&s| s != d);
-                        match p.reopen(&[d], xy(est)) {
-                            Ok(g) => *cur = g,
-                            Err(vfnav_topo::TopoError::Unreachable { .. }) => self.no_way = true,
-                            Err(e) => return Err(e.into()),
-                        }
+                        p.reopen(&[d], xy(est))
                     }
+                    other => other,
+                };
+                match marked {
+                    Ok(g) => *cur = g,
                     Err(vfnav_topo::TopoError::Unreachable { .. }) => self.no_way = true,
                     Err(e) => return Err(e.into()),
                 }
