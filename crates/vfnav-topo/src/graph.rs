@@ -359,10 +359,6 @@ impl TopoGraph {
         rooms
     }
 
-    fn door_center(&self, d: usize) -> Point {
-        self.building.doors()[d].center
-    }
-
     /// Cells a path inside room `r` may use: the room's cells and the cells of its edge doors.
     fn allowed(&self, r: usize, c: usize) -> bool {
         if self.building.room_of_cell(c) == Some(r) {
@@ -557,21 +553,16 @@ impl TopoGraph {
         Ok(TopoPath { from_room: rf, to_room: rt, doors, rooms, points, cost_m: cost })
     }
 
-    /// The edge of plan door `d`, if it is an edge.
+    /// The edge of plan door `d`, if it is an edge (a door of three rooms: the first of its
+    /// edges; [`Self::doors`] has them all).
     pub fn edge(&self, d: usize) -> Option<&DoorEdge> {
         self.door_edge.get(&d).map(|&e| &self.graph[e])
     }
 
-    /// The point `push_m` past the centre of door `d`, along its normal, on the side of `room`.
-    pub fn past_door(&self, d: usize, room: usize, push_m: f64) -> Point {
-        self.past_point(d, self.door_center(d), room, push_m)
-    }
-
-    /// The point `push_m` past `at` (a point of door `d`'s line: a path's point of it), along
-    /// the door's normal, on the side of `room`.
-    pub fn past_point(&self, d: usize, at: Point, room: usize, push_m: f64) -> Point {
+    /// The point `push_m` past `c` (a point of door `d`'s line: a path's point of it, the
+    /// door's centre for a door of two rooms), along the door's normal, on the side of `room`.
+    pub fn past_point(&self, d: usize, c: Point, room: usize, push_m: f64) -> Point {
         let door = &self.building.plan().doors[d];
-        let c = at;
         let (dx, dy) = (door.b[0] - door.a[0], door.b[1] - door.a[1]);
         let len = dx.hypot(dy);
         if len < 1e-9 {
