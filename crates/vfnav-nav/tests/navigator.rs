@@ -365,6 +365,23 @@ fn run_shut(
     (out, pose, last)
 }
 
+/// The true pose, Algorithm 1 with intermediate goals and the door check `doors`, and `controller`.
+fn door_checked<'a>(
+    map: &'a NavMap,
+    opts: &NavOptions,
+    doors: vfnav_nav::DoorCheckParams,
+    controller: Box<dyn Controller + 'a>,
+) -> Modules<'a> {
+    Modules {
+        describer: None,
+        pose: Box::new(TruePose),
+        planner: Box::new(
+            TopoPlanner::with_waypoints(map, opts.planner, opts.waypoints).with_door_check(doors),
+        ),
+        controller,
+    }
+}
+
 /// A door the plan says is open is shut: the robot is blocked at it, marks it shut and goes the
 /// other way round the loop; with the other way shut too, it stops and reports that no way is
 /// left instead of pressing on until the step limit. With the check off it stays at the door.
@@ -376,14 +393,8 @@ fn a_door_found_shut_is_gone_round_or_reported() {
     assert!(opts.doors.enabled, "on by default");
     let (start, goal) = (Pose { x: 1.5, y: 1.5, yaw: 0.0 }, [4.5, 1.5]);
     let go = |shut: &[usize], doors: vfnav_nav::DoorCheckParams| {
-        let modules = Modules {
-            describer: None,
-            pose: Box::new(TruePose),
-            planner: Box::new(
-                TopoPlanner::with_waypoints(&map, opts.planner, opts.waypoints).with_door_check(doors),
-            ),
-            controller: Box::new(Steer { log: Arc::new(Mutex::new(Log::default())) }),
-        };
+        let modules =
+            door_checked(&map, &opts, doors, Box::new(Steer { log: Arc::new(Mutex::new(Log::default())) }));
         let mut nav = Navigator::new(modules, goal, start, &opts);
         let (steps, end, last) = run_shut(&mut nav, &plan, shut, start, 400);
         (steps, end, last.unwrap(), nav.shut_doors())
@@ -445,14 +456,7 @@ fn staying_at_a_shut_door_marks_that_door_not_the_one_behind() {
     let opts = NavOptions::default();
     let (start, goal) = (Pose { x: 1.5, y: 1.5, yaw: 0.0 }, [5.2, 4.0]);
     let tasks = |hesitate_on: usize| {
-        let modules = Modules {
-            describer: None,
-            pose: Box::new(TruePose),
-            planner: Box::new(
-                TopoPlanner::with_waypoints(&map, opts.planner, opts.waypoints).with_door_check(opts.doors),
-            ),
-            controller: Box::new(Hesitant { tasks: 0, hesitate_on }),
-        };
+        let modules = door_checked(&map, &opts, opts.doors, Box::new(Hesitant { tasks: 0, hesitate_on }));
         let mut nav = Navigator::new(modules, goal, start, &opts);
         let (steps, end, last) = run_shut(&mut nav, &plan, &[1], start, 600);
         (steps, end, last.unwrap(), nav.shut_doors())
@@ -498,14 +502,7 @@ fn a_stay_at_a_door_of_three_rooms_counts_once_a_step() {
     assert_eq!(map.topo().door_ids(), vec![0]);
     let opts = NavOptions::default();
     let (start, goal) = (Pose { x: 1.0, y: 1.0, yaw: 0.0 }, [1.5, 5.0]);
-    let modules = Modules {
-        describer: None,
-        pose: Box::new(TruePose),
-        planner: Box::new(
-            TopoPlanner::with_waypoints(&map, opts.planner, opts.waypoints).with_door_check(opts.doors),
-        ),
-        controller: Box::new(Timid),
-    };
+    let modules = door_checked(&map, &opts, opts.doors, Box::new(Timid));
     let mut nav = Navigator::new(modules, goal, start, &opts);
     let (steps, _, last) = run_shut(&mut nav, &plan, &[], start, 600);
     let last = last.unwrap();
@@ -830,14 +827,7 @@ fn lingering_in_the_goal_room_near_the_door_behind_is_not_a_shut_door() {
     let mut opts = opts;
     opts.unstick.enabled = false;
     let (start, goal) = (Pose { x: 1.5, y: 1.5, yaw: 0.0 }, [6.5, 1.5]);
-    let modules = Modules {
-        describer: None,
-        pose: Box::new(TruePose),
-        planner: Box::new(
-            TopoPlanner::with_waypoints(&map, opts.planner, opts.waypoints).with_door_check(opts.doors),
-        ),
-        controller: Box::new(Freezes { calls: 14 }),
-    };
+    let modules = door_checked(&map, &opts, opts.doors, Box::new(Freezes { calls: 14 }));
     let mut nav = Navigator::new(modules, goal, start, &opts);
     let (steps, end, last) = run_shut(&mut nav, &plan, &[], start, 400);
     let last = last.unwrap();
