@@ -191,7 +191,6 @@ impl TopoGraph {
         // room whose cells border the door's cells (a wide door drawn past a closet).
         // Where each touches the door: its side of the door line and the stretch it borders.
         let plan_doors = &building.plan().doors;
-        let mut touching: Vec<Vec<usize>> = vec![Vec::new(); building.doors().len()];
         let mut reach: Vec<HashMap<usize, Reach>> = vec![HashMap::new(); building.doors().len()];
         for c in 0..spec.len() {
             if let Some(d) = building.raster().door_at(c) {
@@ -203,9 +202,6 @@ impl TopoGraph {
                 let t = (pc[0] - door.a[0]) * u[0] + (pc[1] - door.a[1]) * u[1];
                 for v in spec.neighbours4(c) {
                     if let Some(r) = building.room_of_cell(v) {
-                        if !touching[d].contains(&r) {
-                            touching[d].push(r);
-                        }
                         let pv = spec.center(v % spec.nx, v / spec.nx);
                         let off = (pv[0] - pc[0]) * n[0] + (pv[1] - pc[1]) * n[1];
                         let side = if off > 1e-9 {
@@ -231,7 +227,7 @@ impl TopoGraph {
             if !link.open {
                 continue;
             }
-            let mut rooms = touching[link.door].clone();
+            let mut rooms: Vec<usize> = reach[link.door].keys().copied().collect();
             if let Some((a, b)) = link.rooms() {
                 for r in [a, b] {
                     if !rooms.contains(&r) {
