@@ -10,7 +10,7 @@ use vfnav_topo::{
 };
 
 use crate::doors::{DoorCheckParams, DoorSpan, DoorWatch};
-use crate::map::NavMap;
+use crate::map::{GRID_RES_M, NavMap, ROBOT_RADIUS_M};
 use crate::modules::{Feedback, GoalPlanner, GoalStep, StopRule};
 
 /// Look-ahead of the grid baselines' intermediate goal along the path (paper §5.3), metres.
@@ -69,6 +69,9 @@ pub struct TopoPlanner<'m> {
     on_waypoint: bool,
     /// The intermediate goal held (with the goal it leads to) until reached or out of sight.
     held: Option<(Point, Point)>,
+    /// The plan's grid with the doors found shut blocked, and those doors (`None` while none
+    /// is): intermediate goals and sight lines do not go through a door the robot found shut.
+    closed: Option<(Vec<usize>, std::sync::Arc<OccupancyGrid>)>,
     doors: DoorCheckParams,
     spans: Vec<DoorSpan>,
     watch: DoorWatch,
@@ -104,6 +107,7 @@ impl<'m> TopoPlanner<'m> {
             field: None,
             on_waypoint: false,
             held: None,
+            closed: None,
             doors: DoorCheckParams { enabled: false, ..DoorCheckParams::default() },
             spans: Vec::new(),
             watch: DoorWatch::default(),
@@ -212,9 +216,37 @@ impl<'m> TopoPlanner<'m> {
         self.on_waypoint
     }
 
+    /// The grid intermediate goals are found on: the plan's, or while doors are found shut a
+    /// copy with them blocked (made, and the room field dropped, whenever that set changes).
+    fn grid(&mut self) -> Option<std::sync::Arc<OccupancyGrid>> {
+        let shut = self.shut_doors();
+        if shut.is_empty() {
+            if self.closed.take().is_some() {
+                self.field = None;
+            }
+            return None;
+        }
+        if let Some((doors, grid)) = &self.closed
+            && *doors == shut
+        {
+            return Some(grid.clone());
+        }
+        let mut grid = self.map.occupancy().clone();
+        let plan = self.map.building().plan();
+        for &d in &shut {
+            // As a wall: the door line, inflated by the robot's radius and half a cell.
+            grid.block_segment(plan.doors[d].a, plan.doors[d].b, ROBOT_RADIUS_M + 0.5 * GRID_RES_M);
+        }
+        let grid = std::sync::Arc::new(grid);
+        self.closed = Some((shut, grid.clone()));
+        self.field = None;
+        Some(grid)
+    }
+
     /// The intermediate goal towards `target` from `est`, when `target` is too far or hidden.
     fn waypoint(&mut self, est: Point, target: Point) -> Option<Point> {
-        let grid = self.map.occupancy();
+        let closed = self.grid();
+        let grid = closed.as_deref().unwrap_or(self.map.occupancy());
         // Sight is judged from the nearest free cell: the estimate may stand in the band the
         // robot's radius takes off the walls.
         let from = grid.nearest_free(est, 1.0)?;
@@ -325,7 +357,8 @@ impl GoalPlanner for TopoPlanner<'_> {
         {
             // An intermediate goal is a point-goal task of its own, as the policy was trained:
             // held until within `reach_m` of it or out of sight, then the next (memory cleared).
-            let grid = self.map.occupancy();
+            let closed = self.grid();
+            let grid = closed.as_deref().unwrap_or(self.map.occupancy());
             let keep = self.held.filter(|&(h, to)| {
                 dist(to, point) < 1e-9
                     && dist(xy(est), h) > self.params.reach_m.max(0.5)

@@ -422,6 +422,57 @@ fn a_door_found_shut_is_gone_round_or_reported() {
     );
 }
 
+/// Room A wraps round room B (x 3–6, y 3–6) on the west and the south; door 0 (x 3, y 4.1–4.9)
+/// and door 1 (y 3, x 4.6–5.4) both join them.
+fn wrapped() -> FloorPlan {
+    FloorPlan {
+        name: "wrapped".into(),
+        walls: vec![
+            wall([0.0, 0.0], [6.0, 0.0]),
+            wall([6.0, 0.0], [6.0, 6.0]),
+            wall([6.0, 6.0], [0.0, 6.0]),
+            wall([0.0, 6.0], [0.0, 0.0]),
+            wall([3.0, 3.0], [3.0, 6.0]),
+            wall([3.0, 3.0], [6.0, 3.0]),
+        ],
+        doors: vec![
+            Door { a: [3.0, 4.1], b: [3.0, 4.9], open: true },
+            Door { a: [4.6, 3.0], b: [5.4, 3.0], open: true },
+        ],
+        windows: vec![],
+        rooms: vec![],
+        ceiling_m: None,
+    }
+}
+
+/// Once a door is found shut, no goal handed to the controller lies across it: from the west of
+/// A the plan's straight line to door 1 runs through door 0 and B (the plan draws door 0 open),
+/// and a controller that drove it would press into door 0 until the step limit. The goals lead
+/// round A's corner instead, and the robot arrives.
+#[test]
+fn goals_never_lead_through_a_door_found_shut() {
+    let plan = wrapped();
+    let map = NavMap::new(&plan).unwrap();
+    let opts = NavOptions::default();
+    let (start, goal) = (Pose { x: 1.5, y: 4.5, yaw: 0.0 }, [4.5, 4.5]);
+    let modules =
+        door_checked(&map, &opts, opts.doors, Box::new(Steer { log: Arc::new(Mutex::new(Log::default())) }));
+    let mut nav = Navigator::new(modules, goal, start, &opts);
+    let (steps, end, last) = run_shut(&mut nav, &plan, &[0], start, 600);
+    assert_eq!(nav.shut_doors(), vec![0]);
+    assert!(steps.iter().any(|s| s.0.x > 2.0 && s.0.y < 3.0), "it went south round B");
+    // The goals are door 0 (or the point past it) until it is found shut, then others.
+    let door = &plan.doors[0];
+    let found = steps.iter().position(|s| vfnav_floorplan::dist(s.1, [3.0, 4.5]) > 1.0).unwrap();
+    assert!(steps[..found].iter().all(|s| s.0.x < 3.0), "it never got through door 0");
+    for (k, s) in steps.iter().enumerate().skip(found) {
+        assert!(!crosses([s.0.x, s.0.y], s.1, door.a, door.b), "step {k}: goal {:?} from {:?}", s.1, s.0);
+    }
+    let last = last.unwrap();
+    assert!(!last.plan.no_way && last.action == Action::Stop, "{last:?}");
+    assert!(vfnav_floorplan::dist([end.x, end.y], goal) <= opts.planner.arrive_m + 1e-9, "ended at {end:?}");
+}
+
 /// Steers as [`Steer`] does, but on its `hesitate_on`-th task (counted by resets) it will not
 /// come within 1.3 m of the goal: it turns in place there, as the policy does when it sees a
 /// shut leaf and stays in the room.

@@ -14,6 +14,10 @@ use crate::heap::MinEntry;
 /// Format tag of the JSON export.
 pub const FORMAT: &str = "vfnav-topo/1";
 
+/// How far [`TopoGraph::past_point`] stays from the far side of the room it leads into, metres
+/// (the robot's radius, the wall's half thickness and room for an estimate that is off).
+pub const PAST_CLEAR_M: f64 = 0.4;
+
 /// A node: one room.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct RoomNode {
@@ -557,17 +561,37 @@ impl TopoGraph {
 
     /// The point `push_m` past `c` (a point of door `d`'s line: a path's point of it, the
     /// door's centre for a door of two rooms), along the door's normal, on the side of `room`.
+    /// It stays [`PAST_CLEAR_M`] short of the room's far side along the normal, or half way
+    /// across a room shallower than twice that (a hall, a cupboard): a point beyond it would
+    /// lie in the wall or the room behind.
     pub fn past_point(&self, d: usize, c: Point, room: usize, push_m: f64) -> Point {
         let door = &self.building.plan().doors[d];
         let (dx, dy) = (door.b[0] - door.a[0], door.b[1] - door.a[1]);
         let len = dx.hypot(dy);
-        if len < 1e-9 {
+        if len < 1e-9 || !push_m.is_finite() || push_m <= 0.0 {
             return c;
         }
         let n = [-dy / len, dx / len];
         let a = self.graph[NodeIndex::new(room)].anchor;
         let side = if (a[0] - c[0]) * n[0] + (a[1] - c[1]) * n[1] >= 0.0 { 1.0 } else { -1.0 };
-        [c[0] + side * push_m * n[0], c[1] + side * push_m * n[1]]
+        let at = |t: f64| [c[0] + side * t * n[0], c[1] + side * t * n[1]];
+        // The room's depth along the normal: from the first point in it to the first past it
+        // (the door line's own cells may belong to neither room).
+        let step = self.building.spec().res.max(0.01);
+        let (mut entered, mut depth) = (false, None);
+        let mut t = 0.0;
+        while t <= push_m + PAST_CLEAR_M {
+            let inside = self.building.room_at(at(t)) == Some(room);
+            if inside {
+                entered = true;
+            } else if entered {
+                depth = Some(t);
+                break;
+            }
+            t += step;
+        }
+        let push = depth.map_or(push_m, |depth| push_m.min((depth - PAST_CLEAR_M).max(0.5 * depth)));
+        at(push)
     }
 
     /// Connected pieces of the room graph (sets of room indices), largest first.

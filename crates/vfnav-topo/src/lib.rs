@@ -44,6 +44,6 @@ pub use draw::{PX_PER_M, draw_graph, draw_points_path, draw_topo_path};
 pub use dstar::DStarLite;
 pub use error::{Result, TopoError};
 pub use field::{CellWindow, CostField, line_of_sight};
-pub use graph::{DoorEdge, FORMAT, RoomNode, TopoGraph, TopoPath};
+pub use graph::{DoorEdge, FORMAT, PAST_CLEAR_M, RoomNode, TopoGraph, TopoPath};
 pub use occupancy::OccupancyGrid;
 pub use planner::{Branch, PlannerParams, ShortTermGoal, ShortTermGoalPlanner};

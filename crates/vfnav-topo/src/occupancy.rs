@@ -95,6 +95,27 @@ impl OccupancyGrid {
         self.blocked[c] = blocked;
     }
 
+    /// Marks blocked every cell whose centre lies within `radius_m` of the segment `a`–`b`: a
+    /// door found shut, as a wall of the grid (with `radius_m` the inflation). Cells off the grid
+    /// are skipped; a non-finite input blocks nothing.
+    pub fn block_segment(&mut self, a: Point, b: Point, radius_m: f64) {
+        if !(a.iter().chain(&b).all(|v| v.is_finite()) && radius_m.is_finite() && radius_m >= 0.0) {
+            return;
+        }
+        let col = |x: f64| ((x - self.x0) / self.res).floor().clamp(0.0, (self.nx - 1) as f64) as usize;
+        let row = |y: f64| ((y - self.y0) / self.res).floor().clamp(0.0, (self.ny - 1) as f64) as usize;
+        let (i0, i1) = (col(a[0].min(b[0]) - radius_m), col(a[0].max(b[0]) + radius_m));
+        let (j0, j1) = (row(a[1].min(b[1]) - radius_m), row(a[1].max(b[1]) + radius_m));
+        for j in j0..=j1 {
+            for i in i0..=i1 {
+                let c = j * self.nx + i;
+                if vfnav_floorplan::dist_to_segment(self.center(c), a, b) <= radius_m {
+                    self.blocked[c] = true;
+                }
+            }
+        }
+    }
+
     /// The cell holding `p`.
     pub fn cell_of(&self, p: Point) -> Option<usize> {
         let i = ((p[0] - self.x0) / self.res).floor();

@@ -189,6 +189,22 @@ fn the_plan_grid_blocks_walls_and_closed_doors_and_inflates() {
     let g2 = OccupancyGrid::from_plan(&closed, 0.05, 0.15).unwrap();
     assert!(astar(&g2, s, t).is_none());
     assert!(g.nearest_free([0.02, 1.5], 0.5).is_some());
+    // The open door blocked as a segment (a door found shut at run time): no path either, and
+    // only cells near the door change.
+    let mut g3 = g.clone();
+    g3.block_segment(plan.doors[0].a, plan.doors[0].b, 0.15 + 0.05);
+    assert!(astar(&g3, s, t).is_none());
+    let changed: Vec<usize> = (0..g.len()).filter(|&c| g.is_blocked(c) != g3.is_blocked(c)).collect();
+    assert!(!changed.is_empty());
+    for c in changed {
+        let p = g.center(c);
+        assert!((p[0] - 3.0).abs() <= 0.2 + 1e-9 && (0.9..=2.1).contains(&p[1]), "cell at {p:?}");
+    }
+    // Input that is not finite blocks nothing.
+    let mut g4 = g.clone();
+    g4.block_segment([f64::NAN, 1.0], [3.0, 1.9], 0.2);
+    g4.block_segment([3.0, 1.1], [3.0, 1.9], f64::INFINITY);
+    assert_eq!(g4, g);
 }
 
 /// A case the property test found: a free 8 × 7 grid, the robot moving one cell at a time while

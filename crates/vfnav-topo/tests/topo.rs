@@ -448,3 +448,44 @@ fn a_door_found_shut_is_planned_round_and_no_other_way_is_an_error() {
     let (mut q, _) = ShortTermGoalPlanner::new(&g, params, [4.5, 2.5], to).unwrap();
     assert_eq!(q.mark_shut(0, [4.5, 2.5]).unwrap().branch, Branch::SameRoom);
 }
+
+/// A 3 × 3 m room A (y 0–3), a hall 0.9 m deep above it (y 3–3.9), and room C above the hall
+/// (y 3.9–6.9), each joined to the next by a door.
+fn hall() -> FloorPlan {
+    FloorPlan {
+        name: "hall".into(),
+        walls: vec![
+            wall([0.0, 0.0], [3.0, 0.0]),
+            wall([3.0, 0.0], [3.0, 6.9]),
+            wall([3.0, 6.9], [0.0, 6.9]),
+            wall([0.0, 6.9], [0.0, 0.0]),
+            wall([0.0, 3.0], [3.0, 3.0]),
+            wall([0.0, 3.9], [3.0, 3.9]),
+        ],
+        doors: vec![
+            Door { a: [1.1, 3.0], b: [1.9, 3.0], open: true },
+            Door { a: [2.0, 3.9], b: [2.6, 3.9], open: true },
+        ],
+        windows: vec![],
+        rooms: vec![],
+        ceiling_m: None,
+    }
+}
+
+#[test]
+fn the_point_past_a_door_stays_in_a_shallow_room() {
+    let g = TopoGraph::from_plan(hall()).unwrap();
+    let (a, h, c) = (g.l2t([1.5, 1.5]).unwrap(), g.l2t([1.5, 3.45]).unwrap(), g.l2t([1.5, 5.0]).unwrap());
+    assert!(a != h && h != c && a != c);
+    // Into the hall: half way across it, not 0.8 m on in its far wall or in C.
+    let p = g.past_point(0, [1.5, 3.0], h, 0.8);
+    assert_eq!(g.l2t(p).unwrap(), h, "{p:?}");
+    assert!((p[0] - 1.5).abs() < 1e-9 && (3.3..3.6).contains(&p[1]), "{p:?}");
+    // Into a deep room: the full push, either way through the door.
+    let q = g.past_point(0, [1.5, 3.0], a, 0.8);
+    assert!((q[1] - 2.2).abs() < 1e-9, "{q:?}");
+    let r = g.past_point(1, [2.3, 3.9], c, 0.8);
+    assert!((r[1] - 4.7).abs() < 1e-9, "{r:?}");
+    // No push: the door's point itself.
+    assert_eq!(g.past_point(0, [1.5, 3.0], h, 0.0), [1.5, 3.0]);
+}
