@@ -78,6 +78,12 @@ pub struct DoorCheckParams {
     /// cannot get through (a tight doorway, furniture behind it) sees it open. A stay still
     /// marks such a door shut while another way is left (that replan often helps).
     pub stay_open_sights: u32,
+    /// Before no way is reported on doors found shut by pressing alone, every door found shut
+    /// counts as open again and is tried once more (as doors found by staying always are): a
+    /// robot pressed against a jamb with its estimate a little off (the estimate square in the
+    /// mouth, the robot not) is blocked as it is at a leaf.
+    #[serde(default)]
+    pub retry_pressed: bool,
 }
 
 impl DoorCheckParams {
@@ -117,6 +123,7 @@ impl Default for DoorCheckParams {
             seen_min_deg: 35.0,
             seen_near_m: 2.0,
             stay_open_sights: 10,
+            retry_pressed: false,
         }
     }
 }

@@ -325,6 +325,15 @@ impl GoalPlanner for TopoPlanner<'_> {
                         let stayed = std::mem::take(&mut self.stayed);
                         p.reopen(&stayed, xy(est))
                     }
+                    Err(vfnav_topo::TopoError::Unreachable { .. })
+                        if !self.retried && self.doors.retry_pressed =>
+                    {
+                        // No way left on pressing alone: every door found shut is tried again.
+                        self.retried = true;
+                        self.stayed.clear();
+                        let all = p.shut_doors().to_vec();
+                        p.reopen(&all, xy(est))
+                    }
                     Err(vfnav_topo::TopoError::Unreachable { .. }) if !pressed && read_open => {
                         // Only a stay at a door the robot saw open says no way is left: it
                         // counts as open again, and the robot keeps trying.

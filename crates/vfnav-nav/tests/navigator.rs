@@ -473,6 +473,38 @@ fn goals_never_lead_through_a_door_found_shut() {
     assert!(vfnav_floorplan::dist([end.x, end.y], goal) <= opts.planner.arrive_m + 1e-9, "ended at {end:?}");
 }
 
+/// With `retry_pressed`, doors found shut by pressing alone are tried once more before no way is
+/// reported: both ways round the ring shut, the robot presses one of them again (more steps, a
+/// second visit to a door) and then reports, still well before the step limit.
+#[test]
+fn doors_found_by_pressing_are_tried_again_before_no_way_with_retry_pressed() {
+    let plan = ring();
+    let map = NavMap::new(&plan).unwrap();
+    let opts = NavOptions::default();
+    let (start, goal) = (Pose { x: 1.5, y: 1.5, yaw: 0.0 }, [4.5, 1.5]);
+    let go = |doors: vfnav_nav::DoorCheckParams| {
+        let modules =
+            door_checked(&map, &opts, doors, Box::new(Steer { log: Arc::new(Mutex::new(Log::default())) }));
+        let mut nav = Navigator::new(modules, goal, start, &opts);
+        let (steps, _, last) = run_shut(&mut nav, &plan, &[0, 2], start, 600);
+        (steps, last.unwrap(), nav.shut_doors())
+    };
+    let (once, last, found) = go(opts.doors);
+    assert!(last.plan.no_way && found.len() == 2);
+    let retry = vfnav_nav::DoorCheckParams { retry_pressed: true, ..opts.doors };
+    let (twice, last, found) = go(retry);
+    assert!(last.plan.no_way && last.action == Action::Stop, "{last:?}");
+    assert_eq!(found.len(), 2, "{found:?}");
+    assert!(twice.len() > once.len() && twice.len() < 400, "{} then {} steps", once.len(), twice.len());
+    // The robot went back to a door it had found shut: it came within 0.6 m of door 0's or door
+    // 2's centre again after first leaving it.
+    let visits = |c: Point| {
+        let near: Vec<bool> = twice.iter().map(|s| vfnav_floorplan::dist([s.0.x, s.0.y], c) < 0.6).collect();
+        near.windows(2).filter(|w| !w[0] && w[1]).count()
+    };
+    assert!(visits([3.0, 1.5]) + visits([1.5, 3.0]) >= 3, "{} {}", visits([3.0, 1.5]), visits([1.5, 3.0]));
+}
+
 /// Steers as [`Steer`] does, but on its `hesitate_on`-th task (counted by resets) it will not
 /// come within 1.3 m of the goal: it turns in place there, as the policy does when it sees a
 /// shut leaf and stays in the room.
