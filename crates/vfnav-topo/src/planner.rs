@@ -91,9 +91,8 @@ pub struct ShortTermGoalPlanner<'g> {
     params: PlannerParams,
     goal: Point,
     goal_room: usize,
-    /// The current short-term goal: the door's point (or g_f), its door, the room it leads
-    /// into and the room it is approached from.
-    current: (Point, Option<usize>, Option<usize>, Option<usize>),
+    /// The current short-term goal.
+    current: Current,
     /// While the current door is being crossed (`cross_m`; g_s is the point past it): the room
     /// being left.
     crossing: Option<usize>,
@@ -137,14 +136,14 @@ impl<'g> ShortTermGoalPlanner<'g> {
             params,
             goal,
             goal_room,
-            current: (goal, None, None, None),
+            current: Current::final_goal(goal),
             crossing: None,
             off_path: 0,
             shut: Vec::new(),
         };
         let vx = graph.l2t(start)?;
         let out = if vx == goal_room {
-            p.current = (goal, None, None, None);
+            p.current = Current::final_goal(goal);
             p.emit(Branch::SameRoom)
         } else {
             let path = graph.door_path(start, goal)?;
@@ -198,7 +197,7 @@ impl<'g> ShortTermGoalPlanner<'g> {
     fn replan_round_shut(&mut self, x: Point) -> Result<ShortTermGoal> {
         let vx = self.graph.l2t(x)?;
         if vx == self.goal_room {
-            self.current = (self.goal, None, None, None);
+            self.current = Current::final_goal(self.goal);
             self.crossing = None;
             return Ok(self.emit(Branch::SameRoom));
         }
@@ -216,9 +215,9 @@ impl<'g> ShortTermGoalPlanner<'g> {
     /// One pass; the run of updates off the plan counts from the current door on: whenever
     /// the short-term goal changes, it starts afresh.
     fn step(&mut self, x: Point, force: bool) -> Result<ShortTermGoal> {
-        let before = (self.current.1, self.current.2);
+        let before = (self.current.door, self.current.into);
         let out = self.step_inner(x, force);
-        if (self.current.1, self.current.2) != before {
+        if (self.current.door, self.current.into) != before {
             self.off_path = 0;
         }
         out
@@ -233,7 +232,7 @@ impl<'g> ShortTermGoalPlanner<'g> {
         }
         let vx = self.graph.l2t(x)?;
         if vx == self.goal_room {
-            self.current = (self.goal, None, None, None);
+            self.current = Current::final_goal(self.goal);
             self.crossing = None;
             return Ok(self.emit(Branch::SameRoom));
         }
@@ -247,7 +246,7 @@ impl<'g> ShortTermGoalPlanner<'g> {
             }
             let path = self.graph.door_path_avoiding(x, self.goal, &self.shut)?;
             self.crossing = None;
-            return Ok(self.after_door(&path, path.doors.first().copied() == self.current.1));
+            return Ok(self.after_door(&path, path.doors.first().copied() == self.current.door));
         }
         let off = self.room_before_door().is_some_and(|from| vx != from);
         self.off_path = if off { self.off_path + 1 } else { 0 };
@@ -257,11 +256,11 @@ impl<'g> ShortTermGoalPlanner<'g> {
             self.off_path = 0;
             return Ok(self.after_door(&path, false));
         }
-        if !force && dist(x, self.current.0) >= reach {
+        if !force && dist(x, self.current.point) >= reach {
             return Ok(self.emit(Branch::Keep));
         }
         let path = self.graph.door_path_avoiding(x, self.goal, &self.shut)?;
-        let at_first = dist(path.points[0], x) < reach || (force && Some(path.doors[0]) == self.current.1);
+        let at_first = dist(path.points[0], x) < reach || (force && Some(path.doors[0]) == self.current.door);
         if at_first && self.params.cross_m > 0.0 {
             self.current = door_goal(&path, 0);
             self.crossing = Some(vx);
@@ -276,7 +275,7 @@ impl<'g> ShortTermGoalPlanner<'g> {
     fn after_door(&mut self, path: &crate::graph::TopoPath, at_first: bool) -> ShortTermGoal {
         if at_first {
             if path.doors.len() < 2 {
-                self.current = (self.goal, None, None, None);
+                self.current = Current::final_goal(self.goal);
                 self.emit(Branch::LastDoor)
             } else {
                 self.current = door_goal(path, 1);
@@ -290,11 +289,11 @@ impl<'g> ShortTermGoalPlanner<'g> {
 
     /// The room the current door is approached from (the side it does not lead into).
     fn room_before_door(&self) -> Option<usize> {
-        self.current.1.and(self.current.3)
+        self.current.door.and(self.current.from)
     }
 
     fn emit(&self, branch: Branch) -> ShortTermGoal {
-        let (c, door, into, _) = self.current;
+        let Current { point: c, door, into, .. } = self.current;
         let point = match (door, into) {
             (Some(d), Some(room)) if self.crossing.is_some() => {
                 self.graph.past_point(d, c, room, self.params.cross_m)
@@ -305,11 +304,29 @@ impl<'g> ShortTermGoalPlanner<'g> {
     }
 }
 
-/// The `k`-th door of `path` as the planner's current goal: its point, the door, the room it
-/// leads into and the room before it.
-fn door_goal(
-    path: &crate::graph::TopoPath,
-    k: usize,
-) -> (Point, Option<usize>, Option<usize>, Option<usize>) {
-    (path.points[k], Some(path.doors[k]), Some(path.rooms[k + 1]), Some(path.rooms[k]))
+/// The planner's current short-term goal: the door's point (or g_f), its door, the room it leads
+/// into and the room it is approached from (`None` for g_f).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Current {
+    point: Point,
+    door: Option<usize>,
+    into: Option<usize>,
+    from: Option<usize>,
+}
+
+impl Current {
+    /// g_f itself.
+    fn final_goal(goal: Point) -> Self {
+        Self { point: goal, door: None, into: None, from: None }
+    }
+}
+
+/// The `k`-th door of `path` as the planner's current goal.
+fn door_goal(path: &crate::graph::TopoPath, k: usize) -> Current {
+    Current {
+        point: path.points[k],
+        door: Some(path.doors[k]),
+        into: Some(path.rooms[k + 1]),
+        from: Some(path.rooms[k]),
+    }
 }
