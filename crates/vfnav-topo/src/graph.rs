@@ -577,10 +577,13 @@ impl TopoGraph {
         let at = |t: f64| [c[0] + side * t * n[0], c[1] + side * t * n[1]];
         // The room's depth along the normal: from the first point in it to the first past it
         // (the door line's own cells may belong to neither room).
-        let step = self.building.spec().res.max(0.01);
+        let spec = self.building.spec();
+        let step = spec.res.max(0.01);
+        // No room is deeper than the plan's extent: a huge push scans no further.
+        let scan = (push_m + PAST_CLEAR_M).min((spec.nx + spec.ny) as f64 * spec.res);
         let (mut entered, mut depth) = (false, None);
         let mut t = 0.0;
-        while t <= push_m + PAST_CLEAR_M {
+        while t <= scan {
             let inside = self.building.room_at(at(t)) == Some(room);
             if inside {
                 entered = true;

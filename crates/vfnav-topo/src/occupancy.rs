@@ -99,7 +99,9 @@ impl OccupancyGrid {
     /// door found shut, as a wall of the grid (with `radius_m` the inflation). Cells off the grid
     /// are skipped; a non-finite input blocks nothing.
     pub fn block_segment(&mut self, a: Point, b: Point, radius_m: f64) {
-        if !(a.iter().chain(&b).all(|v| v.is_finite()) && radius_m.is_finite() && radius_m >= 0.0) {
+        if self.is_empty()
+            || !(a.iter().chain(&b).all(|v| v.is_finite()) && radius_m.is_finite() && radius_m >= 0.0)
+        {
             return;
         }
         let col = |x: f64| ((x - self.x0) / self.res).floor().clamp(0.0, (self.nx - 1) as f64) as usize;

@@ -486,6 +486,8 @@ fn the_point_past_a_door_stays_in_a_shallow_room() {
     assert!((q[1] - 2.2).abs() < 1e-9, "{q:?}");
     let r = g.past_point(1, [2.3, 3.9], c, 0.8);
     assert!((r[1] - 4.7).abs() < 1e-9, "{r:?}");
-    // No push: the door's point itself.
+    // No push: the door's point itself. A huge one: 0.4 m short of A's far wall, at once.
     assert_eq!(g.past_point(0, [1.5, 3.0], h, 0.0), [1.5, 3.0]);
+    let far = g.past_point(0, [1.5, 3.0], a, 1e12);
+    assert!(g.l2t(far).unwrap() == a && (0.3..0.6).contains(&far[1]), "{far:?}");
 }
