@@ -84,7 +84,17 @@ pub struct DoorCheckParams {
     /// mouth, the robot not) is blocked as it is at a leaf.
     #[serde(default)]
     pub retry_pressed: bool,
+    /// An arrival doubted (0 turns this off): when the estimate reaches the final goal, but over
+    /// the last [`ARRIVE_DRIFT_STEPS`] updates (or since the plan's start) it moved more than this, metres, away from where
+    /// the robot's own dead-reckoned motion put it, the last door handed over counts as shut
+    /// (the estimate slid through its leaf into the goal's room while the robot stayed behind)
+    /// and the plan is made again from the dead-reckoned point.
+    #[serde(default)]
+    pub arrive_drift_m: f64,
 }
+
+/// The window of [`DoorCheckParams::arrive_drift_m`], updates.
+pub const ARRIVE_DRIFT_STEPS: usize = 30;
 
 impl DoorCheckParams {
     /// Whether a closed-door reading counts as seeing the leaf: the closed door fits better by
@@ -124,6 +134,7 @@ impl Default for DoorCheckParams {
             seen_near_m: 2.0,
             stay_open_sights: 10,
             retry_pressed: false,
+            arrive_drift_m: 0.0,
         }
     }
 }

@@ -9,7 +9,7 @@ use vfnav_topo::{
     ShortTermGoalPlanner, line_of_sight,
 };
 
-use crate::doors::{DoorCheckParams, DoorSpan, DoorWatch};
+use crate::doors::{ARRIVE_DRIFT_STEPS, DoorCheckParams, DoorSpan, DoorWatch};
 use crate::map::{GRID_RES_M, NavMap, ROBOT_RADIUS_M};
 use crate::modules::{Feedback, GoalPlanner, GoalStep, StopRule};
 
@@ -72,6 +72,9 @@ pub struct TopoPlanner<'m> {
     /// The plan's grid with the doors found shut blocked, and those doors (`None` while none
     /// is): intermediate goals and sight lines do not go through a door the robot found shut.
     closed: Option<(Vec<usize>, std::sync::Arc<OccupancyGrid>)>,
+    /// The estimate and the dead-reckoned point of the last updates (for
+    /// [`DoorCheckParams::arrive_drift_m`]), oldest first.
+    track: std::collections::VecDeque<(Point, Point)>,
     doors: DoorCheckParams,
     spans: Vec<DoorSpan>,
     watch: DoorWatch,
@@ -108,6 +111,7 @@ impl<'m> TopoPlanner<'m> {
             on_waypoint: false,
             held: None,
             closed: None,
+            track: std::collections::VecDeque::new(),
             doors: DoorCheckParams { enabled: false, ..DoorCheckParams::default() },
             spans: Vec::new(),
             watch: DoorWatch::default(),
@@ -195,6 +199,10 @@ impl<'m> TopoPlanner<'m> {
             found.retain(|f| f.0 != d);
             found.push((d, true, from));
         }
+        if let Some((d, from)) = self.drifted_arrival(cur.arrived()) {
+            found.retain(|f| f.0 != d);
+            found.push((d, true, from));
+        }
         for (d, pressed, from) in found {
             let on_path = || {
                 self.map
@@ -209,6 +217,34 @@ impl<'m> TopoPlanner<'m> {
             }
         }
         Ok(out)
+    }
+
+    /// Keeps the estimate and the dead-reckoned point of this update (the last one's moved on
+    /// by the odometry's motion along the estimate's heading).
+    fn track(&mut self, est: Pose, last: Feedback) {
+        let dr = match self.track.back() {
+            Some(&(_, dr)) => [dr[0] + last.moved_m * est.yaw.cos(), dr[1] + last.moved_m * est.yaw.sin()],
+            None => xy(est),
+        };
+        self.track.push_back((xy(est), dr));
+        if self.track.len() > ARRIVE_DRIFT_STEPS + 1 {
+            self.track.pop_front();
+        }
+    }
+
+    /// At an arrival (`arrived`), whether the estimate drifted more than `arrive_drift_m` from
+    /// the dead-reckoned motion over the window (or since the start, if shorter): the last door
+    /// handed over, and the point to replan from (where the robot's own motion took it from the
+    /// window's start).
+    fn drifted_arrival(&self, arrived: bool) -> Option<(usize, Point)> {
+        let limit = self.doors.arrive_drift_m;
+        if !(arrived && limit > 0.0 && self.track.len() > 1) {
+            return None;
+        }
+        let (&(e0, d0), &(e1, d1)) = (self.track.front()?, self.track.back()?);
+        let from = [e0[0] + d1[0] - d0[0], e0[1] + d1[1] - d0[1]];
+        (dist(e1, from) > limit).then_some(())?;
+        Some((*self.recent.last()?, from))
     }
 
     /// Whether the last update handed over an intermediate goal rather than Algorithm 1's.
@@ -290,10 +326,12 @@ impl GoalPlanner for TopoPlanner<'_> {
         self.last_door = first.door;
         self.state = Some((p, first));
         self.blind = SIGHT_AFTER_START;
+        self.track.clear();
         Ok(())
     }
 
     fn update(&mut self, est: Pose, last: Feedback) -> Result<GoalStep, ModuleError> {
+        self.track(est, last);
         let Some((p, cur)) = self.state.as_mut() else {
             return Err("the topological planner was not started".into());
         };

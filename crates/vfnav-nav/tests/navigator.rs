@@ -505,6 +505,63 @@ fn doors_found_by_pressing_are_tried_again_before_no_way_with_retry_pressed() {
     assert!(visits([3.0, 1.5]) + visits([1.5, 3.0]) >= 3, "{} {}", visits([3.0, 1.5]), visits([1.5, 3.0]));
 }
 
+/// The true pose, but within 0.4 m of door 0's centre (x 3, y 1.5) the estimate is put 0.9 m
+/// on, through the door: an estimate that slid through a shut leaf into the next room.
+struct SlidThrough;
+
+impl vfnav_nav::PoseSource for SlidThrough {
+    fn needs_descriptor(&self) -> bool {
+        false
+    }
+
+    fn needs_first_fix(&self) -> bool {
+        false
+    }
+
+    fn update(
+        &mut self,
+        input: &vfnav_nav::PoseInput<'_>,
+        _: &mut vfnav_nav::StepTimes,
+    ) -> Result<Option<Pose>, ModuleError> {
+        let t = input.truth.ok_or("needs the truth")?;
+        let at_door = vfnav_floorplan::dist([t.x, t.y], [3.0, 1.5]) < 0.4;
+        Ok(Some(if at_door { Pose { x: t.x + 0.9, ..t } } else { t }))
+    }
+}
+
+/// With `arrive_drift_m`, an arrival the robot's own motion does not bear out is doubted: door 0
+/// is shut and the estimate jumps through it to the goal just behind it while the robot stands
+/// at the leaf. Without the check the robot stops there, in the wrong room; with it door 0
+/// counts as shut, the plan goes round by C and D, and the robot truly arrives.
+#[test]
+fn an_arrival_the_odometry_does_not_bear_out_marks_the_door_it_slid_through() {
+    let plan = ring();
+    let map = NavMap::new(&plan).unwrap();
+    let opts = NavOptions::default();
+    let (start, goal) = (Pose { x: 1.5, y: 1.5, yaw: 0.0 }, [3.8, 1.5]);
+    let go = |doors: vfnav_nav::DoorCheckParams| {
+        let modules = Modules {
+            describer: None,
+            pose: Box::new(SlidThrough),
+            planner: Box::new(
+                TopoPlanner::with_waypoints(&map, opts.planner, opts.waypoints).with_door_check(doors),
+            ),
+            controller: Box::new(Steer { log: Arc::new(Mutex::new(Log::default())) }),
+        };
+        let mut nav = Navigator::new(modules, goal, start, &opts);
+        let (_, end, last) = run_shut(&mut nav, &plan, &[0], start, 600);
+        (end, last.unwrap(), nav.shut_doors())
+    };
+    let (end, last, found) = go(opts.doors);
+    assert!(last.action == Action::Stop && !last.plan.no_way && found.is_empty(), "{last:?} {found:?}");
+    assert!(end.x < 3.0, "stopped in the start room, behind the door: {end:?}");
+    let check = vfnav_nav::DoorCheckParams { arrive_drift_m: 0.5, ..opts.doors };
+    let (end, last, found) = go(check);
+    assert_eq!(found, vec![0]);
+    assert!(last.action == Action::Stop && !last.plan.no_way, "{last:?}");
+    assert!(vfnav_floorplan::dist([end.x, end.y], goal) <= opts.planner.arrive_m + 1e-9, "ended at {end:?}");
+}
+
 /// Steers as [`Steer`] does, but on its `hesitate_on`-th task (counted by resets) it will not
 /// come within 1.3 m of the goal: it turns in place there, as the policy does when it sees a
 /// shut leaf and stays in the room.
