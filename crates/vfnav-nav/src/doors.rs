@@ -85,10 +85,10 @@ pub struct DoorCheckParams {
     #[serde(default)]
     pub retry_pressed: bool,
     /// An arrival doubted (0 turns this off): when the estimate reaches the final goal, but over
-    /// the last [`ARRIVE_DRIFT_STEPS`] updates (or since the plan's start) it moved more than this, metres, away from where
-    /// the robot's own dead-reckoned motion put it, the last door handed over counts as shut
-    /// (the estimate slid through its leaf into the goal's room while the robot stayed behind)
-    /// and the plan is made again from the dead-reckoned point.
+    /// the last [`ARRIVE_DRIFT_STEPS`] updates (or since the plan's start) it moved more than
+    /// this, metres, away from where the robot's own dead-reckoned motion put it, the last door
+    /// handed over counts as shut (the estimate slid through its leaf into the goal's room while
+    /// the robot stayed behind) and the plan is made again from the dead-reckoned point.
     #[serde(default)]
     pub arrive_drift_m: f64,
 }

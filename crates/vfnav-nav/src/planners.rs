@@ -195,11 +195,9 @@ impl<'m> TopoPlanner<'m> {
             .into_iter()
             .map(|(d, pressed)| (d, pressed, xy(est)))
             .collect();
-        if let Some((d, from)) = slid {
-            found.retain(|f| f.0 != d);
-            found.push((d, true, from));
-        }
-        if let Some((d, from)) = self.drifted_arrival(cur.arrived()) {
+        // A slide through a door, or an arrival the robot's own motion does not bear out: strong
+        // evidence, replanned from the dead-reckoned point.
+        for (d, from) in slid.into_iter().chain(self.drifted_arrival(cur.arrived())) {
             found.retain(|f| f.0 != d);
             found.push((d, true, from));
         }
@@ -243,7 +241,9 @@ impl<'m> TopoPlanner<'m> {
         }
         let (&(e0, d0), &(e1, d1)) = (self.track.front()?, self.track.back()?);
         let from = [e0[0] + d1[0] - d0[0], e0[1] + d1[1] - d0[1]];
-        (dist(e1, from) > limit).then_some(())?;
+        if dist(e1, from) <= limit {
+            return None;
+        }
         Some((*self.recent.last()?, from))
     }
 
@@ -255,7 +255,7 @@ impl<'m> TopoPlanner<'m> {
     /// The grid intermediate goals are found on: the plan's, or while doors are found shut a
     /// copy with them blocked (made, and the room field dropped, whenever that set changes).
     fn grid(&mut self) -> Option<std::sync::Arc<OccupancyGrid>> {
-        let shut = self.shut_doors();
+        let shut = self.state.as_ref().map_or(&[][..], |(p, _)| p.shut_doors());
         if shut.is_empty() {
             if self.closed.take().is_some() {
                 self.field = None;
@@ -263,10 +263,11 @@ impl<'m> TopoPlanner<'m> {
             return None;
         }
         if let Some((doors, grid)) = &self.closed
-            && *doors == shut
+            && doors == shut
         {
             return Some(grid.clone());
         }
+        let shut = shut.to_vec();
         let mut grid = self.map.occupancy().clone();
         let plan = self.map.building().plan();
         for &d in &shut {
@@ -280,9 +281,7 @@ impl<'m> TopoPlanner<'m> {
     }
 
     /// The intermediate goal towards `target` from `est`, when `target` is too far or hidden.
-    fn waypoint(&mut self, est: Point, target: Point) -> Option<Point> {
-        let closed = self.grid();
-        let grid = closed.as_deref().unwrap_or(self.map.occupancy());
+    fn waypoint(&mut self, grid: &OccupancyGrid, est: Point, target: Point) -> Option<Point> {
         // Sight is judged from the nearest free cell: the estimate may stand in the band the
         // robot's radius takes off the walls.
         let from = grid.nearest_free(est, 1.0)?;
@@ -331,7 +330,9 @@ impl GoalPlanner for TopoPlanner<'_> {
     }
 
     fn update(&mut self, est: Pose, last: Feedback) -> Result<GoalStep, ModuleError> {
-        self.track(est, last);
+        if self.doors.arrive_drift_m > 0.0 {
+            self.track(est, last);
+        }
         let Some((p, cur)) = self.state.as_mut() else {
             return Err("the topological planner was not started".into());
         };
@@ -356,21 +357,14 @@ impl GoalPlanner for TopoPlanner<'_> {
                 }
                 let marked = match p.mark_shut(d, from) {
                     Err(vfnav_topo::TopoError::Unreachable { .. })
-                        if !self.retried && !self.stayed.is_empty() =>
+                        if !self.retried && (!self.stayed.is_empty() || self.doors.retry_pressed) =>
                     {
-                        // No way left, but some doors only looked shut: try them once more.
+                        // No way left, but some doors only looked shut: try them once more (with
+                        // `retry_pressed` and none found by staying, every door found shut).
                         self.retried = true;
                         let stayed = std::mem::take(&mut self.stayed);
-                        p.reopen(&stayed, xy(est))
-                    }
-                    Err(vfnav_topo::TopoError::Unreachable { .. })
-                        if !self.retried && self.doors.retry_pressed =>
-                    {
-                        // No way left on pressing alone: every door found shut is tried again.
-                        self.retried = true;
-                        self.stayed.clear();
-                        let all = p.shut_doors().to_vec();
-                        p.reopen(&all, xy(est))
+                        let again = if stayed.is_empty() { p.shut_doors().to_vec() } else { stayed };
+                        p.reopen(&again, xy(est))
                     }
                     Err(vfnav_topo::TopoError::Unreachable { .. }) if !pressed && read_open => {
                         // Only a stay at a door the robot saw open says no way is left: it
@@ -397,15 +391,15 @@ impl GoalPlanner for TopoPlanner<'_> {
         let mut step =
             GoalStep { point, is_final: cur.door.is_none(), arrived, new_task, no_way: self.no_way };
         self.on_waypoint = false;
+        let closed = if self.waypoints.enabled { self.grid() } else { None };
+        let grid = closed.as_deref().unwrap_or(self.map.occupancy());
         if self.waypoints.enabled
             && !arrived
             && !self.no_way
-            && let Some(w) = self.waypoint(xy(est), point)
+            && let Some(w) = self.waypoint(grid, xy(est), point)
         {
             // An intermediate goal is a point-goal task of its own, as the policy was trained:
             // held until within `reach_m` of it or out of sight, then the next (memory cleared).
-            let closed = self.grid();
-            let grid = closed.as_deref().unwrap_or(self.map.occupancy());
             let keep = self.held.filter(|&(h, to)| {
                 dist(to, point) < 1e-9
                     && dist(xy(est), h) > self.params.reach_m.max(0.5)

@@ -17,22 +17,24 @@ fn wall(a: Point, b: Point) -> Wall {
     Wall { a, b, thickness: 0.1 }
 }
 
+/// A plan of `walls` and `doors`: no windows, the rooms found from the walls, the default ceiling.
+fn plan(name: &str, walls: Vec<Wall>, doors: Vec<Door>) -> FloorPlan {
+    FloorPlan { name: name.into(), walls, doors, windows: vec![], rooms: vec![], ceiling_m: None }
+}
+
 /// Two rooms of 4 × 3 m side by side, one door in the wall between them at x = 4.
 fn two_rooms() -> FloorPlan {
-    FloorPlan {
-        name: "two-rooms".into(),
-        walls: vec![
+    plan(
+        "two-rooms",
+        vec![
             wall([0.0, 0.0], [8.0, 0.0]),
             wall([8.0, 0.0], [8.0, 3.0]),
             wall([8.0, 3.0], [0.0, 3.0]),
             wall([0.0, 3.0], [0.0, 0.0]),
             wall([4.0, 0.0], [4.0, 3.0]),
         ],
-        doors: vec![Door { a: [4.0, 1.1], b: [4.0, 1.9], open: true }],
-        windows: vec![],
-        rooms: vec![],
-        ceiling_m: None,
-    }
+        vec![Door { a: [4.0, 1.1], b: [4.0, 1.9], open: true }],
+    )
 }
 
 /// What the dummy controller saw: the goal of every call (in the plan) and its resets.
@@ -238,9 +240,9 @@ fn dead_reckoning_follows_the_odometry_and_visual_sources_need_their_inputs() {
 /// An L-shaped corridor 20 m along x and 18 m up, with a small room at the top of its vertical
 /// arm (door in the wall at y = 20).
 fn long_corridor() -> FloorPlan {
-    FloorPlan {
-        name: "l-corridor".into(),
-        walls: vec![
+    plan(
+        "l-corridor",
+        vec![
             wall([0.0, 0.0], [20.0, 0.0]),
             wall([20.0, 0.0], [20.0, 23.0]),
             wall([20.0, 23.0], [18.0, 23.0]),
@@ -249,11 +251,8 @@ fn long_corridor() -> FloorPlan {
             wall([0.0, 2.0], [0.0, 0.0]),
             wall([18.0, 20.0], [20.0, 20.0]),
         ],
-        doors: vec![Door { a: [18.5, 20.0], b: [19.5, 20.0], open: true }],
-        windows: vec![],
-        rooms: vec![],
-        ceiling_m: None,
-    }
+        vec![Door { a: [18.5, 20.0], b: [19.5, 20.0], open: true }],
+    )
 }
 
 /// With intermediate goals, Algorithm 1's far door round the corner is never handed over until it
@@ -300,9 +299,9 @@ fn intermediate_goals_lead_round_a_corridor_corner() {
 /// Four 3 × 3 m rooms round a loop: A (x 0–3, y 0–3), B (x 3–6, y 0–3), C (x 0–3, y 3–6) and D
 /// (x 3–6, y 3–6); open doors A–B (0), B–D (1), A–C (2) and C–D (3).
 fn ring() -> FloorPlan {
-    FloorPlan {
-        name: "ring".into(),
-        walls: vec![
+    plan(
+        "ring",
+        vec![
             wall([0.0, 0.0], [6.0, 0.0]),
             wall([6.0, 0.0], [6.0, 6.0]),
             wall([6.0, 6.0], [0.0, 6.0]),
@@ -310,16 +309,13 @@ fn ring() -> FloorPlan {
             wall([3.0, 0.0], [3.0, 6.0]),
             wall([0.0, 3.0], [6.0, 3.0]),
         ],
-        doors: vec![
+        vec![
             Door { a: [3.0, 1.1], b: [3.0, 1.9], open: true },
             Door { a: [4.1, 3.0], b: [4.9, 3.0], open: true },
             Door { a: [1.1, 3.0], b: [1.9, 3.0], open: true },
             Door { a: [3.0, 4.1], b: [3.0, 4.9], open: true },
         ],
-        windows: vec![],
-        rooms: vec![],
-        ceiling_m: None,
-    }
+    )
 }
 
 /// Whether the move a → b crosses the segment p → q.
@@ -425,9 +421,9 @@ fn a_door_found_shut_is_gone_round_or_reported() {
 /// Room A wraps round room B (x 3–6, y 3–6) on the west and the south; door 0 (x 3, y 4.1–4.9)
 /// and door 1 (y 3, x 4.6–5.4) both join them.
 fn wrapped() -> FloorPlan {
-    FloorPlan {
-        name: "wrapped".into(),
-        walls: vec![
+    plan(
+        "wrapped",
+        vec![
             wall([0.0, 0.0], [6.0, 0.0]),
             wall([6.0, 0.0], [6.0, 6.0]),
             wall([6.0, 6.0], [0.0, 6.0]),
@@ -435,14 +431,11 @@ fn wrapped() -> FloorPlan {
             wall([3.0, 3.0], [3.0, 6.0]),
             wall([3.0, 3.0], [6.0, 3.0]),
         ],
-        doors: vec![
+        vec![
             Door { a: [3.0, 4.1], b: [3.0, 4.9], open: true },
             Door { a: [4.6, 3.0], b: [5.4, 3.0], open: true },
         ],
-        windows: vec![],
-        rooms: vec![],
-        ceiling_m: None,
-    }
+    )
 }
 
 /// Once a door is found shut, no goal handed to the controller lies across it: from the west of

@@ -10,12 +10,17 @@ fn wall(a: [f64; 2], b: [f64; 2]) -> Wall {
     Wall { a, b, thickness: 0.1 }
 }
 
+/// A plan of `walls` and `doors`: no windows, the rooms found from the walls, the default ceiling.
+fn plan(name: &str, walls: Vec<Wall>, doors: Vec<Door>) -> FloorPlan {
+    FloorPlan { name: name.into(), walls, doors, windows: vec![], rooms: vec![], ceiling_m: None }
+}
+
 /// Four 3 × 3 m rooms in a row, A | B | C | D (x 0–3, 3–6, 6–9, 9–12): open doors A–B and
 /// B–C at y 1.1–1.9, a closed door C–D, and an open exterior door in A's south wall.
 fn row() -> FloorPlan {
-    FloorPlan {
-        name: "row".into(),
-        walls: vec![
+    plan(
+        "row",
+        vec![
             wall([0.0, 0.0], [12.0, 0.0]),
             wall([12.0, 0.0], [12.0, 3.0]),
             wall([12.0, 3.0], [0.0, 3.0]),
@@ -24,16 +29,13 @@ fn row() -> FloorPlan {
             wall([6.0, 0.0], [6.0, 3.0]),
             wall([9.0, 0.0], [9.0, 3.0]),
         ],
-        doors: vec![
+        vec![
             Door { a: [3.0, 1.1], b: [3.0, 1.9], open: true },
             Door { a: [6.0, 1.1], b: [6.0, 1.9], open: true },
             Door { a: [9.0, 1.1], b: [9.0, 1.9], open: false },
             Door { a: [1.0, 0.0], b: [1.8, 0.0], open: true },
         ],
-        windows: vec![],
-        rooms: vec![],
-        ceiling_m: None,
-    }
+    )
 }
 
 fn room_at(g: &TopoGraph, x: f64) -> usize {
@@ -390,9 +392,9 @@ fn every_committed_plan_gives_a_graph_connected_where_its_free_space_is() {
 /// Four 3 × 3 m rooms round a loop: A (x 0–3, y 0–3), B (x 3–6, y 0–3), C (x 0–3, y 3–6) and D
 /// (x 3–6, y 3–6); open doors A–B (0), B–D (1), A–C (2) and C–D (3).
 fn ring() -> FloorPlan {
-    FloorPlan {
-        name: "ring".into(),
-        walls: vec![
+    plan(
+        "ring",
+        vec![
             wall([0.0, 0.0], [6.0, 0.0]),
             wall([6.0, 0.0], [6.0, 6.0]),
             wall([6.0, 6.0], [0.0, 6.0]),
@@ -400,16 +402,13 @@ fn ring() -> FloorPlan {
             wall([3.0, 0.0], [3.0, 6.0]),
             wall([0.0, 3.0], [6.0, 3.0]),
         ],
-        doors: vec![
+        vec![
             Door { a: [3.0, 1.1], b: [3.0, 1.9], open: true },
             Door { a: [4.1, 3.0], b: [4.9, 3.0], open: true },
             Door { a: [1.1, 3.0], b: [1.9, 3.0], open: true },
             Door { a: [3.0, 4.1], b: [3.0, 4.9], open: true },
         ],
-        windows: vec![],
-        rooms: vec![],
-        ceiling_m: None,
-    }
+    )
 }
 
 #[test]
@@ -452,9 +451,9 @@ fn a_door_found_shut_is_planned_round_and_no_other_way_is_an_error() {
 /// A 3 × 3 m room A (y 0–3), a hall 0.9 m deep above it (y 3–3.9), and room C above the hall
 /// (y 3.9–6.9), each joined to the next by a door.
 fn hall() -> FloorPlan {
-    FloorPlan {
-        name: "hall".into(),
-        walls: vec![
+    plan(
+        "hall",
+        vec![
             wall([0.0, 0.0], [3.0, 0.0]),
             wall([3.0, 0.0], [3.0, 6.9]),
             wall([3.0, 6.9], [0.0, 6.9]),
@@ -462,14 +461,11 @@ fn hall() -> FloorPlan {
             wall([0.0, 3.0], [3.0, 3.0]),
             wall([0.0, 3.9], [3.0, 3.9]),
         ],
-        doors: vec![
+        vec![
             Door { a: [1.1, 3.0], b: [1.9, 3.0], open: true },
             Door { a: [2.0, 3.9], b: [2.6, 3.9], open: true },
         ],
-        windows: vec![],
-        rooms: vec![],
-        ceiling_m: None,
-    }
+    )
 }
 
 #[test]
