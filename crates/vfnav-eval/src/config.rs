@@ -57,6 +57,12 @@ impl RunConfig {
         merge(&mut merged, &user, "")?;
         let c: Self = serde_json::from_value(merged).context("a value of the wrong type")?;
         vfnav_policy::actions::check_temperature(c.temperature)?;
+        let w = &c.navigator.waypoints;
+        for (name, v) in [("clearance_m", w.clearance_m), ("clearance_weight", w.clearance_weight)] {
+            if !(v.is_finite() && v >= 0.0) {
+                bail!("`navigator.waypoints.{name}` = {v}: a distance or weight of 0 or more");
+            }
+        }
         Ok(c)
     }
 }
@@ -181,6 +187,10 @@ mod tests {
         let e = RunConfig::from_toml("navigator = 3\n").unwrap_err();
         assert!(format!("{e:#}").contains("table"), "{e:#}");
         assert!(RunConfig::from_toml("temperature = -1.0\n").is_err());
+        let e = RunConfig::from_toml("[navigator.waypoints]\nclearance_weight = -3.0\n").unwrap_err();
+        assert!(format!("{e:#}").contains("navigator.waypoints.clearance_weight"), "{e:#}");
+        let c = RunConfig::from_toml("[navigator.waypoints]\nclearance_weight = 0.0\n").unwrap();
+        assert_eq!(c.navigator.waypoints.clearance_weight, 0.0);
         let c = RunConfig::from_toml("actions = \"greedy\"\n[navigator.unstick]\nenabled = false\n").unwrap();
         assert_eq!(c.actions, Actions::Greedy);
         assert!(!c.navigator.unstick.enabled);

@@ -73,6 +73,9 @@ pub struct NavMap {
     /// Bounds for finding a score map's best cell without the full map: built on first use
     /// (only matching needs it).
     peak: OnceLock<Option<PeakIndex>>,
+    /// [`OccupancyGrid::clearance`] of the occupancy grid: built on first use (only
+    /// intermediate goals need it).
+    clearance: OnceLock<Vec<f32>>,
 }
 
 impl std::fmt::Debug for NavMap {
@@ -99,6 +102,7 @@ impl NavMap {
             descriptors: None,
             door_views: Vec::new(),
             peak: OnceLock::new(),
+            clearance: OnceLock::new(),
         })
     }
 
@@ -237,6 +241,12 @@ impl NavMap {
     /// The plan-only occupancy grid.
     pub fn occupancy(&self) -> &OccupancyGrid {
         &self.occupancy
+    }
+
+    /// The distance from each cell of [`NavMap::occupancy`] to its nearest blocked cell,
+    /// metres (computed once).
+    pub fn clearance(&self) -> &[f32] {
+        self.clearance.get_or_init(|| self.occupancy.clearance())
     }
 
     /// The map descriptors, if given.

@@ -36,11 +36,17 @@ pub struct WaypointParams {
     /// the estimate's room (the farthest point of it in sight), held until reached or out of
     /// sight, metres.
     pub lookahead_m: f64,
+    /// The path is found on a cost field that charges a move into a cell nearer than this to a
+    /// wall of the (inflated) plan grid more than its length, metres, so that it keeps off walls
+    /// and jambs where the room allows ([`CostField::with_clearance`]).
+    pub clearance_m: f64,
+    /// How much more such a move costs at the wall itself (0: the plain shortest path).
+    pub clearance_weight: f64,
 }
 
 impl Default for WaypointParams {
     fn default() -> Self {
-        Self { enabled: true, max_goal_m: 6.0, lookahead_m: 4.0 }
+        Self { enabled: true, max_goal_m: 6.0, lookahead_m: 4.0, clearance_m: 0.2, clearance_weight: 3.0 }
     }
 }
 
@@ -49,6 +55,13 @@ impl Default for WaypointParams {
 struct RoomField {
     room: usize,
     field: CostField,
+}
+
+/// The plan's grid with the doors found shut blocked, and its clearance.
+#[derive(Debug)]
+struct Blocked {
+    grid: OccupancyGrid,
+    clearance: Vec<f32>,
 }
 
 /// Updates after a start (the first plan, or a new one once a lost pose is found again) before
@@ -71,7 +84,7 @@ pub struct TopoPlanner<'m> {
     held: Option<(Point, Point)>,
     /// The plan's grid with the doors found shut blocked, and those doors (`None` while none
     /// is): intermediate goals and sight lines do not go through a door the robot found shut.
-    closed: Option<(Vec<usize>, std::sync::Arc<OccupancyGrid>)>,
+    closed: Option<(Vec<usize>, std::sync::Arc<Blocked>)>,
     /// The estimate and the dead-reckoned point of the last updates (for
     /// [`DoorCheckParams::arrive_drift_m`]), oldest first.
     track: std::collections::VecDeque<(Point, Point)>,
@@ -253,8 +266,9 @@ impl<'m> TopoPlanner<'m> {
     }
 
     /// The grid intermediate goals are found on: the plan's, or while doors are found shut a
-    /// copy with them blocked (made, and the room field dropped, whenever that set changes).
-    fn grid(&mut self) -> Option<std::sync::Arc<OccupancyGrid>> {
+    /// copy with them blocked and its clearance (made, and the room field dropped, whenever that
+    /// set changes).
+    fn grid(&mut self) -> Option<std::sync::Arc<Blocked>> {
         let shut = self.state.as_ref().map_or(&[][..], |(p, _)| p.shut_doors());
         if shut.is_empty() {
             if self.closed.take().is_some() {
@@ -274,14 +288,20 @@ impl<'m> TopoPlanner<'m> {
             // As a wall: the door line, inflated by the robot's radius and half a cell.
             grid.block_segment(plan.doors[d].a, plan.doors[d].b, ROBOT_RADIUS_M + 0.5 * GRID_RES_M);
         }
-        let grid = std::sync::Arc::new(grid);
+        let grid = std::sync::Arc::new(Blocked { clearance: grid.clearance(), grid });
         self.closed = Some((shut, grid.clone()));
         self.field = None;
         Some(grid)
     }
 
     /// The intermediate goal towards `target` from `est`, when `target` is too far or hidden.
-    fn waypoint(&mut self, grid: &OccupancyGrid, est: Point, target: Point) -> Option<Point> {
+    fn waypoint(
+        &mut self,
+        grid: &OccupancyGrid,
+        clearance: &[f32],
+        est: Point,
+        target: Point,
+    ) -> Option<Point> {
         // Sight is judged from the nearest free cell: the estimate may stand in the band the
         // robot's radius takes off the walls.
         let from = grid.nearest_free(est, 1.0)?;
@@ -305,7 +325,9 @@ impl<'m> TopoPlanner<'m> {
             }
             let m = 0.6;
             let window = CellWindow::around(grid, [lo[0] - m, lo[1] - m], [hi[0] + m, hi[1] + m]);
-            self.field = Some(RoomField { room, field: CostField::new(grid, goal, window)? });
+            let (margin, weight) = (self.waypoints.clearance_m, self.waypoints.clearance_weight);
+            let field = CostField::with_clearance(grid, goal, window, clearance, margin, weight)?;
+            self.field = Some(RoomField { room, field });
         }
         let path = self.field.as_ref()?.field.path(grid, from, self.waypoints.lookahead_m)?;
         // The farthest point of it in sight (pure pursuit): a goal the policy can drive to
@@ -392,11 +414,13 @@ impl GoalPlanner for TopoPlanner<'_> {
             GoalStep { point, is_final: cur.door.is_none(), arrived, new_task, no_way: self.no_way };
         self.on_waypoint = false;
         let closed = if self.waypoints.enabled { self.grid() } else { None };
-        let grid = closed.as_deref().unwrap_or(self.map.occupancy());
+        let (grid, clearance) = closed
+            .as_deref()
+            .map_or((self.map.occupancy(), self.map.clearance()), |b| (&b.grid, &b.clearance[..]));
         if self.waypoints.enabled
             && !arrived
             && !self.no_way
-            && let Some(w) = self.waypoint(grid, xy(est), point)
+            && let Some(w) = self.waypoint(grid, clearance, xy(est), point)
         {
             // An intermediate goal is a point-goal task of its own, as the policy was trained:
             // held until within `reach_m` of it or out of sight, then the next (memory cleared).

@@ -296,6 +296,40 @@ fn intermediate_goals_lead_round_a_corridor_corner() {
     assert!(!vfnav_topo::line_of_sight(map.occupancy(), [start.x, start.y], steps[0].1));
 }
 
+/// The path the intermediate goals are picked from keeps off the walls where the corridor allows
+/// (`clearance_m`, `clearance_weight`): along the L-corridor every goal handed over lies at least
+/// 0.14 m (nearly the 0.2 m margin) from the inflated plan grid's walls; with the weight 0 (the
+/// shortest path) a goal lies one cell from the inflated edge.
+#[test]
+fn intermediate_goals_keep_off_the_walls() {
+    let map = NavMap::new(&long_corridor()).unwrap();
+    let start = Pose { x: 1.0, y: 1.0, yaw: 0.0 };
+    let goal = [19.0, 22.0];
+    let nearest_wall = |weight: f64| {
+        let mut opts = NavOptions::default();
+        opts.waypoints.clearance_weight = weight;
+        let log = Arc::new(Mutex::new(Log::default()));
+        let modules = Modules {
+            describer: None,
+            pose: Box::new(TruePose),
+            planner: Box::new(TopoPlanner::with_waypoints(&map, opts.planner, opts.waypoints)),
+            controller: Box::new(Steer { log: Arc::clone(&log) }),
+        };
+        let mut nav = Navigator::new(modules, goal, start, &opts);
+        let (steps, end) = run(&mut nav, start, 600);
+        assert!(
+            vfnav_floorplan::dist([end.x, end.y], goal) <= opts.planner.arrive_m + 1e-9,
+            "ended at {end:?}"
+        );
+        let grid = map.occupancy();
+        steps.iter().map(|s| map.clearance()[grid.cell_of(s.1).unwrap()]).fold(f32::INFINITY, f32::min)
+    };
+    assert_eq!(NavOptions::default().waypoints.clearance_weight, 3.0, "on by default");
+    let (kept, cut) = (nearest_wall(3.0), nearest_wall(0.0));
+    assert!(kept >= 0.14, "a goal {kept} m from a wall (the shortest path: {cut})");
+    assert!(cut <= 0.07, "the shortest path's goals {cut} m from a wall");
+}
+
 /// Four 3 × 3 m rooms round a loop: A (x 0–3, y 0–3), B (x 3–6, y 0–3), C (x 0–3, y 3–6) and D
 /// (x 3–6, y 3–6); open doors A–B (0), B–D (1), A–C (2) and C–D (3).
 fn ring() -> FloorPlan {

@@ -55,6 +55,41 @@ impl CostField {
     /// Dijkstra from `goal` over the free cells of `window`; `None` when the goal is blocked or
     /// outside the window.
     pub fn new(grid: &OccupancyGrid, goal: usize, window: CellWindow) -> Option<Self> {
+        Self::build(grid, goal, window, |_| 1.0)
+    }
+
+    /// As [`CostField::new`], with each move into a cell nearer than `margin_m` to a blocked one
+    /// costing up to `1 + weight` times as much (by `1 + weight · (margin_m − clearance) /
+    /// margin_m`, with `clearance` from [`OccupancyGrid::clearance`]): paths down it keep off
+    /// the walls where there is room and still pass where there is not. `None` also when
+    /// `clearance` is not one value per cell; a margin or weight that is not positive and finite
+    /// gives the plain field.
+    pub fn with_clearance(
+        grid: &OccupancyGrid,
+        goal: usize,
+        window: CellWindow,
+        clearance: &[f32],
+        margin_m: f64,
+        weight: f64,
+    ) -> Option<Self> {
+        if clearance.len() != grid.len() {
+            return None;
+        }
+        if !(margin_m.is_finite() && margin_m > 0.0 && weight.is_finite() && weight > 0.0) {
+            return Self::new(grid, goal, window);
+        }
+        Self::build(grid, goal, window, |v| {
+            1.0 + weight * ((margin_m - f64::from(clearance[v])) / margin_m).clamp(0.0, 1.0)
+        })
+    }
+
+    /// Dijkstra from `goal`, a move into cell `v` costing its length times `factor(v)` (≥ 1).
+    fn build(
+        grid: &OccupancyGrid,
+        goal: usize,
+        window: CellWindow,
+        factor: impl Fn(usize) -> f64,
+    ) -> Option<Self> {
         if goal >= grid.len() || grid.is_blocked(goal) || !window.contains(grid, goal) {
             return None;
         }
@@ -69,13 +104,16 @@ impl CostField {
             if key > costs[local(u)] {
                 continue;
             }
+            // Costs run from the goal outwards: the move entering `u` on the way to the goal is
+            // the one from `v`, so `u`'s clearance prices it.
+            let f = factor(u);
             for k in 0..8 {
                 if let Some((v, c)) = grid.step(u, k)
                     && window.contains(grid, v)
-                    && key + c < costs[local(v)]
+                    && key + c * f < costs[local(v)]
                 {
-                    costs[local(v)] = key + c;
-                    heap.push(MinEntry { key: key + c, cell: v });
+                    costs[local(v)] = key + c * f;
+                    heap.push(MinEntry { key: key + c * f, cell: v });
                 }
             }
         }
@@ -109,7 +147,8 @@ impl CostField {
     /// starting at `from`; `None` when `from` cannot reach the goal. Each move goes to the
     /// neighbour whose cost plus the move's length is lowest, which is the cell's own cost (the
     /// field is Dijkstra's): the path is as short as A* from `from` finds; where several are
-    /// equally short it may take another.
+    /// equally short it may take another. (On a field [`CostField::with_clearance`] made, the
+    /// path is a steepest one of its costs, not the shortest.)
     pub fn shortest_cells(&self, grid: &OccupancyGrid, from: usize, max_m: f64) -> Option<Vec<usize>> {
         self.descend(grid, from, max_m, true)
     }
@@ -204,5 +243,45 @@ mod tests {
         let f = CostField::new(&g, 2 * 44 + 41, bottom).unwrap();
         assert!(f.cost(&g, 20 * 44 + 41).is_infinite(), "outside the window");
         assert!(f.lookahead(&g, 20 * 44 + 41, 1.0).is_none());
+    }
+
+    /// A room 3 m × 1.5 m (5 cm cells), split by a wall across it with a gap 0.2 m wide.
+    fn split_room() -> OccupancyGrid {
+        let (nx, ny) = (62, 32);
+        let blocked = (0..nx * ny)
+            .map(|c| {
+                let (i, j) = (c % nx, c / nx);
+                let edge = i == 0 || j == 0 || i == nx - 1 || j == ny - 1;
+                let wall = i == 45 && !(2..=5).contains(&j);
+                edge || wall
+            })
+            .collect();
+        OccupancyGrid::new(nx, ny, 0.05, blocked).unwrap()
+    }
+
+    #[test]
+    fn the_clearance_field_keeps_off_the_walls_where_there_is_room() {
+        let g = split_room();
+        let clear = g.clearance();
+        let all = CellWindow::all(&g);
+        let (start, goal) = (2 * 62 + 3, 2 * 62 + 40); // both 0.1 m off the bottom wall
+        let plain = CostField::new(&g, goal, all).unwrap();
+        let wide = CostField::with_clearance(&g, goal, all, &clear, 0.3, 3.0).unwrap();
+        let middle_y = |f: &CostField| {
+            let path = f.path(&g, start, 100.0).unwrap();
+            assert_eq!(*path.last().unwrap(), g.center(goal));
+            path[path.len() / 2][1]
+        };
+        // The plain field runs along the wall; the other one half way out of the margin or more.
+        assert!(middle_y(&plain) < 0.15, "{}", middle_y(&plain));
+        assert!(middle_y(&wide) > 0.25, "{}", middle_y(&wide));
+        // Through a gap narrower than the margin all the same, at a cost above the length.
+        let past = 3 * 62 + 55;
+        let (p, w) = (plain.cost(&g, past), wide.cost(&g, past));
+        assert!(p.is_finite() && w.is_finite() && w > p, "{p} {w}");
+        // A weight or margin of nothing is the plain field; a clearance of the wrong size is refused.
+        let same = CostField::with_clearance(&g, goal, all, &clear, 0.3, 0.0).unwrap();
+        assert_eq!(same.cost(&g, past), p);
+        assert!(CostField::with_clearance(&g, goal, all, &clear[1..], 0.3, 3.0).is_none());
     }
 }

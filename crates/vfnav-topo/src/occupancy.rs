@@ -118,6 +118,33 @@ impl OccupancyGrid {
         }
     }
 
+    /// The distance from each cell's centre to the nearest blocked cell's centre, metres, row
+    /// major (an exact Euclidean distance transform, two passes of the lower envelope of
+    /// parabolas); `f32::INFINITY` everywhere when no cell is blocked. Blocked cells are 0.
+    pub fn clearance(&self) -> Vec<f32> {
+        let (nx, ny) = (self.nx, self.ny);
+        // Squared distances in cells; "far" exceeds any distance on the grid.
+        let far = ((nx * nx + ny * ny) as f64) + 1.0;
+        let mut d: Vec<f64> = self.blocked.iter().map(|&b| if b { 0.0 } else { far }).collect();
+        let mut line = Vec::with_capacity(nx.max(ny));
+        let mut out = Vec::with_capacity(nx.max(ny));
+        for i in 0..nx {
+            line.clear();
+            line.extend((0..ny).map(|j| d[j * nx + i]));
+            squared_distance_1d(&line, &mut out);
+            for j in 0..ny {
+                d[j * nx + i] = out[j];
+            }
+        }
+        for j in 0..ny {
+            line.clear();
+            line.extend_from_slice(&d[j * nx..(j + 1) * nx]);
+            squared_distance_1d(&line, &mut out);
+            d[j * nx..(j + 1) * nx].copy_from_slice(&out);
+        }
+        d.iter().map(|&v| if v >= far { f32::INFINITY } else { (v.sqrt() * self.res) as f32 }).collect()
+    }
+
     /// The cell holding `p`.
     pub fn cell_of(&self, p: Point) -> Option<usize> {
         let i = ((p[0] - self.x0) / self.res).floor();
@@ -214,4 +241,89 @@ impl OccupancyGrid {
 #[inline]
 pub(crate) fn octile_cells(dx: f64, dy: f64) -> f64 {
     dx.max(dy) + (std::f64::consts::SQRT_2 - 1.0) * dx.min(dy)
+}
+
+/// The 1-D squared distance transform of `f` (Felzenszwalb and Huttenlocher): `out[q]` =
+/// min over p of (q − p)² + f(p), the lower envelope of the parabolas rooted at each p.
+fn squared_distance_1d(f: &[f64], out: &mut Vec<f64>) {
+    let n = f.len();
+    out.clear();
+    if n == 0 {
+        return;
+    }
+    // Roots of the envelope's parabolas and where each starts to be the lowest.
+    let mut v = vec![0usize; n];
+    let mut z = vec![0.0f64; n + 1];
+    let mut k = 0;
+    z[0] = f64::NEG_INFINITY;
+    z[1] = f64::INFINITY;
+    let meet = |q: usize, p: usize| {
+        let (q2, p2) = ((q * q) as f64, (p * p) as f64);
+        ((f[q] + q2) - (f[p] + p2)) / (2.0 * (q as f64 - p as f64))
+    };
+    for q in 1..n {
+        let mut s = meet(q, v[k]);
+        while s <= z[k] {
+            k -= 1;
+            s = meet(q, v[k]);
+        }
+        k += 1;
+        v[k] = q;
+        z[k] = s;
+        z[k + 1] = f64::INFINITY;
+    }
+    k = 0;
+    for q in 0..n {
+        while z[k + 1] < q as f64 {
+            k += 1;
+        }
+        let dq = q as f64 - v[k] as f64;
+        out.push(dq * dq + f[v[k]]);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A pseudo-random grid of about one blocked cell in `1/p`.
+    fn scattered(nx: usize, ny: usize, p: u64, seed: u64) -> OccupancyGrid {
+        let mut x = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let blocked = (0..nx * ny)
+            .map(|_| {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                x.is_multiple_of(p)
+            })
+            .collect();
+        OccupancyGrid::new(nx, ny, 0.05, blocked).unwrap()
+    }
+
+    #[test]
+    fn clearance_is_the_distance_to_the_nearest_blocked_cell() {
+        for (nx, ny, p, seed) in
+            [(17, 9, 7, 1), (23, 31, 40, 2), (40, 5, 3, 3), (1, 12, 5, 4), (30, 30, 400, 5)]
+        {
+            let g = scattered(nx, ny, p, seed);
+            let c = g.clearance();
+            let blocked: Vec<usize> = (0..g.len()).filter(|&k| g.is_blocked(k)).collect();
+            for (k, &got) in c.iter().enumerate() {
+                let want = blocked
+                    .iter()
+                    .map(|&b| vfnav_floorplan::dist(g.center(k), g.center(b)))
+                    .fold(f64::INFINITY, f64::min);
+                if want.is_infinite() {
+                    assert!(got.is_infinite(), "cell {k} of {nx} x {ny}: {got}");
+                } else {
+                    assert!(
+                        (got as f64 - want).abs() < 1e-5,
+                        "cell {k} of {nx} x {ny}: {got} against {want}"
+                    );
+                }
+            }
+        }
+        let open = OccupancyGrid::new(4, 3, 0.1, vec![false; 12]).unwrap();
+        assert!(open.clearance().iter().all(|v| v.is_infinite()), "nothing blocked: no finite clearance");
+    }
 }
