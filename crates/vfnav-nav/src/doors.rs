@@ -24,7 +24,10 @@ pub struct DoorCheckParams {
     pub blocked: u32,
     /// Depth of the mouth on either side of the door line, metres.
     pub mouth_m: f64,
-    /// Clearance from the jambs, metres (the robot's radius and some estimate error).
+    /// Clearance from the jambs, metres: the robot's radius, the jamb's half thickness and the
+    /// estimate's error (at 0.2 a robot bumping a jamb of a narrow open doorway, its estimate a
+    /// few centimetres towards the middle, was taken for one pressing a leaf; a doorway narrower
+    /// than twice this is found shut by sight or by staying only).
     pub jamb_m: f64,
     /// Steps with the door the goal (or the one just before it) and the estimate within
     /// `near_m` of its centre, after which it counts as shut: the policy may see the leaf and
@@ -122,7 +125,7 @@ impl Default for DoorCheckParams {
             enabled: true,
             blocked: 3,
             mouth_m: 0.5,
-            jamb_m: 0.2,
+            jamb_m: 0.3,
             stall_steps: 100,
             near_m: 2.0,
             slide_m: 0.0,

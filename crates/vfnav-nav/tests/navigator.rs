@@ -516,9 +516,13 @@ fn doors_found_by_pressing_are_tried_again_before_no_way_with_retry_pressed() {
         let (steps, _, last) = run_shut(&mut nav, &plan, &[0, 2], start, 600);
         (steps, last.unwrap(), nav.shut_doors())
     };
-    let (once, last, found) = go(opts.doors);
+    // The ring's doors are 0.8 m wide: with the default `jamb_m` (0.3) the mouth is 0.2 m
+    // across and the dummy robot's presses fall outside it (the doors are found by staying);
+    // at 0.2 they count.
+    let pressing = vfnav_nav::DoorCheckParams { jamb_m: 0.2, ..opts.doors };
+    let (once, last, found) = go(pressing);
     assert!(last.plan.no_way && found.len() == 2);
-    let retry = vfnav_nav::DoorCheckParams { retry_pressed: true, ..opts.doors };
+    let retry = vfnav_nav::DoorCheckParams { retry_pressed: true, ..pressing };
     let (twice, last, found) = go(retry);
     assert!(last.plan.no_way && last.action == Action::Stop, "{last:?}");
     assert_eq!(found.len(), 2, "{found:?}");
