@@ -191,6 +191,13 @@ mod tests {
         assert!(format!("{e:#}").contains("navigator.waypoints.clearance_weight"), "{e:#}");
         let c = RunConfig::from_toml("[navigator.waypoints]\nclearance_weight = 0.0\n").unwrap();
         assert_eq!(c.navigator.waypoints.clearance_weight, 0.0);
+        // Options recorded before the clearance keys existed read as what that build ran.
+        let mut old = serde_json::to_value(NavOptions::default()).unwrap();
+        for k in ["clearance_m", "clearance_weight"] {
+            old["waypoints"].as_object_mut().unwrap().remove(k);
+        }
+        let old: NavOptions = serde_json::from_value(old).unwrap();
+        assert_eq!((old.waypoints.clearance_m, old.waypoints.clearance_weight), (0.0, 0.0));
         let c = RunConfig::from_toml("actions = \"greedy\"\n[navigator.unstick]\nenabled = false\n").unwrap();
         assert_eq!(c.actions, Actions::Greedy);
         assert!(!c.navigator.unstick.enabled);

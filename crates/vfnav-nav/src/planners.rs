@@ -38,9 +38,13 @@ pub struct WaypointParams {
     pub lookahead_m: f64,
     /// The path is found on a cost field that charges a move into a cell nearer than this to a
     /// wall of the (inflated) plan grid more than its length, metres, so that it keeps off walls
-    /// and jambs where the room allows ([`CostField::with_clearance`]).
+    /// and jambs where the room allows ([`CostField::with_clearance`]). Missing from a results
+    /// file's options (one written before the key existed): 0.
+    #[serde(default)]
     pub clearance_m: f64,
-    /// How much more such a move costs at the wall itself (0: the plain shortest path).
+    /// How much more such a move costs at the wall itself (0: the plain shortest path, what a
+    /// results file written before the key existed ran).
+    #[serde(default)]
     pub clearance_weight: f64,
 }
 
