@@ -298,11 +298,13 @@ impl<'m> TopoPlanner<'m> {
         Some(grid)
     }
 
-    /// The intermediate goal towards `target` from `est`, when `target` is too far or hidden.
+    /// The intermediate goal towards `target` from `est`, when `target` is too far or hidden, on
+    /// `grid` with its `clearance` (`None`: the plan's grid, whose clearance the map computes on
+    /// first use).
     fn waypoint(
         &mut self,
         grid: &OccupancyGrid,
-        clearance: &[f32],
+        clearance: Option<&[f32]>,
         est: Point,
         target: Point,
     ) -> Option<Point> {
@@ -330,6 +332,8 @@ impl<'m> TopoPlanner<'m> {
             let m = 0.6;
             let window = CellWindow::around(grid, [lo[0] - m, lo[1] - m], [hi[0] + m, hi[1] + m]);
             let (margin, weight) = (self.waypoints.clearance_m, self.waypoints.clearance_weight);
+            let map = self.map;
+            let clearance = clearance.unwrap_or_else(|| map.clearance());
             let field = CostField::with_clearance(grid, goal, window, clearance, margin, weight)?;
             self.field = Some(RoomField { room, field });
         }
@@ -418,13 +422,11 @@ impl GoalPlanner for TopoPlanner<'_> {
             GoalStep { point, is_final: cur.door.is_none(), arrived, new_task, no_way: self.no_way };
         self.on_waypoint = false;
         let closed = if self.waypoints.enabled { self.grid() } else { None };
-        let (grid, clearance) = closed
-            .as_deref()
-            .map_or((self.map.occupancy(), self.map.clearance()), |b| (&b.grid, &b.clearance[..]));
+        let grid = closed.as_deref().map_or(self.map.occupancy(), |b| &b.grid);
         if self.waypoints.enabled
             && !arrived
             && !self.no_way
-            && let Some(w) = self.waypoint(grid, clearance, xy(est), point)
+            && let Some(w) = self.waypoint(grid, closed.as_deref().map(|b| &b.clearance[..]), xy(est), point)
         {
             // An intermediate goal is a point-goal task of its own, as the policy was trained:
             // held until within `reach_m` of it or out of sight, then the next (memory cleared).
