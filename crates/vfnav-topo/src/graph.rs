@@ -84,6 +84,9 @@ pub struct TopoGraph {
     door_edge: HashMap<usize, EdgeIndex>,
     /// Per cell: which edge door it belongs to (door cells of open interior doors).
     door_of_cell: Vec<u32>,
+    /// Per (plan door, room): the side of the door line (along the door's normal, `+1` or
+    /// `−1`) the room's cells beside the door lie on; absent where they lie on both equally.
+    door_side: HashMap<(usize, usize), f64>,
 }
 
 const NONE: u32 = u32::MAX;
@@ -282,7 +285,17 @@ impl TopoGraph {
                 room_ports[r].push(n);
             }
         }
-        let mut t = Self { building, graph, door_graph, room_ports, door_edge, door_of_cell };
+        let door_side = reach
+            .iter()
+            .enumerate()
+            .flat_map(|(d, rooms)| {
+                rooms
+                    .iter()
+                    .filter(|(_, r)| r.side != 0.0)
+                    .map(move |(&room, r)| ((d, room), r.side.signum()))
+            })
+            .collect();
+        let mut t = Self { building, graph, door_graph, room_ports, door_edge, door_of_cell, door_side };
         // Geodesics inside each room between its ways through doors.
         for r in 0..t.graph.node_count() {
             let nodes = t.room_ports[r].clone();
@@ -560,8 +573,10 @@ impl TopoGraph {
     }
 
     /// The point `push_m` past `c` (a point of door `d`'s line: a path's point of it, the
-    /// door's centre for a door of two rooms), along the door's normal, on the side of `room`.
-    /// It stays [`PAST_CLEAR_M`] short of the room's far side along the normal, or half way
+    /// door's centre for a door of two rooms), along the door's normal, on the side of `room`:
+    /// the side its cells beside the door lie on (a room's anchor can lie across the door's
+    /// line, in an L-shaped room or a hall wrapped round the one the door leads from; the anchor
+    /// decides only where the room does not border the door from one side). It stays [`PAST_CLEAR_M`] short of the room's far side along the normal, or half way
     /// across a room shallower than twice that (a hall, a cupboard): a point beyond it would
     /// lie in the wall or the room behind.
     pub fn past_point(&self, d: usize, c: Point, room: usize, push_m: f64) -> Point {
@@ -572,8 +587,10 @@ impl TopoGraph {
             return c;
         }
         let n = [-dy / len, dx / len];
-        let a = self.graph[NodeIndex::new(room)].anchor;
-        let side = if (a[0] - c[0]) * n[0] + (a[1] - c[1]) * n[1] >= 0.0 { 1.0 } else { -1.0 };
+        let side = self.door_side.get(&(d, room)).copied().unwrap_or_else(|| {
+            let a = self.graph[NodeIndex::new(room)].anchor;
+            if (a[0] - c[0]) * n[0] + (a[1] - c[1]) * n[1] >= 0.0 { 1.0 } else { -1.0 }
+        });
         let at = |t: f64| [c[0] + side * t * n[0], c[1] + side * t * n[1]];
         // The room's depth along the normal: from the first point in it to the first past it
         // (the door line's own cells may belong to neither room).

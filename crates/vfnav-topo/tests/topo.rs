@@ -487,3 +487,42 @@ fn the_point_past_a_door_stays_in_a_shallow_room() {
     let far = g.past_point(0, [1.5, 3.0], a, 1e12);
     assert!(g.l2t(far).unwrap() == a && (0.3..0.6).contains(&far[1]), "{far:?}");
 }
+
+/// An L-shaped hall round a small room R: the hall's arm x 0–2, y 4–6 beside R (x 2–4, y 4–6),
+/// and its body x 0–6, y 0–4 below both. R's only door is in the wall between it and the arm
+/// (x = 2, y 4.8–5.6); the hall's anchor lies in its body, at x > 2, across that door's line.
+fn l_hall() -> FloorPlan {
+    plan(
+        "l-hall",
+        vec![
+            wall([0.0, 0.0], [6.0, 0.0]),
+            wall([6.0, 0.0], [6.0, 4.0]),
+            wall([6.0, 4.0], [4.0, 4.0]),
+            wall([4.0, 4.0], [4.0, 6.0]),
+            wall([4.0, 6.0], [0.0, 6.0]),
+            wall([0.0, 6.0], [0.0, 0.0]),
+            wall([2.0, 4.0], [4.0, 4.0]),
+            wall([2.0, 4.0], [2.0, 4.8]),
+            wall([2.0, 5.6], [2.0, 6.0]),
+        ],
+        vec![Door { a: [2.0, 5.6], b: [2.0, 4.8], open: true }],
+    )
+}
+
+#[test]
+fn the_point_past_a_door_is_on_the_rooms_side_of_it_whatever_its_shape() {
+    let g = TopoGraph::from_plan(l_hall()).unwrap();
+    let (r, h) = (g.l2t([3.0, 5.0]).unwrap(), g.l2t([1.0, 5.0]).unwrap());
+    assert_ne!(r, h);
+    assert_eq!(g.l2t([3.0, 1.0]).unwrap(), h, "the body is the hall's");
+    let anchor = g.rooms().find(|n| n.id == h).unwrap().anchor;
+    assert!(anchor[0] > 2.5, "the hall's anchor lies across the door's line: {anchor:?}");
+    // Out of R into the hall: into the arm, west of the door, not back into R.
+    let into_hall = g.past_point(0, [2.0, 5.2], h, 0.8);
+    assert!((into_hall[0] - 1.2).abs() < 1e-9 && (into_hall[1] - 5.2).abs() < 1e-9, "{into_hall:?}");
+    assert_eq!(g.l2t(into_hall).unwrap(), h);
+    // Out of the hall into R: east of it.
+    let into_r = g.past_point(0, [2.0, 5.2], r, 0.8);
+    assert!((into_r[0] - 2.8).abs() < 1e-9, "{into_r:?}");
+    assert_eq!(g.l2t(into_r).unwrap(), r);
+}
