@@ -443,6 +443,9 @@ impl GoalPlanner for TopoPlanner<'_> {
                     w
                 }
             };
+            // Not the final goal itself, even on the final leg: the navigator hands the final
+            // goal over in place of the short-term goal only when it is the final goal.
+            step.is_final = false;
             self.on_waypoint = true;
         } else if self.held.take().is_some() {
             // From the last intermediate goal to the door itself: a new task too.

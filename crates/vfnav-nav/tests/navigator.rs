@@ -10,7 +10,7 @@ use vfnav_core::{Action, ControlInput, Controller, Image, ModuleError, Odometry,
 use vfnav_floorplan::{Door, FloorPlan, Wall};
 use vfnav_nav::{
     DirectGoal, Init, MapLocalizer, Modules, NavError, NavMap, NavOptions, Navigator, Observation,
-    TopoPlanner, TruePose,
+    TopoPlanner, TruePose, WaypointParams,
 };
 
 fn wall(a: Point, b: Point) -> Wall {
@@ -294,6 +294,44 @@ fn intermediate_goals_lead_round_a_corridor_corner() {
     let (steps, _) = nav_with(TopoPlanner::new(&map, opts.planner));
     assert_eq!(steps[0].1, [19.0, 20.0]);
     assert!(!vfnav_topo::line_of_sight(map.occupancy(), [start.x, start.y], steps[0].1));
+}
+
+/// On the final leg too: a goal in the start's own room, 25 m along the L-corridor round its
+/// corner, is never handed over until it is near and in sight (the navigator hands the final
+/// goal itself over only when the planner's goal is the final goal, not an intermediate one
+/// towards it). With intermediate goals off it is the first goal.
+#[test]
+fn intermediate_goals_lead_to_a_final_goal_in_the_same_room() {
+    let map = NavMap::new(&long_corridor()).unwrap();
+    let opts = NavOptions::default();
+    let start = Pose { x: 1.0, y: 1.0, yaw: 0.0 };
+    let goal = [19.0, 12.0];
+    assert_eq!(map.building().room_at([start.x, start.y]), map.building().room_at(goal), "one room");
+    let nav_with = |waypoints: WaypointParams| {
+        let log = Arc::new(Mutex::new(Log::default()));
+        let modules = Modules {
+            describer: None,
+            pose: Box::new(TruePose),
+            planner: Box::new(TopoPlanner::with_waypoints(&map, opts.planner, waypoints)),
+            controller: Box::new(Steer { log: Arc::clone(&log) }),
+        };
+        let mut nav = Navigator::new(modules, goal, start, &opts);
+        run(&mut nav, start, 600)
+    };
+    let (steps, end) = nav_with(opts.waypoints);
+    let grid = map.occupancy();
+    for (est, g, _) in &steps {
+        let d = vfnav_floorplan::dist([est.x, est.y], *g);
+        assert!(d <= opts.waypoints.max_goal_m + 1e-6, "a goal {d:.1} m away at {est:?}");
+        let from = grid.center(grid.nearest_free([est.x, est.y], 1.0).unwrap());
+        assert!(vfnav_topo::line_of_sight(grid, from, *g), "a hidden goal {g:?} from {est:?}");
+    }
+    assert!(vfnav_floorplan::dist([end.x, end.y], goal) <= opts.planner.arrive_m + 1e-9, "ended at {end:?}");
+    assert!(steps.iter().all(|s| s.0.x <= 20.0 && (s.0.x >= 18.0 || s.0.y <= 2.0)), "inside the corridor");
+    assert_eq!(steps.last().unwrap().1, goal, "the final goal itself at the end");
+    // Without intermediate goals: the final goal itself, far and hidden, from the start.
+    let (steps, _) = nav_with(WaypointParams { enabled: false, ..opts.waypoints });
+    assert_eq!(steps[0].1, goal);
 }
 
 /// The path the intermediate goals are picked from keeps off the walls where the corridor allows
