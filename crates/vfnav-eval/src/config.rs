@@ -63,6 +63,10 @@ impl RunConfig {
                 bail!("`navigator.waypoints.{name}` = {v}: a distance or weight of 0 or more");
             }
         }
+        let apart = c.navigator.doors.seen_apart_m;
+        if !(apart.is_finite() && apart >= 0.0) {
+            bail!("`navigator.doors.seen_apart_m` = {apart}: a distance of 0 or more");
+        }
         Ok(c)
     }
 }
@@ -191,6 +195,10 @@ mod tests {
         assert!(format!("{e:#}").contains("navigator.waypoints.clearance_weight"), "{e:#}");
         let c = RunConfig::from_toml("[navigator.waypoints]\nclearance_weight = 0.0\n").unwrap();
         assert_eq!(c.navigator.waypoints.clearance_weight, 0.0);
+        let e = RunConfig::from_toml("[navigator.doors]\nseen_apart_m = -1.0\n").unwrap_err();
+        assert!(format!("{e:#}").contains("navigator.doors.seen_apart_m"), "{e:#}");
+        let c = RunConfig::from_toml("[navigator.doors]\nseen_apart_m = 1.2\n").unwrap();
+        assert_eq!(c.navigator.doors.seen_apart_m, 1.2);
         // Options recorded before the clearance keys existed read as what that build ran.
         let mut old = serde_json::to_value(NavOptions::default()).unwrap();
         for k in ["clearance_m", "clearance_weight"] {

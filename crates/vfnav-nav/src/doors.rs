@@ -94,6 +94,13 @@ pub struct DoorCheckParams {
     /// the robot stayed behind) and the plan is made again from the dead-reckoned point.
     #[serde(default)]
     pub arrive_drift_m: f64,
+    /// A sighting does not count for a door within this distance of a door already found shut
+    /// (segment to segment), metres (0, the default, turns this off): the map sees the found
+    /// door open, so its leaf makes the panorama near it fit a neighbouring door closed better
+    /// than the plan as drawn (two openings on one wall, a door beside the found one's end).
+    /// Such a door can still be found shut by pressing or by staying.
+    #[serde(default)]
+    pub seen_apart_m: f64,
 }
 
 /// The window of [`DoorCheckParams::arrive_drift_m`], updates.
@@ -138,6 +145,7 @@ impl Default for DoorCheckParams {
             stay_open_sights: 10,
             retry_pressed: false,
             arrive_drift_m: 0.0,
+            seen_apart_m: 0.0,
         }
     }
 }

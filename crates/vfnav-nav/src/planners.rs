@@ -3,7 +3,7 @@
 //! Lite repaired after blocked moves ([`DstarPlanner`]) on the plan-only occupancy grid.
 
 use vfnav_core::{Action, ModuleError, Point, Pose};
-use vfnav_floorplan::dist;
+use vfnav_floorplan::{dist, dist_to_segment};
 use vfnav_topo::{
     Branch, CellWindow, CostField, DStarLite, GridPath, OccupancyGrid, PlannerParams, ShortTermGoal,
     ShortTermGoalPlanner, line_of_sight,
@@ -201,6 +201,9 @@ impl<'m> TopoPlanner<'m> {
                         let near = self.map.plan_fit_near(&view, xy(est), self.doors.seen_near_m)?;
                         seen = self.doors.sees_leaf_near(look, near);
                     }
+                    if seen && self.near_a_found_door(span) {
+                        seen = false;
+                    }
                     let open = self.doors.reads_open(look);
                     sights.push(crate::doors::Sight { door: span.door, leaf: seen, open });
                 }
@@ -232,6 +235,25 @@ impl<'m> TopoPlanner<'m> {
             }
         }
         Ok(out)
+    }
+
+    /// Whether `span` lies within [`DoorCheckParams::seen_apart_m`] of a door already found
+    /// shut (another door; segment to segment).
+    fn near_a_found_door(&self, span: &DoorSpan) -> bool {
+        let apart = self.doors.seen_apart_m;
+        let Some((p, _)) = self.state.as_ref() else { return false };
+        apart > 0.0
+            && self.spans.iter().filter(|s| s.door != span.door && p.shut_doors().contains(&s.door)).any(
+                |s| {
+                    let d = [
+                        dist_to_segment(span.a, s.a, s.b),
+                        dist_to_segment(span.b, s.a, s.b),
+                        dist_to_segment(s.a, span.a, span.b),
+                        dist_to_segment(s.b, span.a, span.b),
+                    ];
+                    d.iter().copied().fold(f64::INFINITY, f64::min) <= apart
+                },
+            )
     }
 
     /// Keeps the estimate and the dead-reckoned point of this update (the last one's moved on

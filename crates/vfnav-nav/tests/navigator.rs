@@ -1268,3 +1268,78 @@ fn a_leaf_in_sight_marks_the_door_shut_and_the_plan_view_does_not() {
         assert!(!p.update(at, Feedback::default()).unwrap().no_way);
     }
 }
+
+/// Two rooms joined by two doors 0.6 m apart on one wall (x = 4: door 0 at y 0.4–1.2, door 1
+/// at y 1.8–2.6), with map descriptors from [`code`].
+fn two_doors_one_wall() -> NavMap {
+    let map = NavMap::new(&plan(
+        "two-doors",
+        vec![
+            wall([0.0, 0.0], [8.0, 0.0]),
+            wall([8.0, 0.0], [8.0, 3.0]),
+            wall([8.0, 3.0], [0.0, 3.0]),
+            wall([0.0, 3.0], [0.0, 0.0]),
+            wall([4.0, 0.0], [4.0, 3.0]),
+        ],
+        vec![
+            Door { a: [4.0, 0.4], b: [4.0, 1.2], open: true },
+            Door { a: [4.0, 1.8], b: [4.0, 2.6], open: true },
+        ],
+    ))
+    .unwrap();
+    let md = coded_descriptors(&map, vfnav_descriptor::sample_cells(map.building()), code);
+    map.with_descriptors(md)
+}
+
+/// With `seen_apart_m`, a sighting of a door beside one already found shut does not count: the
+/// robot presses the first door of its path until it is found shut, then, at the other door,
+/// sees what the plan with that door closed would show. Off (the default), the sighting marks
+/// it and no way is left; within `seen_apart_m` of the found door it is not marked.
+#[test]
+fn a_sighting_beside_a_door_found_shut_does_not_count_with_seen_apart_m() {
+    use vfnav_nav::{Feedback, GoalPlanner};
+    let base = two_doors_one_wall();
+    let opts = NavOptions::default();
+    assert_eq!(opts.doors.seen_apart_m, 0.0, "off by default");
+    let (start, goal) = (Pose { x: 1.5, y: 1.5, yaw: 0.0 }, [6.5, 1.5]);
+    // Which door the plan takes first, and the other one's closed view.
+    let first = {
+        let mut p = TopoPlanner::with_waypoints(&base, opts.planner, opts.waypoints);
+        p.start(start, goal).unwrap();
+        p.current().unwrap().door.unwrap()
+    };
+    let other = 1 - first;
+    let view = coded_descriptors(&base, base.door_view_cells(other), leaf_code);
+    let map = base.with_door_views(vec![(other, view)]);
+    let centre_y = |d: usize| if d == 0 { 0.8 } else { 2.2 };
+    let run = |doors: vfnav_nav::DoorCheckParams| {
+        let mut p = TopoPlanner::with_waypoints(&map, opts.planner, opts.waypoints).with_door_check(doors);
+        p.start(start, goal).unwrap();
+        // Pressing into the first door, square in its mouth, facing through it.
+        let press = Pose { x: 3.8, y: centre_y(first), yaw: 0.0 };
+        let blocked = Feedback { action: Action::Forward, collided: true, moved_m: 0.0 };
+        let mut found = false;
+        for _ in 0..10 {
+            p.update(press, blocked).unwrap();
+            if p.current().unwrap().door == Some(other) {
+                found = true;
+                break;
+            }
+        }
+        assert!(found, "the first door was never found shut");
+        // Then beside the other door, seeing its leaf.
+        let at = Pose { x: 3.3, y: centre_y(other), yaw: 0.0 };
+        let desc = vfnav_descriptor::Descriptor { v: 8, d: 5, data: leaf_code([at.x, at.y]) };
+        let turn = Feedback { action: Action::Left, ..Feedback::default() };
+        (0..30).any(|_| {
+            p.see(&desc, false);
+            p.update(at, turn).unwrap().no_way
+        })
+    };
+    assert!(run(opts.doors), "off: the sighting marks the other door and no way is left");
+    let apart = vfnav_nav::DoorCheckParams { seen_apart_m: 1.0, ..opts.doors };
+    assert!(!run(apart), "within 1 m of the found door the sighting does not count");
+    // A door farther from the found one than `seen_apart_m` is still found by sight.
+    let close = vfnav_nav::DoorCheckParams { seen_apart_m: 0.5, ..opts.doors };
+    assert!(run(close), "0.6 m apart: the sighting counts with 0.5");
+}
