@@ -1269,24 +1269,15 @@ fn a_leaf_in_sight_marks_the_door_shut_and_the_plan_view_does_not() {
     }
 }
 
-/// Two rooms joined by two doors 0.6 m apart on one wall (x = 4: door 0 at y 0.4–1.2, door 1
-/// at y 1.8–2.6), with map descriptors from [`code`].
+/// [`two_rooms`] joined by two doors 0.6 m apart on their wall (x = 4: door 0 at y 0.4–1.2,
+/// door 1 at y 1.8–2.6), with map descriptors from [`code`].
 fn two_doors_one_wall() -> NavMap {
-    let map = NavMap::new(&plan(
-        "two-doors",
-        vec![
-            wall([0.0, 0.0], [8.0, 0.0]),
-            wall([8.0, 0.0], [8.0, 3.0]),
-            wall([8.0, 3.0], [0.0, 3.0]),
-            wall([0.0, 3.0], [0.0, 0.0]),
-            wall([4.0, 0.0], [4.0, 3.0]),
-        ],
-        vec![
-            Door { a: [4.0, 0.4], b: [4.0, 1.2], open: true },
-            Door { a: [4.0, 1.8], b: [4.0, 2.6], open: true },
-        ],
-    ))
-    .unwrap();
+    let mut plan = two_rooms();
+    plan.doors = vec![
+        Door { a: [4.0, 0.4], b: [4.0, 1.2], open: true },
+        Door { a: [4.0, 1.8], b: [4.0, 2.6], open: true },
+    ];
+    let map = NavMap::new(&plan).unwrap();
     let md = coded_descriptors(&map, vfnav_descriptor::sample_cells(map.building()), code);
     map.with_descriptors(md)
 }
