@@ -48,6 +48,39 @@ pub fn dist_to_segment(p: Point, a: Point, b: Point) -> f64 {
     dist(p, add_scaled(a, t, ab))
 }
 
+/// Shortest distance between segments `a`–`b` and `c`–`d`, and the point of `a`–`b` where it
+/// is reached (the crossing when they cross).
+pub fn segment_gap(a: Point, b: Point, c: Point, d: Point) -> (f64, Point) {
+    let r = sub(b, a);
+    let s = sub(d, c);
+    let den = cross(r, s);
+    if den.abs() > 1e-12 {
+        let t = cross(sub(c, a), s) / den;
+        let u = cross(sub(c, a), r) / den;
+        if (0.0..=1.0).contains(&t) && (0.0..=1.0).contains(&u) {
+            return (0.0, add_scaled(a, t, r));
+        }
+    }
+    let mut best = (f64::INFINITY, a);
+    for (q, on_ab) in [(c, true), (d, true), (a, false), (b, false)] {
+        if on_ab {
+            let len2 = dot(r, r);
+            let t = if len2 > 0.0 { (dot(sub(q, a), r) / len2).clamp(0.0, 1.0) } else { 0.0 };
+            let foot = add_scaled(a, t, r);
+            let dd = dist(q, foot);
+            if dd < best.0 {
+                best = (dd, foot);
+            }
+        } else {
+            let dd = dist_to_segment(q, c, d);
+            if dd < best.0 {
+                best = (dd, q);
+            }
+        }
+    }
+    best
+}
+
 /// Tolerances for deciding that a door or window lies on a wall.
 const PARALLEL_SIN: f64 = 0.03;
 
@@ -85,5 +118,18 @@ mod tests {
     fn distance_to_segment() {
         assert!((dist_to_segment([0.5, 1.0], [0.0, 0.0], [1.0, 0.0]) - 1.0).abs() < 1e-12);
         assert!((dist_to_segment([2.0, 0.0], [0.0, 0.0], [1.0, 0.0]) - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn gap_between_segments() {
+        // Two doors on one wall, 0.6 m apart end to end.
+        let (d, at) = segment_gap([4.0, 0.4], [4.0, 1.2], [4.0, 1.8], [4.0, 2.6]);
+        assert!((d - 0.6).abs() < 1e-12 && (at[1] - 1.2).abs() < 1e-12, "{d} {at:?}");
+        // Crossing: 0, at the crossing.
+        let (d, at) = segment_gap([0.0, 0.0], [2.0, 2.0], [0.0, 2.0], [2.0, 0.0]);
+        assert!(d.abs() < 1e-12 && (at[0] - 1.0).abs() < 1e-12 && (at[1] - 1.0).abs() < 1e-12);
+        // An end of the second facing the middle of the first: the foot on the first.
+        let (d, at) = segment_gap([0.0, 0.0], [2.0, 0.0], [1.0, 0.5], [1.0, 3.0]);
+        assert!((d - 0.5).abs() < 1e-12 && (at[0] - 1.0).abs() < 1e-12 && at[1].abs() < 1e-12);
     }
 }

@@ -44,7 +44,7 @@ pub use draw::{
     Canvas, Color, draw_building, draw_scale_bar, palette, plan_key, scale_bar_m, text, text_width,
 };
 pub use error::{FloorPlanError, Result};
-pub use geom::{Point, add_scaled, cross, dist, dist_to_segment, dot, midpoint, sub};
+pub use geom::{Point, add_scaled, cross, dist, dist_to_segment, dot, midpoint, segment_gap, sub};
 pub use model::{
     CEILING_RANGE_M, DEFAULT_WALL_THICKNESS_M, Door, FORMAT, FloorPlan, MAX_EXTENT_M, RoomLabel, Wall,
     Window, other_format,

@@ -17,7 +17,7 @@
 
 use vfnav_floorplan::{
     Building, BuildingParams, Door, FloorPlan, Point, RoomLabel, Side, Wall, Window, add_scaled, cross, dist,
-    dist_to_segment, dot, sub,
+    dist_to_segment, dot, segment_gap, sub,
 };
 
 use crate::error::{ImportError, Result};
@@ -427,39 +427,6 @@ fn merge(spaces: &[Space], edges: &[Edge], p: &OutlineParams) -> Vec<Piece> {
         }
     }
     pieces
-}
-
-/// Shortest distance between segments `a`–`b` and `c`–`d`, and the point of `a`–`b` where it
-/// is reached (the crossing when they cross).
-fn segment_gap(a: Point, b: Point, c: Point, d: Point) -> (f64, Point) {
-    let r = sub(b, a);
-    let s = sub(d, c);
-    let den = cross(r, s);
-    if den.abs() > 1e-12 {
-        let t = cross(sub(c, a), s) / den;
-        let u = cross(sub(c, a), r) / den;
-        if (0.0..=1.0).contains(&t) && (0.0..=1.0).contains(&u) {
-            return (0.0, add_scaled(a, t, r));
-        }
-    }
-    let mut best = (f64::INFINITY, a);
-    for (q, on_ab) in [(c, true), (d, true), (a, false), (b, false)] {
-        if on_ab {
-            let len2 = dot(r, r);
-            let t = if len2 > 0.0 { (dot(sub(q, a), r) / len2).clamp(0.0, 1.0) } else { 0.0 };
-            let foot = add_scaled(a, t, r);
-            let dd = dist(q, foot);
-            if dd < best.0 {
-                best = (dd, foot);
-            }
-        } else {
-            let dd = dist_to_segment(q, c, d);
-            if dd < best.0 {
-                best = (dd, q);
-            }
-        }
-    }
-    best
 }
 
 /// A door or window placed on a piece: `[t0, t1]` along it.

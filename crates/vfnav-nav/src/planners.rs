@@ -3,7 +3,7 @@
 //! Lite repaired after blocked moves ([`DstarPlanner`]) on the plan-only occupancy grid.
 
 use vfnav_core::{Action, ModuleError, Point, Pose};
-use vfnav_floorplan::{dist, dist_to_segment};
+use vfnav_floorplan::{dist, segment_gap};
 use vfnav_topo::{
     Branch, CellWindow, CostField, DStarLite, GridPath, OccupancyGrid, PlannerParams, ShortTermGoal,
     ShortTermGoalPlanner, line_of_sight,
@@ -243,17 +243,11 @@ impl<'m> TopoPlanner<'m> {
         let apart = self.doors.seen_apart_m;
         let Some((p, _)) = self.state.as_ref() else { return false };
         apart > 0.0
-            && self.spans.iter().filter(|s| s.door != span.door && p.shut_doors().contains(&s.door)).any(
-                |s| {
-                    let d = [
-                        dist_to_segment(span.a, s.a, s.b),
-                        dist_to_segment(span.b, s.a, s.b),
-                        dist_to_segment(s.a, span.a, span.b),
-                        dist_to_segment(s.b, span.a, span.b),
-                    ];
-                    d.iter().copied().fold(f64::INFINITY, f64::min) <= apart
-                },
-            )
+            && self
+                .spans
+                .iter()
+                .filter(|s| s.door != span.door && p.shut_doors().contains(&s.door))
+                .any(|s| segment_gap(span.a, span.b, s.a, s.b).0 <= apart)
     }
 
     /// Keeps the estimate and the dead-reckoned point of this update (the last one's moved on
