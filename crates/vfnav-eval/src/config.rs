@@ -57,15 +57,15 @@ impl RunConfig {
         merge(&mut merged, &user, "")?;
         let c: Self = serde_json::from_value(merged).context("a value of the wrong type")?;
         vfnav_policy::actions::check_temperature(c.temperature)?;
-        let w = &c.navigator.waypoints;
-        for (name, v) in [("clearance_m", w.clearance_m), ("clearance_weight", w.clearance_weight)] {
+        let (w, d) = (&c.navigator.waypoints, &c.navigator.doors);
+        for (name, v) in [
+            ("waypoints.clearance_m", w.clearance_m),
+            ("waypoints.clearance_weight", w.clearance_weight),
+            ("doors.seen_apart_m", d.seen_apart_m),
+        ] {
             if !(v.is_finite() && v >= 0.0) {
-                bail!("`navigator.waypoints.{name}` = {v}: a distance or weight of 0 or more");
+                bail!("`navigator.{name}` = {v}: a distance or weight of 0 or more");
             }
-        }
-        let apart = c.navigator.doors.seen_apart_m;
-        if !(apart.is_finite() && apart >= 0.0) {
-            bail!("`navigator.doors.seen_apart_m` = {apart}: a distance of 0 or more");
         }
         Ok(c)
     }

@@ -576,9 +576,10 @@ impl TopoGraph {
     /// door's centre for a door of two rooms), along the door's normal, on the side of `room`:
     /// the side its cells beside the door lie on (a room's anchor can lie across the door's
     /// line, in an L-shaped room or a hall wrapped round the one the door leads from; the anchor
-    /// decides only where the room does not border the door from one side). It stays [`PAST_CLEAR_M`] short of the room's far side along the normal, or half way
-    /// across a room shallower than twice that (a hall, a cupboard): a point beyond it would
-    /// lie in the wall or the room behind.
+    /// decides only where the room does not border the door from one side). It stays
+    /// [`PAST_CLEAR_M`] short of the room's far side along the normal, or half way across a room
+    /// shallower than twice that (a hall, a cupboard): a point beyond it would lie in the wall
+    /// or the room behind.
     pub fn past_point(&self, d: usize, c: Point, room: usize, push_m: f64) -> Point {
         let door = &self.building.plan().doors[d];
         let (dx, dy) = (door.b[0] - door.a[0], door.b[1] - door.a[1]);
