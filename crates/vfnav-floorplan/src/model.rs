@@ -300,6 +300,41 @@ impl FloorPlan {
     pub fn max_thickness(&self) -> f64 {
         self.walls.iter().map(|w| w.thickness).fold(DEFAULT_WALL_THICKNESS_M, f64::max)
     }
+
+    /// Where walls split the opening of door `door`: the distances along it from its end `a`,
+    /// metres, sorted, at which the centre line of a wall across it (more than 20° off the
+    /// door's line) crosses or meets it, more than 2 cm inside either end. A wall through a
+    /// door's end (a jamb) is no cut; a partition under a wide door, or a stub of wall reaching
+    /// into a doorway as hand-drawn plans have them, is. Empty for a door the plan does not have
+    /// or of no length.
+    pub fn door_cuts(&self, door: usize) -> Vec<f64> {
+        const END_M: f64 = 0.02;
+        let Some(d) = self.doors.get(door) else { return Vec::new() };
+        let r = geom::sub(d.b, d.a);
+        let len = r[0].hypot(r[1]);
+        if len < 1e-9 {
+            return Vec::new();
+        }
+        let mut cuts: Vec<f64> = self
+            .walls
+            .iter()
+            .filter_map(|w| {
+                let s = geom::sub(w.b, w.a);
+                let wlen = s[0].hypot(s[1]);
+                let den = geom::cross(r, s);
+                if wlen < 1e-9 || den.abs() <= (20f64).to_radians().sin() * len * wlen {
+                    return None;
+                }
+                let ca = geom::sub(w.a, d.a);
+                let t = geom::cross(ca, s) / den * len;
+                let u = geom::cross(ca, r) / den * wlen;
+                let on_wall = (-END_M..=wlen + END_M).contains(&u);
+                (on_wall && t > END_M && t < len - END_M).then_some(t)
+            })
+            .collect();
+        cuts.sort_by(f64::total_cmp);
+        cuts
+    }
 }
 
 #[cfg(test)]
@@ -314,6 +349,33 @@ mod tests {
   "windows": [{"a": [4.0, 0.0], "b": [5.2, 0.0]}],
   "rooms":   [{"label": "kitchen", "at": [1.0, 1.5]}]
 }"#;
+
+    /// A wall across the door between its ends cuts it; one through an end (a jamb), one along
+    /// the door's line, or one that stops short of it does not.
+    #[test]
+    fn door_cuts_are_the_walls_across_a_door_between_its_ends() {
+        let wall = |a: Point, b: Point| Wall { a, b, thickness: 0.1 };
+        let mut plan = FloorPlan::from_json(SAMPLE).unwrap();
+        // The door runs from x = 2.0 to 2.9 on y = 0 (along the sample's wall).
+        plan.walls.extend([
+            wall([2.0, -1.0], [2.0, 1.0]),   // a jamb through end a
+            wall([2.9, 0.0], [2.9, 2.0]),    // a jamb meeting end b
+            wall([2.3, 0.05], [2.3, 2.0]),   // stops 5 cm short of the door line
+            wall([2.6, 0.0], [2.6, 1.5]),    // a partition meeting it, 0.6 m from a
+            wall([2.05, -0.3], [2.15, 0.3]), // a stub crossing it slantwise, 0.1 m from a
+            wall([2.1, 0.0], [2.8, 0.2]),    // 16° off the door's line: along it, no cut
+        ]);
+        let cuts = plan.door_cuts(0);
+        assert_eq!(cuts.len(), 2, "{cuts:?}");
+        assert!((cuts[0] - 0.1).abs() < 1e-9 && (cuts[1] - 0.6).abs() < 1e-9, "{cuts:?}");
+        // Measured from end a whichever way the door is drawn.
+        plan.doors[0] = Door { a: [2.9, 0.0], b: [2.0, 0.0], open: true };
+        let back = plan.door_cuts(0);
+        assert!((back[0] - 0.3).abs() < 1e-9 && (back[1] - 0.8).abs() < 1e-9, "{back:?}");
+        assert!(plan.door_cuts(1).is_empty(), "no such door");
+        plan.doors[0].b = plan.doors[0].a;
+        assert!(plan.door_cuts(0).is_empty(), "a door of no length");
+    }
 
     #[test]
     fn reads_the_brief_example() {

@@ -20,7 +20,9 @@ pub struct DoorCheckParams {
     pub enabled: bool,
     /// Blocked forward moves in the door's mouth, facing through it, after which it counts as
     /// shut. The mouth: within `mouth_m` of the door line, at least `jamb_m` inside either
-    /// jamb, heading within 35° of the door's normal.
+    /// jamb, heading within 35° of the door's normal. A wall of the plan crossing or meeting
+    /// the door between its ends (a partition under a wide door, a stub into a doorway:
+    /// [`DoorSpan::cuts`]) is a jamb too: the robot scraping it is not pressing a leaf.
     pub blocked: u32,
     /// Depth of the mouth on either side of the door line, metres.
     pub mouth_m: f64,
@@ -164,8 +166,8 @@ pub(crate) struct Sight {
 /// at least, metres (the dead-reckoned point can lie a few centimetres past the door line).
 const SLIDE_BACK_M: f64 = 0.3;
 
-/// A door as the check sees it: plan index and its two ends.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// A door as the check sees it: plan index, its two ends, and where walls split its opening.
+#[derive(Clone, Debug, PartialEq)]
 pub struct DoorSpan {
     /// Plan door index.
     pub door: usize,
@@ -173,6 +175,11 @@ pub struct DoorSpan {
     pub a: Point,
     /// The other end.
     pub b: Point,
+    /// Where walls of the plan cross or meet the door between its ends, metres from `a`,
+    /// sorted ([`vfnav_floorplan::FloorPlan::door_cuts`]): a partition under a wide door, a stub
+    /// of wall reaching into a doorway. Each part between them (and the ends) has jambs of its
+    /// own for the blocked-move check.
+    pub cuts: Vec<f64>,
 }
 
 impl DoorSpan {
@@ -217,12 +224,16 @@ impl DoorSpan {
         angle >= params.seen_min_deg.to_radians()
     }
 
-    /// Whether `pose` stands in the door's mouth facing through it.
+    /// Whether `pose` stands in the door's mouth facing through it: at least `jamb_m` inside
+    /// both ends of the part of the opening it is in (between the door's ends and its cuts).
     fn in_mouth_facing(&self, p: &DoorCheckParams, pose: Pose) -> bool {
         let Some((s, t, half, n)) = self.frame([pose.x, pose.y]) else {
             return false;
         };
-        if s.abs() > half - p.jamb_m || t.abs() > p.mouth_m {
+        let along = s + half;
+        let lo = self.cuts.iter().copied().filter(|&c| c <= along).fold(0.0, f64::max);
+        let hi = self.cuts.iter().copied().filter(|&c| c > along).fold(2.0 * half, f64::min);
+        if along < lo + p.jamb_m || along > hi - p.jamb_m || t.abs() > p.mouth_m {
             return false;
         }
         // Facing the door line: along −n on the +n side, along +n on the other.
@@ -364,7 +375,7 @@ mod tests {
     }
 
     /// A door 0.9 m wide across x = 0, from y = −0.45 to 0.45.
-    const DOOR: DoorSpan = DoorSpan { door: 3, a: [0.0, -0.45], b: [0.0, 0.45] };
+    const DOOR: DoorSpan = DoorSpan { door: 3, a: [0.0, -0.45], b: [0.0, 0.45], cuts: Vec::new() };
 
     fn pose(x: f64, y: f64, yaw_deg: f64) -> Pose {
         Pose { x, y, yaw: yaw_deg.to_radians() }
@@ -410,6 +421,42 @@ mod tests {
         assert!(
             (0..200).all(|_| w.observe(&off, &[DOOR], &[3], pose(-0.2, 0.0, 0.0), blocked, &[]).is_empty())
         );
+    }
+
+    /// A wall that crosses or meets the door between its ends is a jamb as well: blocked moves
+    /// within `jamb_m` of it are the robot scraping that wall, not pressing a leaf; in the middle
+    /// of the part beside it they count as before.
+    #[test]
+    fn a_wall_cutting_the_door_is_a_jamb_of_the_part_beside_it() {
+        let p = DoorCheckParams::default();
+        let blocked = fb(Action::Forward, true);
+        // A door 1.8 m wide from y = −0.9 to 0.9, a partition meeting it at y = 0.4 (1.3 m
+        // from its end a).
+        let wide = DoorSpan { door: 5, a: [0.0, -0.9], b: [0.0, 0.9], cuts: vec![1.3] };
+        let press = |w: &mut DoorWatch, y: f64| {
+            (0..p.blocked)
+                .map(|_| w.observe(&p, std::slice::from_ref(&wide), &[5], pose(-0.2, y, 0.0), blocked, &[]))
+                .last()
+        };
+        // 0.1 m from the partition, on either side: inside the nominal mouth, never counted.
+        for y in [0.3, 0.5] {
+            let mut w = DoorWatch::default();
+            assert_eq!(press(&mut w, y), Some(vec![]), "y = {y}");
+        }
+        // Without the cut the same presses would have counted.
+        let plain = DoorSpan { cuts: Vec::new(), ..wide.clone() };
+        let mut w = DoorWatch::default();
+        let shut = (0..p.blocked)
+            .map(|_| w.observe(&p, std::slice::from_ref(&plain), &[5], pose(-0.2, 0.3, 0.0), blocked, &[]));
+        assert_eq!(shut.last(), Some(vec![(5, true)]));
+        // In the middle of the wider part (y = −0.25, 0.65 m from either of its ends): counted.
+        let mut w = DoorWatch::default();
+        assert_eq!(press(&mut w, -0.25), Some(vec![(5, true)]));
+        // The narrow part beside it (0.5 m, narrower than twice `jamb_m`) has no mouth at all.
+        for y in [0.6, 0.65, 0.7] {
+            let mut w = DoorWatch::default();
+            assert_eq!(press(&mut w, y), Some(vec![]), "y = {y}");
+        }
     }
 
     /// The open readings are counted per door (ten or more with `stay_open_sights` 10) and

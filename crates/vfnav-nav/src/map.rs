@@ -135,7 +135,8 @@ impl NavMap {
     /// a door the plan does not have or of no length.
     pub fn door_view_cells(&self, door: usize) -> Vec<u32> {
         let Some(d) = self.building.plan().doors.get(door) else { return Vec::new() };
-        let Some((c, _, n, _)) = (crate::doors::DoorSpan { door, a: d.a, b: d.b }).axes() else {
+        let Some((c, _, n, _)) = (crate::doors::DoorSpan { door, a: d.a, b: d.b, cuts: Vec::new() }).axes()
+        else {
             return Vec::new();
         };
         let spec = self.building.spec();

@@ -151,6 +151,7 @@ impl<'m> TopoPlanner<'m> {
             door,
             a: plan.doors[door].a,
             b: plan.doors[door].b,
+            cuts: plan.door_cuts(door),
         });
         Self { doors, spans: spans.collect(), ..self }
     }
