@@ -97,7 +97,7 @@ pub struct DoorCheckParams {
     #[serde(default)]
     pub arrive_drift_m: f64,
     /// A sighting does not count for a door within this distance of a door already found shut
-    /// (segment to segment), metres (0, the default, turns this off): the map sees the found
+    /// (segment to segment), metres (0 turns this off): the map sees the found
     /// door open, so its leaf makes the panorama near it fit a neighbouring door closed better
     /// than the plan as drawn (two openings on one wall, a door beside the found one's end).
     /// Such a door can still be found shut by pressing or by staying.
@@ -147,7 +147,7 @@ impl Default for DoorCheckParams {
             stay_open_sights: 10,
             retry_pressed: false,
             arrive_drift_m: 0.0,
-            seen_apart_m: 0.0,
+            seen_apart_m: 1.2,
         }
     }
 }

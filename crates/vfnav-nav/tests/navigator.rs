@@ -1284,14 +1284,14 @@ fn two_doors_one_wall() -> NavMap {
 
 /// With `seen_apart_m`, a sighting of a door beside one already found shut does not count: the
 /// robot presses the first door of its path until it is found shut, then, at the other door,
-/// sees what the plan with that door closed would show. Off (the default), the sighting marks
-/// it and no way is left; within `seen_apart_m` of the found door it is not marked.
+/// sees what the plan with that door closed would show. Off (0), the sighting marks it and no
+/// way is left; within `seen_apart_m` of the found door (1.2 m by default) it is not marked.
 #[test]
 fn a_sighting_beside_a_door_found_shut_does_not_count_with_seen_apart_m() {
     use vfnav_nav::{Feedback, GoalPlanner};
     let base = two_doors_one_wall();
     let opts = NavOptions::default();
-    assert_eq!(opts.doors.seen_apart_m, 0.0, "off by default");
+    assert_eq!(opts.doors.seen_apart_m, 1.2, "1.2 m by default");
     let (start, goal) = (Pose { x: 1.5, y: 1.5, yaw: 0.0 }, [6.5, 1.5]);
     // Which door the plan takes first, and the other one's closed view.
     let first = {
@@ -1327,7 +1327,9 @@ fn a_sighting_beside_a_door_found_shut_does_not_count_with_seen_apart_m() {
             p.update(at, turn).unwrap().no_way
         })
     };
-    assert!(run(opts.doors), "off: the sighting marks the other door and no way is left");
+    let off = vfnav_nav::DoorCheckParams { seen_apart_m: 0.0, ..opts.doors };
+    assert!(run(off), "off: the sighting marks the other door and no way is left");
+    assert!(!run(opts.doors), "by default the sighting 0.6 m from the found door does not count");
     let apart = vfnav_nav::DoorCheckParams { seen_apart_m: 1.0, ..opts.doors };
     assert!(!run(apart), "within 1 m of the found door the sighting does not count");
     // A door farther from the found one than `seen_apart_m` is still found by sight.
