@@ -310,19 +310,18 @@ impl FloorPlan {
     pub fn door_cuts(&self, door: usize) -> Vec<f64> {
         const END_M: f64 = 0.02;
         let Some(d) = self.doors.get(door) else { return Vec::new() };
-        let r = geom::sub(d.b, d.a);
-        let len = r[0].hypot(r[1]);
+        let (r, len) = (geom::sub(d.b, d.a), geom::dist(d.a, d.b));
         if len < 1e-9 {
             return Vec::new();
         }
+        let min_sin = 20f64.to_radians().sin();
         let mut cuts: Vec<f64> = self
             .walls
             .iter()
             .filter_map(|w| {
-                let s = geom::sub(w.b, w.a);
-                let wlen = s[0].hypot(s[1]);
+                let (s, wlen) = (geom::sub(w.b, w.a), geom::dist(w.a, w.b));
                 let den = geom::cross(r, s);
-                if wlen < 1e-9 || den.abs() <= (20f64).to_radians().sin() * len * wlen {
+                if wlen < 1e-9 || den.abs() <= min_sin * len * wlen {
                     return None;
                 }
                 let ca = geom::sub(w.a, d.a);
