@@ -56,13 +56,14 @@ cargo xtask <command>
           train and export the committed models into fixtures/models/ (resumable: rerun
           after an interruption): the descriptor encoders, then the policy. With --check,
           only verify that every committed model and its report are present
-  eval [--quick] [--ablations]
+  eval [--quick] [--ablations] [--robustness] [--jobs N]
           the standard benchmark: all seven methods on 4 unseen generated houses (62 episodes
           each) and every 30th R2V plan (4 each), vfnav, ddppo-gt, astar and dstar-lite on 4
           generated office floors (30 episodes each, start and goal 20 m or more apart, 3
           steps per 0.25 m of geodesic), localization over 800 shortest-path trajectories,
           tables and figures into out/eval/ (resumes; --quick: a small run into
-          out/eval-quick/). --ablations: then `vfnav` again without each of the navigator's
+          out/eval-quick/; --jobs N: N runs at a time, default 2, each one's output in
+          out/eval/logs/). --ablations: then `vfnav` again without each of the navigator's
           additions to the paper: the watchdog, door crossing, replanning off the path,
           intermediate goals and the check for shut doors (out/eval/<name>-off/).
           --robustness: then `vfnav robustness` on the houses (10 episodes each) and the R2V
@@ -85,12 +86,22 @@ fn main() -> anyhow::Result<()> {
         Some("demo") => demo(&root),
         Some("eval") => {
             let flag = |f: &str| args.iter().any(|a| a == f);
-            if let Some(a) =
-                args[1..].iter().find(|a| !matches!(a.as_str(), "--quick" | "--ablations" | "--robustness"))
-            {
-                bail!("unknown option `{a}` of `cargo xtask eval`\n\n{HELP}");
+            let mut jobs = EVAL_JOBS;
+            let mut rest = args[1..].iter();
+            while let Some(a) = rest.next() {
+                match a.as_str() {
+                    "--quick" | "--ablations" | "--robustness" => {}
+                    "--jobs" => {
+                        jobs = rest
+                            .next()
+                            .and_then(|s| s.parse::<usize>().ok())
+                            .filter(|&n| n >= 1)
+                            .with_context(|| format!("--jobs needs a whole number of 1 or more\n\n{HELP}"))?;
+                    }
+                    _ => bail!("unknown option `{a}` of `cargo xtask eval`\n\n{HELP}"),
+                }
             }
-            eval(&root, flag("--quick"), flag("--ablations"), flag("--robustness"))
+            eval(&root, flag("--quick"), flag("--ablations"), flag("--robustness"), jobs)
         }
         Some("fixtures") => fixtures(&root, args.iter().any(|a| a == "--check")),
         Some("fuzz") => {
@@ -390,7 +401,7 @@ fn r2v_files(dir: &Path, out: &mut Vec<PathBuf>) -> anyhow::Result<()> {
 /// office floors, localization along shortest-path trajectories, the tables and figures. Each
 /// step resumes (results already written are kept). `ablations`: afterwards, `vfnav` without
 /// each of the navigator's additions to the paper, each into its own folder.
-fn eval(root: &Path, quick: bool, ablations: bool, robustness: bool) -> anyhow::Result<()> {
+fn eval(root: &Path, quick: bool, ablations: bool, robustness: bool, jobs: usize) -> anyhow::Result<()> {
     setup(root)?;
     run(cargo().args(["build", "--release", "-p", "vfnav-app"]))?;
     let vfnav = root.join("target/release/vfnav");
@@ -429,13 +440,14 @@ fn eval(root: &Path, quick: bool, ablations: bool, robustness: bool) -> anyhow::
             LOC_TRAJECTORIES_PER_HOUSE,
         )
     };
-    // One navigation run into `dir`, kept if its results are there.
-    let nav = |dir: &Path, m: &str, extra: &[&std::ffi::OsStr]| -> anyhow::Result<()> {
+    // The navigation runs into `dir` whose results are not there yet (those are kept).
+    let nav = |dir: &Path, m: &str, extra: &[&std::ffi::OsStr]| -> Vec<Run> {
         let sets: [(&str, &PathBuf, usize, &[&str]); 3] = [
             ("houses", &houses, per_house, &[]),
             ("r2v", &r2v, per_r2v, &[]),
             ("buildings", &buildings, per_building, &BUILDING_ARGS),
         ];
+        let mut runs = Vec::new();
         for (set, plans, n, set_args) in sets {
             if set == "buildings" && !BUILDING_METHODS.contains(&m) {
                 continue;
@@ -445,22 +457,19 @@ fn eval(root: &Path, quick: bool, ablations: bool, robustness: bool) -> anyhow::
                 say(&format!("{} exists: kept", res.display()));
                 continue;
             }
-            let t0 = std::time::Instant::now();
-            run(Command::new(&vfnav)
-                .args(["eval", "--plans"])
+            let mut cmd = Command::new(&vfnav);
+            cmd.args(["eval", "--plans"])
                 .arg(plans)
                 .args(["--method", m, "--episodes-per-plan", &n.to_string()])
                 .args(set_args)
                 .args(extra)
                 .args(["--batch", EVAL_BATCH, "--seed", "0", "--out"])
-                .arg(&res))?;
-            log_time(&out, &res, t0)?;
+                .arg(&res);
+            runs.push(Run { name: res, cmd });
         }
-        Ok(())
+        runs
     };
-    for m in METHODS {
-        nav(&out, m, &[])?;
-    }
+    let mut runs: Vec<Run> = METHODS.iter().flat_map(|m| nav(&out, m, &[])).collect();
     // The three localization methods watch the same trajectories: one pass for those missing
     // (one image descriptor per step for both visual ones).
     let missing: Vec<&str> = ["cann", "matching", "odometry"]
@@ -468,17 +477,18 @@ fn eval(root: &Path, quick: bool, ablations: bool, robustness: bool) -> anyhow::
         .filter(|m| !out.join(format!("loc-{m}.json")).is_file())
         .collect();
     if !missing.is_empty() {
-        let t0 = std::time::Instant::now();
-        run(Command::new(&vfnav)
-            .args(["loc-eval", "--plans"])
+        let mut cmd = Command::new(&vfnav);
+        cmd.args(["loc-eval", "--plans"])
             .arg(&houses)
             .args(["--method", &missing.join(","), "--trajectories-per-plan", &loc_per.to_string()])
             .args(["--seed", "0", "--out"])
-            .arg(out.join("loc-{method}.json")))?;
-        // One line for the pass, named by the files it wrote.
+            .arg(out.join("loc-{method}.json"));
+        // One line for the pass, named by the files it writes. One of the longest runs: started
+        // third, once `vfnav` on the houses has cached their map descriptors.
         let files: Vec<String> = missing.iter().map(|m| format!("loc-{m}.json")).collect();
-        log_time(&out, Path::new(&files.join(" + ")), t0)?;
+        runs.insert(runs.len().min(2), Run { name: out.join(files.join(" + ")), cmd });
     }
+    run_all(&out, runs, jobs)?;
     run(Command::new(&vfnav).arg("tables").arg(&out).arg("--out").arg(out.join("tables.md")))?;
     run(Command::new(&vfnav)
         .arg("figure")
@@ -495,10 +505,12 @@ fn eval(root: &Path, quick: bool, ablations: bool, robustness: bool) -> anyhow::
         // The full method again without each of the navigator's three additions to the paper.
         let t0 = std::time::Instant::now();
         // Each switch is a config file of fixtures/configs/.
+        let mut runs = Vec::new();
         for name in ["unstick-off", "cross-off", "replan-off", "waypoints-off", "doors-off"] {
             let config = root.join("fixtures/configs").join(format!("{name}.toml"));
-            nav(&out.join(name), "vfnav", &["--config".as_ref(), config.as_os_str()])?;
+            runs.extend(nav(&out.join(name), "vfnav", &["--config".as_ref(), config.as_os_str()]));
         }
+        run_all(&out, runs, jobs)?;
         say(&format!(
             "ablations done in {:.0} s: {}/{{unstick,cross,replan,waypoints,doors}}-off",
             t0.elapsed().as_secs_f64(),
@@ -524,6 +536,72 @@ fn eval(root: &Path, quick: bool, ablations: bool, robustness: bool) -> anyhow::
         ));
     }
     Ok(())
+}
+
+/// `cargo xtask eval`'s runs at a time by default: this machine's two cores (each run's episode
+/// threads use both, but not all the time).
+const EVAL_JOBS: usize = 2;
+
+/// One run of the benchmark: the results file it writes (its name in the logs) and its command.
+struct Run {
+    name: PathBuf,
+    cmd: Command,
+}
+
+/// Runs `runs`, `jobs` at a time in their order, each one's output into
+/// `out/logs/<results file>.log`; a line when each starts and ends, its seconds in
+/// `out/timings.tsv`. A failed run stops new ones from starting; the running ones finish (their
+/// results are whole or resumable), then the failure is reported with the end of its log.
+fn run_all(out: &Path, runs: Vec<Run>, jobs: usize) -> anyhow::Result<()> {
+    let logs = out.join("logs");
+    std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
+    let mut queue: std::collections::VecDeque<Run> = runs.into();
+    let mut running: Vec<(PathBuf, PathBuf, std::process::Child, std::time::Instant)> = Vec::new();
+    let mut failed: Option<anyhow::Error> = None;
+    while !(queue.is_empty() || failed.is_some()) || !running.is_empty() {
+        while running.len() < jobs.max(1) && failed.is_none() {
+            let Some(mut r) = queue.pop_front() else { break };
+            let rel = r.name.strip_prefix(out).unwrap_or(&r.name).display().to_string();
+            let log = logs.join(format!("{}.log", rel.replace(['/', ' '], "_")));
+            let file = std::fs::File::create(&log).with_context(|| format!("creating {}", log.display()))?;
+            let err = file.try_clone().with_context(|| format!("opening {}", log.display()))?;
+            say(&format!("running {:?} (output: {})", r.cmd, log.display()));
+            let child =
+                r.cmd.stdout(file).stderr(err).spawn().with_context(|| format!("starting {:?}", r.cmd))?;
+            running.push((r.name, log, child, std::time::Instant::now()));
+        }
+        let mut k = 0;
+        while k < running.len() {
+            let status =
+                running[k].2.try_wait().with_context(|| format!("waiting for {}", running[k].0.display()))?;
+            let Some(status) = status else {
+                k += 1;
+                continue;
+            };
+            let (name, log, _, t0) = running.swap_remove(k);
+            if status.success() {
+                log_time(out, &name, t0)?;
+                say(&format!("{} done in {:.0} s", name.display(), t0.elapsed().as_secs_f64()));
+            } else if failed.is_none() {
+                let text = std::fs::read_to_string(&log).unwrap_or_default();
+                let tail: Vec<&str> = text.lines().rev().take(5).collect();
+                let tail: Vec<&str> = tail.into_iter().rev().collect();
+                failed = Some(anyhow::anyhow!(
+                    "the run for {} failed ({status}); the end of {}:\n{}",
+                    name.display(),
+                    log.display(),
+                    tail.join("\n")
+                ));
+                if !running.is_empty() {
+                    say("a run failed: waiting for the running ones, starting no more");
+                }
+            }
+        }
+        if !running.is_empty() {
+            std::thread::sleep(std::time::Duration::from_millis(200));
+        }
+    }
+    failed.map_or(Ok(()), Err)
 }
 
 /// Appends a finished run's wall-clock seconds to `out/timings.tsv` (results file, seconds): a
