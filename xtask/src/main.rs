@@ -654,3 +654,80 @@ fn fixtures(root: &Path, check: bool) -> anyhow::Result<()> {
     say("models written to fixtures/models/: commit them");
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+
+    use super::*;
+
+    fn shell(name: &str, script: &str) -> Run {
+        let mut cmd = Command::new("sh");
+        cmd.args(["-c", script]);
+        Run { name: PathBuf::from(name), cmd }
+    }
+
+    fn scratch(tag: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("xtask-run-all-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    /// Every run runs, `jobs` at a time, each one's output in its own log and its seconds in
+    /// timings.tsv; names are taken relative to the output folder. Each run lists the runs
+    /// started before it ends: two at a time the first two see each other, one at a time none
+    /// sees a later one.
+    #[test]
+    fn runs_run_jobs_at_a_time_each_with_its_log_and_time() {
+        for jobs in [1, 2] {
+            let out = scratch(&format!("ok{jobs}"));
+            let d = out.display();
+            let runs = (0..3)
+                .map(|k| {
+                    let script =
+                        format!("touch {d}/started-{k}; sleep 0.5; echo run {k}; ls {d} | grep -c started");
+                    shell(&out.join(format!("nav-{k}.json")).display().to_string(), &script)
+                })
+                .collect();
+            run_all(&out, runs, jobs).unwrap();
+            let mut seen = Vec::new();
+            for k in 0..3 {
+                let log = std::fs::read_to_string(out.join(format!("logs/nav-{k}.json.log"))).unwrap();
+                let lines: Vec<&str> = log.lines().collect();
+                assert_eq!(lines[0], format!("run {k}"));
+                seen.push(lines[1].parse::<usize>().unwrap());
+            }
+            if jobs == 1 {
+                assert_eq!(seen, [1, 2, 3]);
+            } else {
+                assert_eq!(seen[..2], [2, 2], "the first two ran together");
+                assert_eq!(seen[2], 3);
+            }
+            let times = std::fs::read_to_string(out.join("timings.tsv")).unwrap();
+            let mut names: Vec<&str> = times.lines().map(|l| l.split('\t').next().unwrap()).collect();
+            names.sort_unstable();
+            assert_eq!(names, ["nav-0.json", "nav-1.json", "nav-2.json"]);
+            std::fs::remove_dir_all(&out).unwrap();
+        }
+    }
+
+    /// A failed run starts no more runs, lets the running one finish, and is reported with the
+    /// end of its log; its time is not logged.
+    #[test]
+    fn a_failed_run_starts_no_more_and_shows_its_log() {
+        let out = scratch("fail");
+        let runs = vec![
+            shell("a.json", "sleep 0.3; echo a done"),
+            shell("b.json", "echo first line; echo boom >&2; exit 3"),
+            shell("c.json", "echo c"),
+        ];
+        let err = run_all(&out, runs, 2).unwrap_err().to_string();
+        assert!(err.contains("b.json") && err.contains("boom") && err.contains("first line"), "{err}");
+        assert_eq!(std::fs::read_to_string(out.join("logs/a.json.log")).unwrap().trim(), "a done");
+        assert!(!out.join("logs/c.json.log").exists(), "no run starts after a failure");
+        let times = std::fs::read_to_string(out.join("timings.tsv")).unwrap();
+        assert_eq!(times.lines().map(|l| l.split('\t').next().unwrap()).collect::<Vec<_>>(), ["a.json"]);
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+}
