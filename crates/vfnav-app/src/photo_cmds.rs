@@ -198,6 +198,11 @@ pub struct RealRoomResult {
     pub ceiling_boundary_deg: f64,
     /// Median relative error of the distance from the floor boundary (|predicted / true − 1|).
     pub floor_distance_rel: f64,
+    /// Whether the floor boundary's distances are read long (> 0) or short (< 0): the median
+    /// ratio predicted / true over the columns, less 1 ([`distance_bias`]).
+    pub floor_distance_bias: f64,
+    /// The same for the ceiling boundary's distances.
+    pub ceiling_distance_bias: f64,
     /// Position error of `localize` on the photo inside its room, metres.
     pub photo_error_m: f64,
     /// Heading error on the photo, degrees.
@@ -206,6 +211,19 @@ pub struct RealRoomResult {
     pub sim_error_m: f64,
     /// The median distance from the camera of a random point of the room (chance), metres.
     pub chance_m: f64,
+}
+
+/// The median over the columns of predicted / true distance, less 1: +0.2 when the network
+/// reads the room a fifth larger than it is, −0.2 a fifth smaller (columns with a distance
+/// that is not positive and finite are left out; NaN when none is left).
+pub fn distance_bias(predicted: &[f64], truth: &[f64]) -> f64 {
+    let ratios = predicted
+        .iter()
+        .zip(truth)
+        .filter(|(p, t)| p.is_finite() && t.is_finite() && **p > 0.0 && **t > 0.0)
+        .map(|(p, t)| p / t)
+        .collect();
+    median(ratios) - 1.0
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -362,6 +380,8 @@ pub fn real_rooms(
             floor_boundary_deg: err(&fix.boundaries.floor_rad, &truth.floor_rad),
             ceiling_boundary_deg: err(&fix.boundaries.ceiling_rad, &truth.ceiling_rad),
             floor_distance_rel: rel,
+            floor_distance_bias: distance_bias(&fix.distances.floor_m, &true_d.floor_m),
+            ceiling_distance_bias: distance_bias(&fix.distances.ceiling_m, &true_d.ceiling_m),
             photo_error_m: pos_err(&best),
             photo_yaw_deg: yaw_err(&best),
             sim_error_m: pos_err(&sim_fix.poses[0]),
@@ -440,6 +460,8 @@ pub fn summarize(rows: &[RealRoomResult]) -> serde_json::Value {
         "floor_boundary_deg": m(&|r| r.floor_boundary_deg),
         "ceiling_boundary_deg": m(&|r| r.ceiling_boundary_deg),
         "floor_distance_rel": m(&|r| r.floor_distance_rel),
+        "floor_distance_bias": m(&|r| r.floor_distance_bias),
+        "ceiling_distance_bias": m(&|r| r.ceiling_distance_bias),
         "photo_error_m": m(&|r| r.photo_error_m),
         "photo_yaw_deg": m(&|r| r.photo_yaw_deg),
         "photo_within_0_5m": within(0.5),

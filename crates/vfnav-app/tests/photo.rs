@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use vfnav_app::photo_cmds::{RealRoomsOptions, RoomSet, real_rooms, room_plan, select_rooms};
+use vfnav_app::photo_cmds::{RealRoomsOptions, RoomSet, distance_bias, real_rooms, room_plan, select_rooms};
 use vfnav_floorplan::{Building, BuildingParams};
 
 /// A models folder with a smoke layout model, trained once.
@@ -79,6 +79,9 @@ fn real_rooms_measures_photo_and_render_side_by_side() {
     for x in [r.floor_boundary_deg, r.ceiling_boundary_deg, r.photo_error_m, r.sim_error_m, r.chance_m] {
         assert!(x.is_finite() && x >= 0.0, "{r:?}");
     }
+    // A ratio less 1: never below −1.
+    assert!(r.floor_distance_bias.is_finite() && r.floor_distance_bias > -1.0, "{r:?}");
+    assert!(r.ceiling_distance_bias.is_finite() && r.ceiling_distance_bias > -1.0, "{r:?}");
     // Every answer lies in the room: no error exceeds its diagonal.
     assert!(r.photo_error_m < 6.5 && r.sim_error_m < 6.5, "{r:?}");
     let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
@@ -92,6 +95,21 @@ fn real_rooms_measures_photo_and_render_side_by_side() {
     assert!(pic.height() > 512, "{}", pic.height());
     let count = |c: [u8; 3]| pic.pixels().filter(|p| p.0 == c).count();
     assert!(count([0, 220, 0]) > 400 && count([255, 30, 30]) > 400);
+}
+
+#[test]
+fn the_distance_bias_says_long_or_short() {
+    let truth = [1.0, 2.0, 4.0, 3.0, 0.5];
+    let long: Vec<f64> = truth.iter().map(|t| 1.25 * t).collect();
+    assert!((distance_bias(&long, &truth) - 0.25).abs() < 1e-12);
+    let short: Vec<f64> = truth.iter().map(|t| 0.8 * t).collect();
+    assert!((distance_bias(&short, &truth) + 0.2).abs() < 1e-12);
+    // The median: one wild column does not move it; unusable columns are left out.
+    let mut mixed = long.clone();
+    mixed[0] = 40.0;
+    mixed[1] = f64::NAN;
+    assert!((distance_bias(&mixed, &truth) - 0.25).abs() < 1e-12);
+    assert!(distance_bias(&[0.0], &[1.0]).is_nan());
 }
 
 #[test]

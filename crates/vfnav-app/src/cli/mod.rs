@@ -492,17 +492,19 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             let opts = crate::photo_cmds::RealRoomsOptions { png_dir: png, set: rooms, ceiling_weight };
             let rows = crate::photo_cmds::real_rooms(&dir, &models, out.as_deref(), &opts)?;
             println!(
-                "| room | area m² | floor boundary ° | ceiling boundary ° | distance error | photo error m | heading error ° | simulator error m | chance m |"
+                "| room | area m² | floor boundary ° | ceiling boundary ° | distance error | distance bias, floor / ceiling | photo error m | heading error ° | simulator error m | chance m |"
             );
-            println!("|---|---|---|---|---|---|---|---|---|");
+            println!("|---|---|---|---|---|---|---|---|---|---|");
             for r in &rows {
                 println!(
-                    "| {} | {:.1} | {:.1} | {:.1} | {:.0} % | {:.2} | {:.0} | {:.2} | {:.2} |",
+                    "| {} | {:.1} | {:.1} | {:.1} | {:.0} % | {:+.0} % / {:+.0} % | {:.2} | {:.0} | {:.2} | {:.2} |",
                     &r.name[..r.name.len().min(20)],
                     r.area_m2,
                     r.floor_boundary_deg,
                     r.ceiling_boundary_deg,
                     100.0 * r.floor_distance_rel,
+                    100.0 * r.floor_distance_bias,
+                    100.0 * r.ceiling_distance_bias,
                     r.photo_error_m,
                     r.photo_yaw_deg,
                     r.sim_error_m,
