@@ -103,6 +103,13 @@ pub struct DoorCheckParams {
     /// Such a door can still be found shut by pressing or by staying.
     #[serde(default)]
     pub seen_apart_m: f64,
+    /// Where the estimate was found by a search of the plan ([`crate::PoseSource::searched`]) a
+    /// press counts only this much farther inside the jambs than `jamb_m`, metres (0: the same):
+    /// such an estimate is off by 0.2 m and more where a tracked one is off by 0.1 m, and a
+    /// robot scraping the end of an opening was taken for one pressing a leaf in its middle.
+    /// Missing from a results file's options (one written before the key existed): 0.
+    #[serde(default)]
+    pub jamb_searched_m: f64,
 }
 
 /// The window of [`DoorCheckParams::arrive_drift_m`], updates.
@@ -148,6 +155,7 @@ impl Default for DoorCheckParams {
             retry_pressed: false,
             arrive_drift_m: 0.0,
             seen_apart_m: 1.2,
+            jamb_searched_m: 0.15,
         }
     }
 }

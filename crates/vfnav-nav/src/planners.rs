@@ -105,6 +105,9 @@ pub struct TopoPlanner<'m> {
     /// This step's image descriptor, for the sight check, and whether the estimate was found by
     /// a search ([`crate::PoseSource::searched`]).
     view: Option<(vfnav_descriptor::Descriptor, bool)>,
+    /// Whether the estimate was ever found by a search ([`crate::PoseSource::searched`], as
+    /// [`GoalPlanner::see`] last said it; it stays so for the episode).
+    searched: bool,
     /// Updates left before the sight check reads again (after every start: a pose just found
     /// may still be a little off, and a leaf read from a wrong place is a false alarm).
     blind: u32,
@@ -137,6 +140,7 @@ impl<'m> TopoPlanner<'m> {
             retried: false,
             no_way: false,
             view: None,
+            searched: false,
             blind: 0,
         }
     }
@@ -210,9 +214,15 @@ impl<'m> TopoPlanner<'m> {
                 }
             }
         }
+        // A press is read with wider jambs where the estimate was found by a search.
+        let press_params = if self.searched {
+            DoorCheckParams { jamb_m: self.doors.jamb_m + self.doors.jamb_searched_m, ..self.doors }
+        } else {
+            self.doors
+        };
         let mut found: Vec<(usize, bool, Point)> = self
             .watch
-            .observe(&self.doors, &self.spans, &near_goals, est, last, &sights)
+            .observe(&press_params, &self.spans, &near_goals, est, last, &sights)
             .into_iter()
             .map(|(d, pressed)| (d, pressed, xy(est)))
             .collect();
@@ -499,6 +509,7 @@ impl GoalPlanner for TopoPlanner<'_> {
     }
 
     fn see(&mut self, view: &vfnav_descriptor::Descriptor, searched: bool) {
+        self.searched |= searched;
         if self.doors.enabled && self.doors.seen_steps > 0 {
             self.view = Some((view.clone(), searched));
         }

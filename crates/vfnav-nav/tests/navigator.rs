@@ -1203,6 +1203,33 @@ fn the_sight_check_allows_for_an_estimate_off_by_up_to_seen_near_m() {
     assert!(reported(&leafy, 2.0, true, leaf_code([at.x, at.y])), "a leaf nothing near explains is seen");
 }
 
+/// A robot pressing 0.35 m inside the end of the only door (0.8 m wide) facing through it: a
+/// press in the door's mouth with the estimate tracked from a known start (the door is found
+/// shut, no way left), not with one found by a search, whose jambs count `jamb_searched_m`
+/// wider (0.45 m: this door then has no mouth at all), unless that allowance is 0.
+#[test]
+fn a_searched_estimate_reads_presses_with_wider_jambs() {
+    use vfnav_nav::{Feedback, GoalPlanner};
+    let map = coded_map();
+    let opts = NavOptions::default();
+    assert!(opts.doors.jamb_searched_m > 0.0);
+    let at = Pose { x: 3.8, y: 1.45, yaw: 0.0 };
+    let reported = |doors: vfnav_nav::DoorCheckParams, searched: bool| {
+        let mut p = TopoPlanner::with_waypoints(&map, opts.planner, opts.waypoints).with_door_check(doors);
+        p.start(Pose { x: 1.5, y: 1.5, yaw: 0.0 }, [6.5, 1.5]).unwrap();
+        let desc = vfnav_descriptor::Descriptor { v: 8, d: 5, data: code([at.x, at.y]) };
+        let blocked = Feedback { action: Action::Forward, collided: true, moved_m: 0.0 };
+        (0..10).any(|_| {
+            p.see(&desc, searched);
+            p.update(at, blocked).unwrap().no_way
+        })
+    };
+    assert!(reported(opts.doors, false), "tracked: a press in the mouth");
+    assert!(!reported(opts.doors, true), "searched: beside the jamb");
+    let none = vfnav_nav::DoorCheckParams { jamb_searched_m: 0.0, ..opts.doors };
+    assert!(reported(none, true), "without the allowance the same as tracked");
+}
+
 /// The robot waits 1 m before the only door, its panoramas the plan's own view (the door seen
 /// open): the stays mark the door shut and, after the retry, would report no way; with
 /// `stay_open_sights` (the default) the door counts as open again each time and no way is never
