@@ -584,8 +584,8 @@ fn run_all(out: &Path, runs: Vec<Run>, jobs: usize) -> anyhow::Result<()> {
                 say(&format!("{} done in {:.0} s", name.display(), t0.elapsed().as_secs_f64()));
             } else if failed.is_none() {
                 let text = std::fs::read_to_string(&log).unwrap_or_default();
-                let tail: Vec<&str> = text.lines().rev().take(5).collect();
-                let tail: Vec<&str> = tail.into_iter().rev().collect();
+                let lines: Vec<&str> = text.lines().collect();
+                let tail = &lines[lines.len().saturating_sub(5)..];
                 failed = Some(anyhow::anyhow!(
                     "the run for {} failed ({status}); the end of {}:\n{}",
                     name.display(),

@@ -102,11 +102,11 @@ pub struct TopoPlanner<'m> {
     stayed: Vec<usize>,
     retried: bool,
     no_way: bool,
-    /// This step's image descriptor, for the sight check, and whether the estimate was found by
-    /// a search ([`crate::PoseSource::searched`]).
-    view: Option<(vfnav_descriptor::Descriptor, bool)>,
-    /// Whether the estimate was ever found by a search ([`crate::PoseSource::searched`], as
-    /// [`GoalPlanner::see`] last said it; it stays so for the episode).
+    /// This step's image descriptor, for the sight check.
+    view: Option<vfnav_descriptor::Descriptor>,
+    /// Whether the estimate was found by a search ([`crate::PoseSource::searched`], as
+    /// [`GoalPlanner::see`] last said it; once so, it stays so for the episode, as the source's
+    /// own flag does): the sight check's allowance and the presses' wider jambs.
     searched: bool,
     /// Updates left before the sight check reads again (after every start: a pose just found
     /// may still be a little off, and a leaf read from a wrong place is a false alarm).
@@ -194,7 +194,8 @@ impl<'m> TopoPlanner<'m> {
         let mut sights = Vec::new();
         let blind = self.blind > 0;
         self.blind = self.blind.saturating_sub(1);
-        if let Some((view, searched)) =
+        let searched = self.searched;
+        if let Some(view) =
             self.view.take().filter(|_| self.doors.enabled && self.doors.seen_steps > 0 && !blind)
         {
             for span in self.spans.iter().filter(|s| near_goals.contains(&s.door)) {
@@ -215,7 +216,7 @@ impl<'m> TopoPlanner<'m> {
             }
         }
         // A press is read with wider jambs where the estimate was found by a search.
-        let press_params = if self.searched {
+        let press_params = if searched {
             DoorCheckParams { jamb_m: self.doors.jamb_m + self.doors.jamb_searched_m, ..self.doors }
         } else {
             self.doors
@@ -511,7 +512,7 @@ impl GoalPlanner for TopoPlanner<'_> {
     fn see(&mut self, view: &vfnav_descriptor::Descriptor, searched: bool) {
         self.searched |= searched;
         if self.doors.enabled && self.doors.seen_steps > 0 {
-            self.view = Some((view.clone(), searched));
+            self.view = Some(view.clone());
         }
     }
 }
