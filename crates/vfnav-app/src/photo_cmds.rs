@@ -273,13 +273,13 @@ pub struct RealRoomsOptions {
     pub png_dir: Option<PathBuf>,
     /// Which rooms.
     pub set: RoomSet,
-    /// The match's weight of the ceiling boundary.
-    pub ceiling_weight: f32,
+    /// The match's parameters (the ceiling's weight, the likelihood match).
+    pub matching: vfnav_layout::MatchParams,
 }
 
 impl Default for RealRoomsOptions {
     fn default() -> Self {
-        Self { png_dir: None, set: RoomSet::All, ceiling_weight: vfnav_layout::CEILING_WEIGHT }
+        Self { png_dir: None, set: RoomSet::All, matching: vfnav_layout::MatchParams::default() }
     }
 }
 
@@ -292,8 +292,15 @@ pub fn real_rooms(
     opts: &RealRoomsOptions,
 ) -> anyhow::Result<Vec<RealRoomResult>> {
     let (png_dir, set) = (opts.png_dir.as_deref(), opts.set);
-    if !(opts.ceiling_weight.is_finite() && opts.ceiling_weight >= 0.0) {
-        bail!("--ceiling-weight {}: give a weight of 0 or more", opts.ceiling_weight);
+    let m = &opts.matching;
+    if !(m.ceiling_weight.is_finite() && m.ceiling_weight >= 0.0) {
+        bail!("--ceiling-weight {}: give a weight of 0 or more", m.ceiling_weight);
+    }
+    if !(m.likelihood_cap.is_finite() && m.likelihood_cap > 0.0) {
+        bail!("--likelihood-cap {}: give a cost above 0", m.likelihood_cap);
+    }
+    if !(m.likelihood_blur.is_finite() && (0.0..=16.0).contains(&m.likelihood_blur)) {
+        bail!("--likelihood-blur {}: give a blur of 0 to 16 bins", m.likelihood_blur);
     }
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
         .with_context(|| format!("reading {}", dir.display()))?
@@ -315,7 +322,7 @@ pub fn real_rooms(
         std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
     }
     vfnav_models::set_threads(1);
-    let params = vfnav_layout::MatchParams { ceiling_weight: opts.ceiling_weight, ..Default::default() };
+    let params = opts.matching;
     let loc = PhotoLocalizer::new(layout_model(models)?, None).with_params(params);
     let mut rows = Vec::new();
     for f in &files {

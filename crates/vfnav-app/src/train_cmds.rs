@@ -563,6 +563,8 @@ pub struct LayoutRun {
     pub furniture_clutter: bool,
     /// Dilations of the network's context blocks.
     pub context: Vec<i64>,
+    /// Bins per boundary of the likelihood head (0: none).
+    pub bins: i64,
     /// A tiny run that proves the code path.
     pub smoke: bool,
 }
@@ -597,15 +599,13 @@ pub fn train_layout(out: &Path, run: &LayoutRun) -> anyhow::Result<()> {
     if !run.context.is_empty() {
         cfg.net.context = run.context.clone();
     }
+    if !(0..=256).contains(&run.bins) {
+        bail!("--bins {}: give a number of bins from 0 (no likelihood head) to 256", run.bins);
+    }
+    cfg.net.bins = run.bins;
     let ckpt = ckpt.unwrap_or_else(|| out.with_extension("pt.ckpt"));
     let mut t = Trainer::resume_or_new(cfg.clone(), &ckpt)
         .with_context(|| format!("checkpoint {}", ckpt.display()))?;
-    if let Some(w) = init_from
-        && t.progress.steps == 0
-    {
-        let fresh = t.init_from(w)?;
-        println!("started from {}; new variables: {}", w.display(), fresh.len());
-    }
     if let Some(w) = init_from
         && t.progress.steps == 0
     {

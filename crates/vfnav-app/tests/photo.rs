@@ -86,7 +86,10 @@ fn real_rooms_measures_photo_and_render_side_by_side() {
     assert!(r.photo_error_m < 6.5 && r.sim_error_m < 6.5, "{r:?}");
     let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     assert_eq!(doc["median"]["rooms"], 1);
-    let bad = RealRoomsOptions { ceiling_weight: -1.0, ..Default::default() };
+    let bad = RealRoomsOptions {
+        matching: vfnav_layout::MatchParams { ceiling_weight: -1.0, ..Default::default() },
+        ..Default::default()
+    };
     let err = real_rooms(&rooms, &models(), None, &bad).unwrap_err().to_string();
     assert!(err.contains("--ceiling-weight"), "{err}");
     // One picture per room: photo and render (256 rows each) above a legend, both boundaries drawn.
@@ -198,4 +201,54 @@ fn localize_prints_json_with_the_documented_keys_and_refuses_bad_input() {
     let o = run(&a);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && err.contains("2:1") && err.lines().count() == 1, "{err}");
+}
+
+#[test]
+fn a_model_with_a_likelihood_head_gives_distributions_and_localizes_with_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let rooms = stand_in(dir.path());
+    let run = vfnav_app::train_cmds::LayoutRun {
+        ckpt: Some(dir.path().join("ckpt")),
+        furniture_clutter: true,
+        bins: 16,
+        smoke: true,
+        ..Default::default()
+    };
+    let model = dir.path().join("layout.pt");
+    vfnav_app::train_cmds::train_layout(&model, &run).unwrap();
+    let m = vfnav_layout::LayoutModel::load(&model).unwrap();
+    assert_eq!(m.config().bins, 16);
+    let image = vfnav_layout::read_panorama(&rooms.join("l-room.png")).unwrap();
+    let b = m.predict(&image).unwrap();
+    assert_eq!(b.floor_rad.len(), vfnav_layout::COLUMNS);
+    let lik = b.likelihood.clone().unwrap();
+    assert_eq!(lik.bins, 16);
+    for logp in [&lik.floor_logp, &lik.ceiling_logp] {
+        assert_eq!(logp.len(), 16 * vfnav_layout::COLUMNS);
+        for col in logp.chunks(16) {
+            let total: f32 = col.iter().map(|l| l.exp()).sum();
+            assert!((total - 1.0).abs() < 1e-4, "{total}");
+        }
+    }
+    // Both matches answer inside the room, the likelihood's with its own score.
+    let plan = vfnav_floorplan::FloorPlan::read(dir.path().join("l-room-plan.json")).unwrap();
+    let cam = vfnav_layout::Camera { height_m: 1.6, ceiling_m: Some(2.6) };
+    for likelihood in [true, false] {
+        let params = vfnav_layout::MatchParams { likelihood, ..Default::default() };
+        let loc = vfnav_layout::PhotoLocalizer::new(vfnav_layout::LayoutModel::load(&model).unwrap(), None)
+            .with_params(params);
+        let poses = loc.localize(&plan, &image, &cam, 3).unwrap();
+        assert_eq!(poses.len(), 3);
+        for p in &poses {
+            assert!((-1.0..=4.0).contains(&p.x_m) && (-1.0..=3.0).contains(&p.y_m), "{p:?}");
+            assert!(p.score > 0.0 && p.score <= 1.0, "{p:?}");
+        }
+    }
+    // A bad knob is refused by name.
+    let bad = RealRoomsOptions {
+        matching: vfnav_layout::MatchParams { likelihood_cap: 0.0, ..Default::default() },
+        ..Default::default()
+    };
+    let err = real_rooms(&rooms, dir.path(), None, &bad).unwrap_err().to_string();
+    assert!(err.contains("--likelihood-cap"), "{err}");
 }

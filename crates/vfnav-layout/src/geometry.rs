@@ -54,6 +54,21 @@ pub struct Boundaries {
     pub floor_rad: Vec<f32>,
     /// Ceiling boundary per column (positive).
     pub ceiling_rad: Vec<f32>,
+    /// The network's distribution over elevations per column, if it has a likelihood head.
+    pub likelihood: Option<BinLikelihood>,
+}
+
+/// A likelihood head's output for one panorama: per column, log-probabilities over `bins` equal
+/// slices of elevation, for the floor boundary from −π/2 up to the horizon and for the ceiling
+/// boundary from the horizon up to π/2.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BinLikelihood {
+    /// Bins per boundary.
+    pub bins: usize,
+    /// `COLUMNS × bins` (column `c`'s bins at `c · bins ..`), the floor boundary.
+    pub floor_logp: Vec<f32>,
+    /// The same for the ceiling boundary.
+    pub ceiling_logp: Vec<f32>,
 }
 
 /// Per-column distances to the walls seen from a camera, metres.
@@ -209,13 +224,32 @@ pub struct MatchParams {
     /// Weight of the ceiling boundary's columns against the floor boundary's (1). On photographs
     /// the ceiling boundary is the less reliable one (lights, mouldings, exposure).
     pub ceiling_weight: f32,
+    /// Match with the network's distribution over elevations where it has a likelihood head
+    /// ([`match_likelihood`]) rather than with its single regressed boundary.
+    pub likelihood: bool,
+    /// The likelihood match's cost per column is `ln(p_max / p)` of the elevation the plan
+    /// gives, capped here (an occluded or mispredicted column).
+    pub likelihood_cap: f32,
+    /// The distribution is blurred by a Gaussian of this many bins before the cost (0: not).
+    pub likelihood_blur: f32,
 }
 
 impl Default for MatchParams {
     fn default() -> Self {
-        Self { min_sep_m: 0.5, ceiling_weight: CEILING_WEIGHT }
+        Self {
+            min_sep_m: 0.5,
+            ceiling_weight: CEILING_WEIGHT,
+            likelihood: true,
+            likelihood_cap: LIKELIHOOD_CAP,
+            likelihood_blur: LIKELIHOOD_BLUR,
+        }
     }
 }
+
+/// The default [`MatchParams::likelihood_cap`].
+pub const LIKELIHOOD_CAP: f32 = 3.0;
+/// The default [`MatchParams::likelihood_blur`], bins.
+pub const LIKELIHOOD_BLUR: f32 = 1.0;
 
 /// The default [`MatchParams::ceiling_weight`] (chosen on the validation homes of the real-rooms
 /// photos: docs/LAYOUT.md).
@@ -260,7 +294,19 @@ pub fn match_layout(
         }
     }
     let terms = COLUMNS as f64 * if use_ceiling { 1.0 + wc as f64 } else { 1.0 };
-    let score = |cost: f32| (-(cost as f64 / terms) / 0.25).exp();
+    top_poses(rays, &best, |cost| (-(cost as f64 / terms) / 0.25).exp(), top, min_sep_m)
+}
+
+/// Per place the best (cost, heading in rays) → per place its score, and the `top` best places
+/// at least `min_sep_m` apart.
+fn top_poses(
+    rays: &PlanRays,
+    best: &[(f32, usize)],
+    score: impl Fn(f32) -> f64,
+    top: usize,
+    min_sep_m: f64,
+) -> (Vec<f64>, Vec<PoseHypothesis>) {
+    let n = best.len();
     let scores: Vec<f64> = best.iter().map(|b| score(b.0)).collect();
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&a, &b| best[a].0.total_cmp(&best[b].0).then(a.cmp(&b)));
@@ -283,6 +329,90 @@ pub fn match_layout(
     (scores, out)
 }
 
+/// Per column and bin of `logp` (`COLUMNS × bins` log-probabilities), the likelihood match's
+/// cost: `ln(p_max / p)` of the distribution blurred by a Gaussian of `blur` bins, capped at
+/// `cap`.
+fn bin_costs(logp: &[f32], bins: usize, blur: f32, cap: f32) -> Vec<f32> {
+    let reach = (3.0 * blur).ceil() as isize;
+    let kernel: Vec<f32> = (-reach..=reach)
+        .map(|d| if blur > 0.0 { (-0.5 * (d as f32 / blur).powi(2)).exp() } else { 1.0 })
+        .collect();
+    let mut out = vec![0.0f32; logp.len()];
+    let mut p = vec![0.0f32; bins];
+    for (col, cost) in logp.chunks(bins).zip(out.chunks_mut(bins)) {
+        for b in 0..bins as isize {
+            let mut acc = 0.0f32;
+            for (k, d) in (-reach..=reach).enumerate() {
+                let j = (b + d).clamp(0, bins as isize - 1) as usize;
+                acc += kernel[k] * col[j].exp();
+            }
+            p[b as usize] = acc;
+        }
+        let max = p.iter().copied().fold(f32::MIN_POSITIVE, f32::max);
+        for (c, &q) in cost.iter_mut().zip(&p) {
+            *c = (max.ln() - q.max(1e-30).ln()).clamp(0.0, cap);
+        }
+    }
+    out
+}
+
+/// Scores every place and heading of `rays` against the network's distribution over elevations
+/// (`lik`), for a camera `camera_height_m` above the floor under a ceiling `ceiling_height_m`:
+/// each plan ray's distance is the elevation it would be seen at, and a column costs
+/// `ln(p_max / p)` of that elevation (capped; [`MatchParams`]), the ceiling's columns weighed by
+/// `params.ceiling_weight`. A column whose distribution has two peaks (a picture's lower edge
+/// and the floor behind a sofa) costs little at either, and the plan decides between them.
+/// Returns what [`match_layout`] does; the score is exp(−mean cost).
+pub fn match_likelihood(
+    rays: &PlanRays,
+    lik: &BinLikelihood,
+    camera_height_m: f64,
+    ceiling_height_m: f64,
+    top: usize,
+    params: &MatchParams,
+) -> (Vec<f64>, Vec<PoseHypothesis>) {
+    let bins = lik.bins.max(1);
+    let step = RAYS / COLUMNS;
+    let width = std::f32::consts::FRAC_PI_2 / bins as f32;
+    let fcost = bin_costs(&lik.floor_logp, bins, params.likelihood_blur, params.likelihood_cap);
+    let ccost = bin_costs(&lik.ceiling_logp, bins, params.likelihood_blur, params.likelihood_cap);
+    let wc = params.ceiling_weight.max(0.0);
+    let up = (ceiling_height_m - camera_height_m).max(0.01) as f32;
+    let h = camera_height_m as f32;
+    let use_ceiling = wc > 0.0 && lik.ceiling_logp.len() == COLUMNS * bins;
+    let bin = |e: f32| ((e / width) as usize).min(bins - 1);
+    let n = rays.points.len();
+    let mut best = vec![(f32::INFINITY, 0usize); n];
+    let (mut fb, mut cb) = (vec![0usize; 2 * RAYS], vec![0usize; 2 * RAYS]);
+    for (k, b) in best.iter_mut().enumerate() {
+        for r in 0..RAYS {
+            let df = rays.floor[k * RAYS + r].exp();
+            // Floor bins count up from straight down; ceiling bins up from the horizon.
+            fb[r] = bin(std::f32::consts::FRAC_PI_2 - (h / df).atan());
+            fb[r + RAYS] = fb[r];
+            let dc = rays.ceiling[k * RAYS + r].exp();
+            cb[r] = bin((up / dc).atan());
+            cb[r + RAYS] = cb[r];
+        }
+        for s in 0..RAYS {
+            let mut cost = 0.0f32;
+            for c in 0..COLUMNS {
+                cost += fcost[c * bins + fb[s + step * c]];
+            }
+            if use_ceiling {
+                for c in 0..COLUMNS {
+                    cost += wc * ccost[c * bins + cb[s + step * c]];
+                }
+            }
+            if cost < b.0 {
+                *b = (cost, s);
+            }
+        }
+    }
+    let terms = COLUMNS as f64 * if use_ceiling { 1.0 + wc as f64 } else { 1.0 };
+    top_poses(rays, &best, |cost| (-(cost as f64 / terms)).exp(), top, params.min_sep_m)
+}
+
 /// The per-column boundaries a camera at `pose` would see in `building` (for tests and for the
 /// simulator's side of the real-photo check): the exact layout, no network.
 pub fn true_boundaries(
@@ -303,5 +433,5 @@ pub fn true_boundaries(
         floor_rad.push(-(camera.height_m / f).atan() as f32);
         ceiling_rad.push(((ceiling_m - camera.height_m) / u).atan() as f32);
     }
-    Boundaries { floor_rad, ceiling_rad }
+    Boundaries { floor_rad, ceiling_rad, likelihood: None }
 }

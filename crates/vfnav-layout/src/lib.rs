@@ -45,8 +45,9 @@ pub mod train;
 
 pub use error::{LayoutError, Result};
 pub use geometry::{
-    Boundaries, CEILING_WEIGHT, COLUMNS, Camera, ColumnDistances, MAX_RANGE_M, MatchParams, PlanRays,
-    PoseHypothesis, RAYS, match_layout, true_boundaries,
+    BinLikelihood, Boundaries, CEILING_WEIGHT, COLUMNS, Camera, ColumnDistances, LIKELIHOOD_BLUR,
+    LIKELIHOOD_CAP, MAX_RANGE_M, MatchParams, PlanRays, PoseHypothesis, RAYS, match_layout, match_likelihood,
+    true_boundaries,
 };
 #[cfg(feature = "torch")]
 pub use model::{LayoutModel, PhotoFix, PhotoLocalizer, first_line, sidecar};

@@ -6,7 +6,7 @@ use tch::{CModule, Device, Kind, Tensor};
 use vfnav_core::Image;
 
 use crate::error::{LayoutError, Result};
-use crate::geometry::{Boundaries, COLUMNS};
+use crate::geometry::{BinLikelihood, Boundaries, COLUMNS};
 use crate::net::LayoutConfig;
 use crate::panorama::network_input;
 
@@ -59,13 +59,31 @@ impl LayoutModel {
             .to_kind(Kind::Float);
         let out = tch::no_grad(|| self.module.forward_ts(&[x]))?;
         let v: Vec<f32> = Vec::<f32>::try_from(out.flatten(0, -1))?;
-        if v.len() != 2 * COLUMNS {
+        let bins = self.cfg.bins.max(0) as usize;
+        if v.len() != 2 * COLUMNS * (1 + bins) {
             return Err(LayoutError::Input {
                 what: "network output",
-                reason: format!("{} values, expected {}", v.len(), 2 * COLUMNS),
+                reason: format!("{} values, expected {}", v.len(), 2 * COLUMNS * (1 + bins)),
             });
         }
-        Ok(Boundaries { floor_rad: v[..COLUMNS].to_vec(), ceiling_rad: v[COLUMNS..].to_vec() })
+        // Channel-major: the two elevations, then the floor's bins, then the ceiling's.
+        let likelihood = (bins > 0).then(|| {
+            let per_column = |first: usize| -> Vec<f32> {
+                let mut out = vec![0.0f32; COLUMNS * bins];
+                for b in 0..bins {
+                    for c in 0..COLUMNS {
+                        out[c * bins + b] = v[(first + b) * COLUMNS + c];
+                    }
+                }
+                out
+            };
+            BinLikelihood { bins, floor_logp: per_column(2), ceiling_logp: per_column(2 + bins) }
+        });
+        Ok(Boundaries {
+            floor_rad: v[..COLUMNS].to_vec(),
+            ceiling_rad: v[COLUMNS..2 * COLUMNS].to_vec(),
+            likelihood,
+        })
     }
 }
 
@@ -148,7 +166,17 @@ impl PhotoLocalizer {
         }
         let boundaries = self.model.predict(image)?;
         let distances = boundaries.distances(camera);
-        let (scores, poses) = crate::geometry::match_layout(&rays, &distances, top.max(1), &self.params);
+        let (scores, poses) = match &boundaries.likelihood {
+            Some(lik) if self.params.likelihood => crate::geometry::match_likelihood(
+                &rays,
+                lik,
+                camera.height_m,
+                distances.ceiling_height_m,
+                top.max(1),
+                &self.params,
+            ),
+            _ => crate::geometry::match_layout(&rays, &distances, top.max(1), &self.params),
+        };
         Ok(PhotoFix { poses, scores, rays, boundaries, distances })
     }
 }

@@ -3,7 +3,7 @@
 //! columns (the room's context) to the two boundary elevations per column.
 
 use serde::{Deserialize, Serialize};
-use tch::{Tensor, nn, nn::Module};
+use tch::{Kind, Tensor, nn, nn::Module};
 
 use crate::geometry::COLUMNS;
 
@@ -22,6 +22,11 @@ pub struct LayoutConfig {
     /// sees `2 × dilation` columns further); none in models made before they existed.
     #[serde(default)]
     pub context: Vec<i64>,
+    /// Elevation bins per boundary of the likelihood head (0: none, as in models made before
+    /// it existed): per column, a distribution over `bins` equal slices of the lower (floor)
+    /// and upper (ceiling) half of the view, beside the regressed elevations.
+    #[serde(default)]
+    pub bins: i64,
 }
 
 impl Default for LayoutConfig {
@@ -32,6 +37,7 @@ impl Default for LayoutConfig {
             channels: vec![24, 48, 64, 96, 128],
             hidden: 192,
             context: vec![],
+            bins: 0,
         }
     }
 }
@@ -50,6 +56,7 @@ pub struct LayoutNet {
     c2: nn::Conv1D,
     context: Vec<(nn::Conv1D, nn::Conv1D, i64)>,
     out: nn::Conv1D,
+    bins_out: Option<nn::Conv1D>,
     cfg: LayoutConfig,
 }
 
@@ -110,12 +117,42 @@ impl LayoutNet {
             })
             .collect();
         let out = nn::conv1d(p / "out", cfg.hidden, 2, 1, Default::default());
-        Self { convs, c1, c2, context, out, cfg: cfg.clone() }
+        let bins_out =
+            (cfg.bins > 0).then(|| nn::conv1d(p / "bins", cfg.hidden, 2 * cfg.bins, 1, Default::default()));
+        Self { convs, c1, c2, context, out, bins_out, cfg: cfg.clone() }
     }
 
     /// `[B, 3, H, W]` normalized panoramas → `[B, 2, COLUMNS]`: the floor boundary's elevation
     /// (in (−π/2, 0)) and the ceiling's (in (0, π/2)), radians.
     pub fn forward(&self, x: &Tensor) -> Tensor {
+        self.elevations(&self.features(x))
+    }
+
+    /// [`LayoutNet::forward`] and, with a likelihood head, its logits `[B, 2, bins, COLUMNS]`
+    /// (floor bins from −π/2 up to the horizon, ceiling bins from the horizon up to π/2).
+    pub fn forward_with_bins(&self, x: &Tensor) -> (Tensor, Option<Tensor>) {
+        let f = self.features(x);
+        let logits = self.bins_out.as_ref().map(|h| {
+            let (b, _, w) = f.size3().unwrap_or((0, 0, 0));
+            f.apply(h).view([b, 2, self.cfg.bins, w])
+        });
+        (self.elevations(&f), logits)
+    }
+
+    /// What the traced model returns: the elevations `[B, 2, COLUMNS]`, or with a likelihood
+    /// head `[B, 2 + 2·bins, COLUMNS]`: the elevations, then the floor's and the ceiling's
+    /// log-probabilities per bin.
+    pub fn forward_export(&self, x: &Tensor) -> Tensor {
+        match self.forward_with_bins(x) {
+            (e, None) => e,
+            (e, Some(l)) => {
+                let (b, _, _, w) = l.size4().unwrap_or((0, 0, 0, 0));
+                Tensor::cat(&[e, l.log_softmax(2, Kind::Float).view([b, 2 * self.cfg.bins, w])], 1)
+            }
+        }
+    }
+
+    fn features(&self, x: &Tensor) -> Tensor {
         let mut x = x.shallow_clone();
         for (conv, gn, pad) in &self.convs {
             x = pad_circular(&x, *pad, *pad).apply(conv).apply(gn).relu();
@@ -127,6 +164,10 @@ impl LayoutNet {
         for (a, b, d) in &self.context {
             x = (&x + x.pad([*d, *d], "circular", None).apply(a).relu().apply(b)).relu();
         }
+        x
+    }
+
+    fn elevations(&self, x: &Tensor) -> Tensor {
         let o = x.apply(&self.out);
         let half_pi = std::f64::consts::FRAC_PI_2;
         let floor = o.select(1, 0).sigmoid() * -half_pi;
@@ -149,7 +190,7 @@ impl Module for LayoutNet {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use tch::{Device, Kind, nn};
+    use tch::{Device, nn};
 
     #[test]
     fn a_network_without_context_blocks_loads_into_one_with_them_unchanged() {
@@ -159,6 +200,7 @@ mod tests {
             channels: vec![8, 8, 8, 8, 8],
             hidden: 8,
             context,
+            bins: 0,
         };
         tch::manual_seed(1);
         let old = nn::VarStore::new(Device::Cpu);

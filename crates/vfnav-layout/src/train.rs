@@ -49,6 +49,10 @@ pub struct TrainConfig {
     /// Whether the clutter includes furniture pieces over the floor boundary.
     #[serde(default)]
     pub furniture_clutter: bool,
+    /// Weight of the likelihood head's cross-entropy against the elevations' L1 (radians), when
+    /// the network has one ([`LayoutConfig::bins`]).
+    #[serde(default = "default_bin_weight")]
+    pub bin_weight: f64,
     /// Seed.
     pub seed: u64,
     /// Keep the pictures of the samples ([`examples`]).
@@ -69,10 +73,29 @@ impl Default for TrainConfig {
             tilt_deg: 3.0,
             clutter: 0.0,
             furniture_clutter: true,
+            bin_weight: default_bin_weight(),
             seed: 0,
             keep_images: false,
         }
     }
+}
+
+fn default_bin_weight() -> f64 {
+    0.02
+}
+
+/// The likelihood head's targets for elevations `y` (`[B, 2, COLUMNS]`, radians): per boundary
+/// and column a Gaussian of one bin's width over the `bins` bins of its half of the view
+/// (`[B, 2, bins, COLUMNS]`, each summing to 1).
+pub fn bin_targets(y: &Tensor, bins: i64) -> Tensor {
+    let half_pi = std::f64::consts::FRAC_PI_2;
+    let width = half_pi / bins as f64;
+    let centre = |lo: f64| Tensor::arange(bins, (Kind::Float, y.device())) * width + (lo + 0.5 * width);
+    let centres = Tensor::stack(&[centre(-half_pi), centre(0.0)], 0).view([1, 2, bins, 1]);
+    let z = (y.unsqueeze(2) - centres) / width;
+    let q = (z.square() * -0.5).exp();
+    let total = q.sum_dim_intlist(2, true, Kind::Float).clamp_min(1e-12);
+    q / total
 }
 
 /// Progress of a run (restored on resume).
@@ -190,6 +213,7 @@ pub fn examples(cfg: &TrainConfig, n: usize) -> Result<Vec<(Image, crate::Bounda
             let b = crate::Boundaries {
                 floor_rad: s.label[..COLUMNS].to_vec(),
                 ceiling_rad: s.label[COLUMNS..].to_vec(),
+                likelihood: None,
             };
             s.image.map(|i| (i, b))
         })
@@ -325,13 +349,23 @@ impl Trainer {
             samples.truncate(self.cfg.batch);
             let (x, y) = to_tensors(&samples, &self.cfg.net);
             let dev = self.vs.device();
-            let p = self.net.forward(&x.to_device(dev));
-            let loss = (p - y.to_device(dev)).abs().mean(Kind::Float);
+            let y = y.to_device(dev);
+            let (p, logits) = self.net.forward_with_bins(&x.to_device(dev));
+            let l1 = (p - &y).abs().mean(Kind::Float);
+            let mut loss = l1.shallow_clone();
+            if let Some(l) = logits {
+                let q = bin_targets(&y, self.cfg.net.bins);
+                let ce = -(q * l.log_softmax(2, Kind::Float))
+                    .sum_dim_intlist(2, false, Kind::Float)
+                    .mean(Kind::Float);
+                loss += ce * self.cfg.bin_weight;
+            }
             opt.zero_grad();
             loss.backward();
             opt.clip_grad_norm(5.0);
             opt.step();
-            let l = loss.double_value(&[]);
+            // The boundaries' error (the likelihood head's cross-entropy is not in it).
+            let l = l1.double_value(&[]);
             window.push(l);
             self.progress.steps += 1;
             on_step(self.progress.steps, l);
@@ -371,7 +405,7 @@ impl Trainer {
         self.vs.freeze();
         let x = Tensor::zeros([1, 3, self.cfg.net.height, self.cfg.net.width], (Kind::Float, Device::Cpu));
         let net = &self.net;
-        let mut f = |inputs: &[Tensor]| vec![net.forward(&inputs[0])];
+        let mut f = |inputs: &[Tensor]| vec![net.forward_export(&inputs[0])];
         let traced = CModule::create_by_tracing("LayoutNet", "forward", std::slice::from_ref(&x), &mut f)?;
         if let Some(dir) = model.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir)
@@ -390,5 +424,30 @@ impl Trainer {
         let side = sidecar(model);
         std::fs::write(&side, serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n")
             .map_err(|source| LayoutError::Io { path: side, source })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_likelihood_targets_sum_to_one_and_peak_at_the_labels_bin() {
+        let bins = 32;
+        let width = std::f64::consts::FRAC_PI_2 / bins as f64;
+        // Floor and ceiling elevations of one panorama's 3 columns (radians).
+        let floor = [-1.2f32, -0.4, -0.05];
+        let ceiling = [0.3f32, 0.9, 1.5];
+        let y = Tensor::from_slice(&[floor, ceiling].concat()).view([1, 2, 3]);
+        let q = bin_targets(&y, bins);
+        assert_eq!(q.size(), [1, 2, bins, 3]);
+        let sums =
+            Vec::<f32>::try_from(q.sum_dim_intlist(2, false, Kind::Float).flatten(0, -1)).unwrap_or_default();
+        assert!(sums.iter().all(|s| (s - 1.0).abs() < 1e-5), "{sums:?}");
+        let peak = Vec::<i64>::try_from(q.argmax(2, false).flatten(0, -1)).unwrap_or_default();
+        for (k, e) in floor.iter().chain(&ceiling).enumerate() {
+            let lo = if k < 3 { -std::f64::consts::FRAC_PI_2 } else { 0.0 };
+            assert_eq!(peak[k], ((*e as f64 - lo) / width) as i64, "{k}: {e}");
+        }
     }
 }

@@ -4,7 +4,10 @@
 #![allow(clippy::unwrap_used)]
 
 use vfnav_floorplan::{Building, BuildingParams, Door, FloorPlan, Wall};
-use vfnav_layout::{Camera, MatchParams, PlanRays, match_layout, true_boundaries};
+use vfnav_layout::{
+    BinLikelihood, Boundaries, COLUMNS, Camera, MatchParams, PlanRays, match_layout, match_likelihood,
+    true_boundaries,
+};
 
 /// Two rooms (5 × 4 and 3 × 4 m) joined by a door, so that distances through the doorway
 /// matter.
@@ -66,6 +69,85 @@ fn a_ceiling_of_weight_zero_is_not_heard_and_one_of_weight_one_is() {
     assert!(err(0.0) < 0.15, "{}", err(0.0));
     // With the wrong ceiling weighed as much as the right floor, the fit is elsewhere.
     assert!(err(1.0) > 0.3, "{}", err(1.0));
+}
+
+/// A likelihood head's output that puts, per column, the given share of its mass in a narrow
+/// Gaussian at each of the given elevations (radians) and the rest spread evenly.
+fn peaks(per_column: &[Vec<(f32, f32)>], lo: f32, bins: usize) -> Vec<f32> {
+    let width = std::f32::consts::FRAC_PI_2 / bins as f32;
+    let mut out = Vec::with_capacity(COLUMNS * bins);
+    for col in per_column {
+        let mut p: Vec<f32> = (0..bins)
+            .map(|b| {
+                let centre = lo + (b as f32 + 0.5) * width;
+                let spread =
+                    col.iter().map(|(e, w)| w * (-0.5 * ((centre - e) / width).powi(2)).exp()).sum::<f32>();
+                spread + 1e-3
+            })
+            .collect();
+        let total: f32 = p.iter().sum();
+        p.iter_mut().for_each(|q| *q = (*q / total).ln());
+        out.extend(p);
+    }
+    out
+}
+
+fn likelihood(seen: &Boundaries, bins: usize) -> BinLikelihood {
+    let one = |e: &[f32]| e.iter().map(|&e| vec![(e, 1.0)]).collect::<Vec<_>>();
+    BinLikelihood {
+        bins,
+        floor_logp: peaks(&one(&seen.floor_rad), -std::f32::consts::FRAC_PI_2, bins),
+        ceiling_logp: peaks(&one(&seen.ceiling_rad), 0.0, bins),
+    }
+}
+
+#[test]
+fn the_likelihood_match_finds_the_pose_of_exact_distributions() {
+    let building = Building::new(plan(), BuildingParams::default()).unwrap();
+    let rays = PlanRays::new(&building);
+    let cam = Camera { height_m: 1.45, ceiling_m: Some(2.7) };
+    for (p, yaw_deg) in [([1.3, 2.9], 200.0), ([6.5, 1.1], 45.0), ([4.2, 2.0], 300.0)] {
+        let seen = true_boundaries(&building, p, f64::to_radians(yaw_deg), &cam, 2.7);
+        let (scores, best) =
+            match_likelihood(&rays, &likelihood(&seen, 64), 1.45, 2.7, 3, &MatchParams::default());
+        assert_eq!(scores.len(), rays.points.len());
+        let b = best[0];
+        assert!((b.x_m - p[0]).hypot(b.y_m - p[1]) < 0.15, "{p:?}: {b:?}");
+        let dyaw = ((b.yaw_deg - yaw_deg + 540.0).rem_euclid(360.0) - 180.0).abs();
+        assert!(dyaw < 4.0, "{yaw_deg} vs {}", b.yaw_deg);
+        assert!(b.score > 0.5 && b.score <= 1.0, "{}", b.score);
+        assert!(best.windows(2).all(|w| w[0].score >= w[1].score));
+    }
+}
+
+#[test]
+fn a_second_peak_costs_the_likelihood_match_little_and_the_regressed_boundary_much() {
+    let building = Building::new(plan(), BuildingParams::default()).unwrap();
+    let rays = PlanRays::new(&building);
+    let cam = Camera { height_m: 1.45, ceiling_m: Some(2.7) };
+    let p = [1.3, 2.9];
+    let seen = true_boundaries(&building, p, 200f64.to_radians(), &cam, 2.7);
+    // In three columns of four a stronger peak 12° above the true floor boundary (a picture's
+    // lower edge, a sofa's back), the true one still there; the regressed boundary takes it.
+    let two: Vec<Vec<(f32, f32)>> = seen
+        .floor_rad
+        .iter()
+        .enumerate()
+        .map(|(c, &e)| if c % 4 != 0 { vec![(e + 0.21, 0.6), (e, 0.4)] } else { vec![(e, 1.0)] })
+        .collect();
+    let mut lik = likelihood(&seen, 64);
+    lik.floor_logp = peaks(&two, -std::f32::consts::FRAC_PI_2, 64);
+    let params = MatchParams { ceiling_weight: 0.0, ..Default::default() };
+    let (_, best) = match_likelihood(&rays, &lik, 1.45, 2.7, 1, &params);
+    assert!((best[0].x_m - p[0]).hypot(best[0].y_m - p[1]) < 0.15, "{:?}", best[0]);
+    let mut regressed = seen.clone();
+    for (c, e) in regressed.floor_rad.iter_mut().enumerate() {
+        if c % 4 != 0 {
+            *e += 0.21;
+        }
+    }
+    let (_, best) = match_layout(&rays, &regressed.distances(&cam), 1, &params);
+    assert!((best[0].x_m - p[0]).hypot(best[0].y_m - p[1]) > 0.3, "{:?}", best[0]);
 }
 
 #[test]

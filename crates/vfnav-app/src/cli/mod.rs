@@ -236,6 +236,15 @@ pub enum Command {
         /// Weight of the ceiling boundary against the floor boundary in the match.
         #[arg(long, default_value_t = vfnav_layout::CEILING_WEIGHT)]
         ceiling_weight: f32,
+        /// Match the regressed boundaries even where the model has a likelihood head.
+        #[arg(long)]
+        boundary_match: bool,
+        /// The likelihood match's cap of a column's cost, ln(p_max / p).
+        #[arg(long, default_value_t = vfnav_layout::LIKELIHOOD_CAP)]
+        likelihood_cap: f32,
+        /// The likelihood match's blur of the distribution, bins.
+        #[arg(long, default_value_t = vfnav_layout::LIKELIHOOD_BLUR)]
+        likelihood_blur: f32,
         /// Models folder (layout.pt)
         #[arg(long, default_value_os_t = vfnav_models::default_models_dir())]
         models: PathBuf,
@@ -268,6 +277,10 @@ pub enum Command {
         /// Dilations of residual context blocks along the columns (e.g. `2,4,8`); none by default.
         #[arg(long, value_delimiter = ',')]
         context: Vec<i64>,
+        /// Elevation bins per boundary of a likelihood head beside the regressed boundaries
+        /// (docs/LAYOUT.md); 0, the default, trains none.
+        #[arg(long, default_value_t = 0)]
+        bins: i64,
         /// Write 16 training panoramas with their labels into this folder (as pictures) and
         /// stop: what the network is trained on.
         #[arg(long)]
@@ -488,8 +501,25 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 &models,
             )
         }
-        Command::RealRooms { dir, out, png, rooms, ceiling_weight, models } => {
-            let opts = crate::photo_cmds::RealRoomsOptions { png_dir: png, set: rooms, ceiling_weight };
+        Command::RealRooms {
+            dir,
+            out,
+            png,
+            rooms,
+            ceiling_weight,
+            boundary_match,
+            likelihood_cap,
+            likelihood_blur,
+            models,
+        } => {
+            let matching = vfnav_layout::MatchParams {
+                ceiling_weight,
+                likelihood: !boundary_match,
+                likelihood_cap,
+                likelihood_blur,
+                ..Default::default()
+            };
+            let opts = crate::photo_cmds::RealRoomsOptions { png_dir: png, set: rooms, matching };
             let rows = crate::photo_cmds::real_rooms(&dir, &models, out.as_deref(), &opts)?;
             println!(
                 "| room | area m² | floor boundary ° | ceiling boundary ° | distance error | distance bias, floor / ceiling | photo error m | heading error ° | simulator error m | chance m |"
@@ -537,6 +567,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             clutter,
             no_furniture_clutter,
             context,
+            bins,
         } => {
             let opts = crate::train_cmds::LayoutRun {
                 steps,
@@ -546,6 +577,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 clutter,
                 furniture_clutter: !no_furniture_clutter,
                 context,
+                bins,
                 smoke,
             };
             crate::train_cmds::train_layout(&out, &opts)
