@@ -225,7 +225,8 @@ pub struct MatchParams {
     /// the ceiling boundary is the less reliable one (lights, mouldings, exposure).
     pub ceiling_weight: f32,
     /// Match with the network's distribution over elevations where it has a likelihood head
-    /// ([`match_likelihood`]) rather than with its single regressed boundary.
+    /// ([`match_likelihood`]) rather than with its single regressed boundary (off by default:
+    /// on the real-rooms photos it was not better, docs/LAYOUT.md).
     pub likelihood: bool,
     /// The likelihood match's cost per column is `ln(p_max / p)` of the elevation the plan
     /// gives, capped here (an occluded or mispredicted column).
@@ -239,7 +240,7 @@ impl Default for MatchParams {
         Self {
             min_sep_m: 0.5,
             ceiling_weight: CEILING_WEIGHT,
-            likelihood: true,
+            likelihood: false,
             likelihood_cap: LIKELIHOOD_CAP,
             likelihood_blur: LIKELIHOOD_BLUR,
         }

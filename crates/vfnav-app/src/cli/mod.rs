@@ -236,9 +236,10 @@ pub enum Command {
         /// Weight of the ceiling boundary against the floor boundary in the match.
         #[arg(long, default_value_t = vfnav_layout::CEILING_WEIGHT)]
         ceiling_weight: f32,
-        /// Match the regressed boundaries even where the model has a likelihood head.
+        /// Match the likelihood head's distributions (a model trained with `--bins`) rather than
+        /// the regressed boundaries.
         #[arg(long)]
-        boundary_match: bool,
+        likelihood: bool,
         /// The likelihood match's cap of a column's cost, ln(p_max / p).
         #[arg(long, default_value_t = vfnav_layout::LIKELIHOOD_CAP)]
         likelihood_cap: f32,
@@ -507,14 +508,14 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             png,
             rooms,
             ceiling_weight,
-            boundary_match,
+            likelihood,
             likelihood_cap,
             likelihood_blur,
             models,
         } => {
             let matching = vfnav_layout::MatchParams {
                 ceiling_weight,
-                likelihood: !boundary_match,
+                likelihood,
                 likelihood_cap,
                 likelihood_blur,
                 ..Default::default()
