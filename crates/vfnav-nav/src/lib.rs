@@ -57,7 +57,7 @@ pub mod unstick;
 
 pub use doors::DoorCheckParams;
 pub use error::{NavError, Result};
-pub use localize::{Init, MapLocalizer, RelocParams, TruePose};
+pub use localize::{Init, MapLocalizer, PATH_STEPS, RelocParams, TruePose};
 pub use map::{
     DOOR_VIEW_GAP_M, DOOR_VIEW_RADIUS_M, DOOR_VIEW_READ_M, DOOR_VIEW_STRIDE, DoorLook, GRID_RES_M, NavMap,
     ROBOT_RADIUS_M, SIGHT_END_M,

@@ -18,6 +18,9 @@ use crate::times::StepTimes;
 /// (docs/BENCHMARKS.md). No house or apartment has that many points to read.
 pub const GLOBAL_SEARCH_POINTS: usize = 20_000;
 
+/// The default [`RelocParams::path_steps`].
+pub const PATH_STEPS: u32 = 20;
+
 /// How the localization starts.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
@@ -85,6 +88,19 @@ pub struct RelocParams {
     /// checks look for a wrong lock among look-alikes, and there walls counting added false
     /// alarms (docs/RESULTS.md, "Relocalization").
     pub walls: bool,
+    /// After an unknown start, a check counts against the estimate only if the last
+    /// `path_steps` panoramas, placed along the robot's own dead-reckoned path as it would run
+    /// into the best cell (at that cell's best heading), fit the map better on average, by more
+    /// than `path_margin`, than placed along the path into the estimate (0 turns this off). A
+    /// single panorama cannot tell two identical offices apart; the way the robot came into
+    /// one often can (the corridor behind it, a neighbour that differs). Chosen on validation
+    /// (docs/LOCALIZATION.md): 20. Missing from a results file's options (one written before
+    /// the key existed): 0.
+    #[serde(default)]
+    pub path_steps: u32,
+    /// How much better the path into the best cell must fit (mean score, in [0, 1]).
+    #[serde(default)]
+    pub path_margin: f32,
 }
 
 impl Default for RelocParams {
@@ -102,6 +118,8 @@ impl Default for RelocParams {
             max_acquire_steps: 40,
             jump_after: 3,
             walls: true,
+            path_steps: PATH_STEPS,
+            path_margin: 0.0,
         }
     }
 }
@@ -133,6 +151,11 @@ pub struct MapLocalizer<'m> {
     known_start: bool,
     /// The cells scored in the last step (`None`: the whole map, or none yet).
     scored: Option<CellRect>,
+    /// The robot's pose dead-reckoned from its own odometry since the start.
+    dead: Pose,
+    /// The last `path_steps` steps' descriptors with the dead-reckoned pose of each, oldest
+    /// first ([`RelocParams::path_steps`]).
+    trail: std::collections::VecDeque<(vfnav_descriptor::Descriptor, Pose)>,
 }
 
 impl std::fmt::Debug for MapLocalizer<'_> {
@@ -181,6 +204,8 @@ impl<'m> MapLocalizer<'m> {
             last: None,
             known_start: init == Init::Known,
             scored: None,
+            dead: Pose { x: 0.0, y: 0.0, yaw: 0.0 },
+            trail: std::collections::VecDeque::new(),
         })
     }
 
@@ -223,6 +248,14 @@ impl<'m> MapLocalizer<'m> {
             return Ok(None);
         };
         let b = spec.center(best.i, best.j);
+        // The heading at the best cell, for the path check: its best rotation (the search's
+        // window of radius 0 holds it until the estimate's window below is scored).
+        let best_rot = {
+            let (k, v) = (best.j * spec.nx + best.i, self.scores.v);
+            (0..v)
+                .max_by(|&a, &c| self.scores.values[k * v + a].total_cmp(&self.scores.values[k * v + c]))
+                .unwrap_or(0)
+        };
         let e = [est.x, est.y];
         let walls = self.reloc.walls && self.known_start;
         // Close and in sight (or walls not counted): not against the estimate.
@@ -251,7 +284,40 @@ impl<'m> MapLocalizer<'m> {
                 }
             }
         }
-        Ok((best.score > here + self.reloc.margin).then_some(b))
+        if best.score <= here + self.reloc.margin {
+            return Ok(None);
+        }
+        if self.known_start || self.reloc.path_steps == 0 || self.trail.len() < 2 {
+            return Ok(Some(b));
+        }
+        let yaw_b = std::f64::consts::TAU * best_rot as f64 / self.scores.v.max(1) as f64;
+        let along_best = self.path_fit(Pose { x: b[0], y: b[1], yaw: yaw_b })?;
+        let along_est = self.path_fit(est)?;
+        Ok((along_best > along_est + self.reloc.path_margin).then_some(b))
+    }
+
+    /// The mean score of the trail's panoramas placed along the robot's dead-reckoned path as
+    /// it would have run to end at `end` (the best over headings at each place; 0 off the map).
+    fn path_fit(&self, end: Pose) -> Result<f32> {
+        let Some(map) = self.map.descriptors() else { return Ok(0.0) };
+        let spec = map.spec();
+        let now = self.dead;
+        let (c, s) = ((end.yaw - now.yaw).cos(), (end.yaw - now.yaw).sin());
+        let mut total = 0.0f32;
+        for (desc, at) in &self.trail {
+            // Where the robot was then, seen from where it is now, turned onto `end`.
+            let (dx, dy) = (at.x - now.x, at.y - now.y);
+            let (x, y) = (end.x + c * dx - s * dy, end.y + s * dx + c * dy);
+            let (i, j) = (((x - spec.x0) / spec.res).floor(), ((y - spec.y0) / spec.res).floor());
+            if i < 0.0 || j < 0.0 || i >= spec.nx as f64 || j >= spec.ny as f64 {
+                continue;
+            }
+            let cell = spec.index(i as usize, j as usize) as u32;
+            if let Some(p) = map.point_of_cell(cell) {
+                total += map.best_scores(desc, &[p])?.first().copied().unwrap_or(0.0);
+            }
+        }
+        Ok(total / self.trail.len() as f32)
     }
 
     /// Restarts the networks as from an unknown pose: not trusted until checks agree again.
@@ -369,6 +435,23 @@ impl<'m> MapLocalizer<'m> {
         let e = self.loc.step(odo, s)?;
         times.localize_ms += t0.elapsed().as_secs_f64() * 1e3;
         let est = Pose { x: e.x, y: e.y, yaw: e.yaw };
+        // The robot's own path (Eq. 7's motion on the odometry alone), for the path check.
+        let a = self.dead.yaw + odo.alpha_rad;
+        self.dead = Pose {
+            x: self.dead.x + odo.d_m * a.cos(),
+            y: self.dead.y + odo.d_m * a.sin(),
+            yaw: self.dead.yaw + odo.theta_rad,
+        };
+        if let Some(d) = input.descriptor
+            && self.reloc.path_steps > 0
+            && !self.known_start
+            && self.relocalizes()
+        {
+            self.trail.push_back((d.clone(), self.dead));
+            while self.trail.len() > self.reloc.path_steps as usize {
+                self.trail.pop_front();
+            }
+        }
         if let Some(d) = input.descriptor {
             self.watch(d, est, times)?;
             if self.relocalizes() {

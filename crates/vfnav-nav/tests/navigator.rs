@@ -1363,3 +1363,52 @@ fn a_sighting_beside_a_door_found_shut_does_not_count_with_seen_apart_m() {
     let close = vfnav_nav::DoorCheckParams { seen_apart_m: 0.5, ..opts.doors };
     assert!(run(close), "0.6 m apart: the sighting counts with 0.5");
 }
+
+/// Walks `loc` along `path` (each step straight on from the last point, heading +x), seeing
+/// the view of `seen(k, p)` at step k; the trust after each step.
+fn walk(loc: &mut MapLocalizer<'_>, path: &[Point], seen: impl Fn(usize, Point) -> Point) -> Vec<bool> {
+    use vfnav_nav::PoseSource;
+    let mut times = vfnav_nav::StepTimes::default();
+    let mut last = path[0];
+    path.iter()
+        .enumerate()
+        .map(|(k, &p)| {
+            let desc = vfnav_descriptor::Descriptor { v: 8, d: 5, data: code(seen(k, p)) };
+            let odometry = Odometry { d: vfnav_floorplan::dist(last, p), theta: 0.0, alpha: 0.0 };
+            last = p;
+            let input = vfnav_nav::PoseInput { odometry, descriptor: Some(&desc), truth: None };
+            loc.update(&input, &mut times).unwrap();
+            loc.trusted()
+        })
+        .collect()
+}
+
+/// After an unknown start, a few panoramas that look like another place 3.5 m away (a
+/// look-alike office) restart the networks when a check reads the panorama alone; with the path
+/// check the views along the way the robot came outweigh them. Seen for long enough (the robot
+/// really is there now), the other place wins the path check too.
+#[test]
+fn a_glimpse_of_a_look_alike_does_not_outweigh_the_way_the_robot_came() {
+    let map = coded_map();
+    let along: Vec<Point> = (0..40).map(|k| [1.0 + 0.05 * k as f64, 1.5]).collect();
+    let stay = [3.0, 1.5];
+    let elsewhere = [6.5, 1.5];
+    let run = |path_steps: u32, glimpse: usize| {
+        let reloc = vfnav_nav::RelocParams { path_steps, ..vfnav_nav::RelocParams::default() };
+        let start = Pose { x: 6.0, y: 2.0, yaw: 0.0 };
+        let mut loc = MapLocalizer::new(&map, &LocalizerParams::default(), Init::Global, start)
+            .unwrap()
+            .with_relocalization(reloc);
+        let trust = walk(&mut loc, &along, |_, p| p);
+        assert!(*trust.last().unwrap(), "found on the way");
+        let e = loc.localizer().estimate();
+        assert!((e.x - 2.95).hypot(e.y - 1.5) < 0.5, "found: {e:?}");
+        let before = loc.restarts();
+        let still: Vec<Point> = vec![stay; glimpse];
+        walk(&mut loc, &still, |_, _| elsewhere);
+        loc.restarts() - before
+    };
+    assert!(run(0, 12) >= 1, "the panorama alone: restarted");
+    assert_eq!(run(40, 12), 0, "the way it came outweighs a glimpse");
+    assert!(run(40, 60) >= 1, "seen long enough, the other place wins");
+}
