@@ -101,6 +101,10 @@ pub struct RelocParams {
     /// How much better the path into the best cell must fit (mean score, in [0, 1]).
     #[serde(default)]
     pub path_margin: f32,
+    /// The path check also while finding the pose (for `confirm` and `jump_after`), not only
+    /// while tracking.
+    #[serde(default)]
+    pub path_acquiring: bool,
 }
 
 impl Default for RelocParams {
@@ -120,6 +124,7 @@ impl Default for RelocParams {
             walls: true,
             path_steps: PATH_STEPS,
             path_margin: 0.0,
+            path_acquiring: true,
         }
     }
 }
@@ -238,6 +243,7 @@ impl<'m> MapLocalizer<'m> {
         &mut self,
         desc: &vfnav_descriptor::Descriptor,
         est: Pose,
+        path: bool,
     ) -> Result<Option<[f64; 2]>> {
         let (Some(map), Some(peak)) = (self.map.descriptors(), self.map.peak()) else {
             return Ok(None);
@@ -287,7 +293,7 @@ impl<'m> MapLocalizer<'m> {
         if best.score <= here + self.reloc.margin {
             return Ok(None);
         }
-        if self.known_start || self.reloc.path_steps == 0 || self.trail.len() < 2 {
+        if !path || self.known_start || self.reloc.path_steps == 0 || self.trail.len() < 2 {
             return Ok(Some(b));
         }
         let yaw_b = std::f64::consts::TAU * best_rot as f64 / self.scores.v.max(1) as f64;
@@ -345,7 +351,7 @@ impl<'m> MapLocalizer<'m> {
                 };
                 if self.since_check >= every.max(1) {
                     self.since_check = 0;
-                    let against = self.evidence_against(desc, est)?.is_some();
+                    let against = self.evidence_against(desc, est, true)?.is_some();
                     self.checks.push_back(against);
                     while self.checks.len() > self.reloc.window.max(1) as usize {
                         self.checks.pop_front();
@@ -362,7 +368,7 @@ impl<'m> MapLocalizer<'m> {
                 if self.loc.in_global_phase() {
                     (agree, against) = (0, 0);
                 } else {
-                    best = self.evidence_against(desc, est)?;
+                    best = self.evidence_against(desc, est, self.reloc.path_acquiring)?;
                     (agree, against) = if best.is_some() { (0, against + 1) } else { (agree + 1, 0) };
                 }
                 if let Some(b) = best
@@ -491,7 +497,7 @@ impl PoseSource for MapLocalizer<'_> {
         let Some((d, est)) = self.last.take() else {
             return Ok(true);
         };
-        let against = self.evidence_against(&d, est)?.is_some();
+        let against = self.evidence_against(&d, est, self.phase == Phase::Tracking)?.is_some();
         self.last = Some((d, est));
         if against {
             self.restart();
