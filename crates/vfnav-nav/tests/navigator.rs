@@ -1412,3 +1412,62 @@ fn a_glimpse_of_a_look_alike_does_not_outweigh_the_way_the_robot_came() {
     assert_eq!(run(40, 12), 0, "the way it came outweighs a glimpse");
     assert!(run(40, 60) >= 1, "seen long enough, the other place wins");
 }
+
+/// A view code that depends on the heading too: [`code`]'s place with two more values per
+/// segment that turn with it (segment `s` of 8 points at s·45°), so a panorama turned by whole
+/// segments fits the map best at that rotation only (every rotation of [`code`] fits alike).
+/// Seen at heading 0.
+fn turned_code(p: Point) -> Vec<f32> {
+    (0..8)
+        .flat_map(|s| {
+            let a = f64::from(s) * std::f64::consts::FRAC_PI_4;
+            let place = [(p[0] * 0.6).cos(), (p[0] * 0.6).sin(), (p[1] * 0.9).cos(), (p[1] * 0.9).sin(), 0.3];
+            let mut seg = place.to_vec();
+            seg.extend([a.cos(), a.sin()]);
+            seg.into_iter().map(|v| v as f32)
+        })
+        .collect()
+}
+
+/// After an unknown start, a robot carried 1.8 m across its room and driving on there (heading
+/// +x, as before) is found again with the path check: the path into the best cell is turned
+/// to that cell's best heading, which must be read from the global search itself (a path
+/// turned 45° off runs out through the wall and fits nowhere).
+#[test]
+fn the_path_check_runs_the_way_along_the_best_cells_own_heading() {
+    use vfnav_nav::PoseSource;
+    let map = NavMap::new(&two_rooms()).unwrap();
+    let spec = *map.building().spec();
+    let cells = vfnav_descriptor::sample_cells(map.building());
+    let data: Vec<f32> = cells
+        .iter()
+        .flat_map(|&c| {
+            let (i, j) = spec.cell(c as usize);
+            turned_code(spec.center(i, j))
+        })
+        .collect();
+    let map = map.with_descriptors(vfnav_descriptor::MapDescriptors::new(&spec, 8, 7, cells, data).unwrap());
+    let reloc = vfnav_nav::RelocParams { path_steps: 20, ..vfnav_nav::RelocParams::default() };
+    let start = Pose { x: 6.0, y: 2.0, yaw: 0.0 };
+    let mut loc = MapLocalizer::new(&map, &LocalizerParams::default(), Init::Global, start)
+        .unwrap()
+        .with_relocalization(reloc);
+    let mut times = vfnav_nav::StepTimes::default();
+    let mut drive = |loc: &mut MapLocalizer<'_>, from: Point, n: usize, step: f64| {
+        for k in 0..n {
+            let p = [from[0] + step * k as f64, from[1]];
+            let desc = vfnav_descriptor::Descriptor { v: 8, d: 7, data: turned_code(p) };
+            let odometry = Odometry { d: if k == 0 { 0.0 } else { step }, theta: 0.0, alpha: 0.0 };
+            let input = vfnav_nav::PoseInput { odometry, descriptor: Some(&desc), truth: None };
+            loc.update(&input, &mut times).unwrap();
+        }
+    };
+    drive(&mut loc, [0.5, 0.6], 40, 0.06);
+    let e = loc.localizer().estimate();
+    assert!(loc.trusted() && (e.x - 2.84).hypot(e.y - 0.6) < 1.0, "found first: {e:?}");
+    let before = loc.restarts();
+    drive(&mut loc, [0.6, 2.4], 50, 0.06);
+    let e = loc.localizer().estimate();
+    assert!(loc.restarts() > before, "carried away: noticed");
+    assert!((e.x - 3.54).hypot(e.y - 2.4) < 0.5, "found again: {e:?}");
+}
