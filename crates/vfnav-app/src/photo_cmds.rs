@@ -45,6 +45,7 @@ pub fn localize(
     top: usize,
     png: Option<&Path>,
     json: bool,
+    likelihood: bool,
     models: &Path,
 ) -> anyhow::Result<()> {
     let plan = vfnav_eval::read_plan(plan_path)?;
@@ -54,7 +55,8 @@ pub fn localize(
         vfnav_eval::ensure_parent(p)?;
     }
     vfnav_models::set_threads(1);
-    let loc = PhotoLocalizer::new(layout_model(models)?, Some(default_cache_dir()));
+    let params = vfnav_layout::MatchParams { likelihood, ..Default::default() };
+    let loc = PhotoLocalizer::new(layout_model(models)?, Some(default_cache_dir())).with_params(params);
     let fix = loc
         .localize_detailed(&plan, &image, &cam, top + 1)
         .with_context(|| format!("localizing {}", image_path.display()))?;

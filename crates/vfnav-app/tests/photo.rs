@@ -251,4 +251,29 @@ fn a_model_with_a_likelihood_head_gives_distributions_and_localizes_with_them() 
     };
     let err = real_rooms(&rooms, dir.path(), None, &bad).unwrap_err().to_string();
     assert!(err.contains("--likelihood-cap"), "{err}");
+    // `vfnav localize --likelihood`: the documented JSON with this model; one line and a
+    // non-zero exit with a model that has no head (never the other match in silence).
+    let bin = env!("CARGO_BIN_EXE_vfnav");
+    let plan_path = dir.path().join("l-room-plan.json");
+    let image_path = rooms.join("l-room.png");
+    let run = |m: &Path| {
+        std::process::Command::new(bin)
+            .args([
+                "localize",
+                "--plan",
+                plan_path.to_str().unwrap(),
+                "--image",
+                image_path.to_str().unwrap(),
+            ])
+            .args(["--camera-height-m", "1.6", "--json", "--likelihood", "--models", m.to_str().unwrap()])
+            .output()
+            .unwrap()
+    };
+    let o = run(dir.path());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["score"].as_f64().is_some_and(|s| s > 0.0 && s <= 1.0), "{v}");
+    let o = run(&models());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("likelihood head") && err.lines().count() == 1, "{err}");
 }

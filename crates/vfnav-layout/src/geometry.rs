@@ -224,9 +224,9 @@ pub struct MatchParams {
     /// Weight of the ceiling boundary's columns against the floor boundary's (1). On photographs
     /// the ceiling boundary is the less reliable one (lights, mouldings, exposure).
     pub ceiling_weight: f32,
-    /// Match with the network's distribution over elevations where it has a likelihood head
-    /// ([`match_likelihood`]) rather than with its single regressed boundary (off by default:
-    /// on the real-rooms photos it was not better, docs/LAYOUT.md).
+    /// Match with the network's distribution over elevations ([`match_likelihood`]; the model
+    /// must have a likelihood head) rather than with its single regressed boundary (off by
+    /// default: on the real-rooms photos it was not better, docs/LAYOUT.md).
     pub likelihood: bool,
     /// The likelihood match's cost per column is `ln(p_max / p)` of the elevation the plan
     /// gives, capped here (an occluded or mispredicted column).

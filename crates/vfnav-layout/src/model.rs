@@ -166,6 +166,12 @@ impl PhotoLocalizer {
         }
         let boundaries = self.model.predict(image)?;
         let distances = boundaries.distances(camera);
+        if self.params.likelihood && boundaries.likelihood.is_none() {
+            return Err(LayoutError::Input {
+                what: "layout model",
+                reason: "has no likelihood head to match on: train one with `vfnav train-layout --bins N`, or match without --likelihood".into(),
+            });
+        }
         let (scores, poses) = match &boundaries.likelihood {
             Some(lik) if self.params.likelihood => crate::geometry::match_likelihood(
                 &rays,

@@ -214,6 +214,10 @@ pub enum Command {
         /// One JSON object: x_m, y_m, yaw_deg, score, top.
         #[arg(long)]
         json: bool,
+        /// Match the likelihood head's distributions (a model trained with `--bins`) rather than
+        /// the regressed boundaries.
+        #[arg(long)]
+        likelihood: bool,
         /// Models folder (layout.pt)
         #[arg(long, default_value_os_t = vfnav_models::default_models_dir())]
         models: PathBuf,
@@ -490,7 +494,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::TrainDescriptors { out_dir, steps, seed, ckpt, smoke, preset } => {
             crate::train_cmds::train_descriptors(&out_dir, steps, seed, ckpt, smoke, preset)
         }
-        Command::Localize { plan, image, camera_height_m, ceiling_m, top, png, json, models } => {
+        Command::Localize { plan, image, camera_height_m, ceiling_m, top, png, json, likelihood, models } => {
             crate::photo_cmds::localize(
                 &plan,
                 &image,
@@ -499,6 +503,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 top,
                 png.as_deref(),
                 json,
+                likelihood,
                 &models,
             )
         }
