@@ -869,7 +869,9 @@ fn coded_descriptors(
             code_of(spec.center(i, j))
         })
         .collect();
-    vfnav_descriptor::MapDescriptors::new(&spec, 8, 5, cells, data).unwrap()
+    // 8 segments of a code's length / 8 values each.
+    let d = code_of([0.0, 0.0]).len() / 8;
+    vfnav_descriptor::MapDescriptors::new(&spec, 8, d, cells, data).unwrap()
 }
 
 /// The two rooms with map descriptors from [`code`].
@@ -1437,16 +1439,8 @@ fn turned_code(p: Point) -> Vec<f32> {
 fn the_path_check_runs_the_way_along_the_best_cells_own_heading() {
     use vfnav_nav::PoseSource;
     let map = NavMap::new(&two_rooms()).unwrap();
-    let spec = *map.building().spec();
-    let cells = vfnav_descriptor::sample_cells(map.building());
-    let data: Vec<f32> = cells
-        .iter()
-        .flat_map(|&c| {
-            let (i, j) = spec.cell(c as usize);
-            turned_code(spec.center(i, j))
-        })
-        .collect();
-    let map = map.with_descriptors(vfnav_descriptor::MapDescriptors::new(&spec, 8, 7, cells, data).unwrap());
+    let md = coded_descriptors(&map, vfnav_descriptor::sample_cells(map.building()), turned_code);
+    let map = map.with_descriptors(md);
     let reloc = vfnav_nav::RelocParams { path_steps: 20, ..vfnav_nav::RelocParams::default() };
     let start = Pose { x: 6.0, y: 2.0, yaw: 0.0 };
     let mut loc = MapLocalizer::new(&map, &LocalizerParams::default(), Init::Global, start)
