@@ -256,12 +256,13 @@ impl<'m> MapLocalizer<'m> {
         let b = spec.center(best.i, best.j);
         // The heading at the best cell, for the path check: its best rotation (the search's
         // window of radius 0 holds it until the estimate's window below is scored).
-        let best_rot = {
+        let with_path = path && !self.known_start && self.reloc.path_steps > 0 && self.trail.len() >= 2;
+        let best_rot = with_path.then(|| {
             let (k, v) = (best.j * spec.nx + best.i, self.scores.v);
             (0..v)
                 .max_by(|&a, &c| self.scores.values[k * v + a].total_cmp(&self.scores.values[k * v + c]))
                 .unwrap_or(0)
-        };
+        });
         let e = [est.x, est.y];
         let walls = self.reloc.walls && self.known_start;
         // Close and in sight (or walls not counted): not against the estimate.
@@ -293,37 +294,43 @@ impl<'m> MapLocalizer<'m> {
         if best.score <= here + self.reloc.margin {
             return Ok(None);
         }
-        if !path || self.known_start || self.reloc.path_steps == 0 || self.trail.len() < 2 {
-            return Ok(Some(b));
-        }
-        let yaw_b = std::f64::consts::TAU * best_rot as f64 / self.scores.v.max(1) as f64;
-        let along_best = self.path_fit(Pose { x: b[0], y: b[1], yaw: yaw_b })?;
-        let along_est = self.path_fit(est)?;
+        let Some(rot) = best_rot else { return Ok(Some(b)) };
+        let yaw_b = std::f64::consts::TAU * rot as f64 / self.scores.v.max(1) as f64;
+        let [along_best, along_est] = self.path_fits([Pose { x: b[0], y: b[1], yaw: yaw_b }, est])?;
         Ok((along_best > along_est + self.reloc.path_margin).then_some(b))
     }
 
-    /// The mean score of the trail's panoramas placed along the robot's dead-reckoned path as
-    /// it would have run to end at `end` (the best over headings at each place; 0 off the map).
-    fn path_fit(&self, end: Pose) -> Result<f32> {
-        let Some(map) = self.map.descriptors() else { return Ok(0.0) };
+    /// Per end, the mean score of the trail's panoramas placed along the robot's dead-reckoned
+    /// path as it would have run to end there (the best over headings at each place; 0 off the
+    /// map's points): each panorama scored once for both ends.
+    fn path_fits(&self, ends: [Pose; 2]) -> Result<[f32; 2]> {
+        let Some(map) = self.map.descriptors() else { return Ok([0.0; 2]) };
         let spec = map.spec();
         let now = self.dead;
-        let (c, s) = ((end.yaw - now.yaw).cos(), (end.yaw - now.yaw).sin());
-        let mut total = 0.0f32;
+        let turns = ends.map(|e| ((e.yaw - now.yaw).cos(), (e.yaw - now.yaw).sin()));
+        let mut totals = [0.0f32; 2];
+        let mut points = Vec::with_capacity(2);
         for (desc, at) in &self.trail {
-            // Where the robot was then, seen from where it is now, turned onto `end`.
+            // Where the robot was then, seen from where it is now, turned onto each end.
             let (dx, dy) = (at.x - now.x, at.y - now.y);
-            let (x, y) = (end.x + c * dx - s * dy, end.y + s * dx + c * dy);
-            let (i, j) = (((x - spec.x0) / spec.res).floor(), ((y - spec.y0) / spec.res).floor());
-            if i < 0.0 || j < 0.0 || i >= spec.nx as f64 || j >= spec.ny as f64 {
+            points.clear();
+            for (k, (end, (c, s))) in ends.iter().zip(turns).enumerate() {
+                let p = [end.x + c * dx - s * dy, end.y + s * dx + c * dy];
+                if let Some(point) =
+                    spec.locate(p).and_then(|(i, j)| map.point_of_cell(spec.index(i, j) as u32))
+                {
+                    points.push((k, point));
+                }
+            }
+            if points.is_empty() {
                 continue;
             }
-            let cell = spec.index(i as usize, j as usize) as u32;
-            if let Some(p) = map.point_of_cell(cell) {
-                total += map.best_scores(desc, &[p])?.first().copied().unwrap_or(0.0);
+            let found: Vec<usize> = points.iter().map(|&(_, p)| p).collect();
+            for (&(k, _), score) in points.iter().zip(map.best_scores(desc, &found)?) {
+                totals[k] += score;
             }
         }
-        Ok(total / self.trail.len() as f32)
+        Ok(totals.map(|t| t / self.trail.len() as f32))
     }
 
     /// Restarts the networks as from an unknown pose: not trusted until checks agree again.
