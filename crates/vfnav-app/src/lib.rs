@@ -14,6 +14,7 @@ pub mod demo_cmds;
 pub mod doctor;
 pub mod import_cmds;
 pub mod photo_cmds;
+pub mod photo_eval;
 pub mod plan_cmds;
 pub mod report_cmds;
 pub mod sim_cmds;

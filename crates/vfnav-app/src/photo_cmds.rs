@@ -88,7 +88,7 @@ pub fn localize(
             match (ceiling_m, plan.ceiling_m) {
                 (Some(_), _) => "given",
                 (None, Some(_)) => "the plan's",
-                (None, None) => "estimated",
+                (None, None) => "not given: the best fit of 2.2–3.2 m",
             }
         );
         if let Some(p) = png {
@@ -209,6 +209,13 @@ pub struct RealRoomResult {
     pub photo_error_m: f64,
     /// Heading error on the photo, degrees.
     pub photo_yaw_deg: f64,
+    /// The ceiling height estimated from the photo (as `vfnav localize` does when neither the
+    /// user nor the plan gives one), metres.
+    pub ceiling_estimated_m: f64,
+    /// The room's true floor-to-ceiling height, metres.
+    pub room_height_m: f64,
+    /// Position error of `localize` with the ceiling estimated rather than given, metres.
+    pub photo_error_unknown_ceiling_m: f64,
     /// Position error on the simulator's render of the room from the same camera, metres.
     pub sim_error_m: f64,
     /// The median distance from the camera of a random point of the room (chance), metres.
@@ -285,6 +292,75 @@ impl Default for RealRoomsOptions {
     }
 }
 
+/// One room of a real-rooms folder, read.
+struct LoadedRoom {
+    name: String,
+    room: RealRoom,
+    plan: FloorPlan,
+    building: Building,
+    cam: Camera,
+    photo: vfnav_core::Image,
+}
+
+fn load_room(dir: &Path, f: &Path) -> anyhow::Result<LoadedRoom> {
+    let name = f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let text = std::fs::read_to_string(f).with_context(|| format!("reading {}", f.display()))?;
+    let room: RealRoom =
+        serde_json::from_str(&text).with_context(|| format!("{}: not a room file", f.display()))?;
+    let plan = room_plan(&name, &room.floor_polygon_m)?;
+    let building = Building::new(plan.clone(), BuildingParams::default())?;
+    let cam = Camera { height_m: room.camera_height_m, ceiling_m: Some(room.room_height_m) };
+    cam.validate().with_context(|| format!("{}", f.display()))?;
+    let photo = read_panorama(&dir.join(&room.image))?;
+    Ok(LoadedRoom { name, room, plan, building, cam, photo })
+}
+
+/// The room files of a real-rooms folder, sorted, of `set`.
+fn room_files(dir: &Path, set: RoomSet) -> anyhow::Result<Vec<PathBuf>> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .with_context(|| format!("reading {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "json"))
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        bail!("{} holds no NAME.json room files", dir.display());
+    }
+    let files = select_rooms(files, set);
+    if files.is_empty() {
+        bail!("{} holds no room of the {set:?} set (docs/LAYOUT.md)", dir.display());
+    }
+    Ok(files)
+}
+
+/// What the layout network of `loc` gets wrong on each real photo of `dir` (of `set`): per
+/// column, its boundaries less the true ones (the photos look along +90° at column 0).
+pub fn real_error_profiles(
+    dir: &Path,
+    set: RoomSet,
+    loc: &PhotoLocalizer,
+) -> anyhow::Result<Vec<crate::photo_eval::ErrorProfile>> {
+    let mut out = Vec::new();
+    for f in room_files(dir, set)? {
+        let r = load_room(dir, &f)?;
+        let truth = true_boundaries(
+            &r.building,
+            r.room.camera_m,
+            std::f64::consts::FRAC_PI_2,
+            &r.cam,
+            r.room.room_height_m,
+        );
+        let pred = loc.model().predict(&r.photo)?;
+        let diff = |p: &[f32], t: &[f32]| p.iter().zip(t).map(|(p, t)| p - t).collect();
+        out.push(crate::photo_eval::ErrorProfile {
+            name: r.name,
+            floor_rad: diff(&pred.floor_rad, &truth.floor_rad),
+            ceiling_rad: diff(&pred.ceiling_rad, &truth.ceiling_rad),
+        });
+    }
+    Ok(out)
+}
+
 /// `vfnav real-rooms DIR`: every `NAME.json` with its photo (of `opts.set`), as documented in
 /// docs/LAYOUT.md.
 pub fn real_rooms(
@@ -304,19 +380,7 @@ pub fn real_rooms(
     if !(m.likelihood_blur.is_finite() && (0.0..=16.0).contains(&m.likelihood_blur)) {
         bail!("--likelihood-blur {}: give a blur of 0 to 16 bins", m.likelihood_blur);
     }
-    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
-        .with_context(|| format!("reading {}", dir.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "json"))
-        .collect();
-    files.sort();
-    if files.is_empty() {
-        bail!("{} holds no NAME.json room files", dir.display());
-    }
-    let files = select_rooms(files, set);
-    if files.is_empty() {
-        bail!("{} holds no room of the {set:?} set (docs/LAYOUT.md)", dir.display());
-    }
+    let files = room_files(dir, set)?;
     if let Some(o) = out {
         vfnav_eval::ensure_parent(o)?;
     }
@@ -328,19 +392,14 @@ pub fn real_rooms(
     let loc = PhotoLocalizer::new(layout_model(models)?, None).with_params(params);
     let mut rows = Vec::new();
     for f in &files {
-        let name = f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-        let text = std::fs::read_to_string(f).with_context(|| format!("reading {}", f.display()))?;
-        let room: RealRoom =
-            serde_json::from_str(&text).with_context(|| format!("{}: not a room file", f.display()))?;
-        let plan = room_plan(&name, &room.floor_polygon_m)?;
-        let building = Building::new(plan.clone(), BuildingParams::default())?;
-        let cam = Camera { height_m: room.camera_height_m, ceiling_m: Some(room.room_height_m) };
-        cam.validate().with_context(|| format!("{}", f.display()))?;
-        let photo = read_panorama(&dir.join(&room.image))?;
+        let LoadedRoom { name, room, plan, building, cam, photo } = load_room(dir, f)?;
         // The photos look along +90° at column 0 (docs/LAYOUT.md).
         let yaw = std::f64::consts::FRAC_PI_2;
         let truth = true_boundaries(&building, room.camera_m, yaw, &cam, room.room_height_m);
         let fix = loc.localize_detailed(&plan, &photo, &cam, 1)?;
+        // As `vfnav localize` does without `--ceiling-m` on a plan without one.
+        let unknown = Camera { ceiling_m: None, ..cam };
+        let fix_unknown = loc.localize_detailed(&plan, &photo, &unknown, 1)?;
         let err = |pred: &[f32], tru: &[f32]| {
             median(pred.iter().zip(tru).map(|(p, t)| ((p - t) as f64).abs().to_degrees()).collect())
         };
@@ -393,6 +452,9 @@ pub fn real_rooms(
             ceiling_distance_bias: distance_bias(&fix.distances.ceiling_m, &true_d.ceiling_m),
             photo_error_m: pos_err(&best),
             photo_yaw_deg: yaw_err(&best),
+            ceiling_estimated_m: fix_unknown.distances.ceiling_height_m,
+            room_height_m: room.room_height_m,
+            photo_error_unknown_ceiling_m: pos_err(&fix_unknown.poses[0]),
             sim_error_m: pos_err(&sim_fix.poses[0]),
             chance_m: chance,
         });
@@ -475,6 +537,8 @@ pub fn summarize(rows: &[RealRoomResult]) -> serde_json::Value {
         "photo_yaw_deg": m(&|r| r.photo_yaw_deg),
         "photo_within_0_5m": within(0.5),
         "photo_within_1m": within(1.0),
+        "ceiling_estimate_error_m": m(&|r| r.ceiling_estimated_m - r.room_height_m),
+        "photo_error_unknown_ceiling_m": m(&|r| r.photo_error_unknown_ceiling_m),
         "sim_error_m": m(&|r| r.sim_error_m),
         "chance_m": m(&|r| r.chance_m),
     })

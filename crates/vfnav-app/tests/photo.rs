@@ -277,3 +277,87 @@ fn a_model_with_a_likelihood_head_gives_distributions_and_localizes_with_them() 
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && err.contains("likelihood head") && err.lines().count() == 1, "{err}");
 }
+
+#[test]
+fn photo_eval_localizes_renders_in_whole_plans_and_carries_a_photos_errors_over() {
+    use vfnav_app::photo_eval::{ErrorProfile, PhotoEvalOptions, photo_eval, with_errors};
+    let dir = tempfile::tempdir().unwrap();
+    stand_in(dir.path());
+    let plan = dir.path().join("l-room-plan.json");
+    let loc =
+        vfnav_layout::PhotoLocalizer::new(vfnav_app::photo_cmds::layout_model(&models()).unwrap(), None);
+    // Renders: one row per photo, every figure a share, the results file with its summary.
+    let out = dir.path().join("pe.json");
+    let opts = PhotoEvalOptions { per_plan: 3, ..Default::default() };
+    let (rows, s) = photo_eval(std::slice::from_ref(&plan), &loc, &opts, Some(&out)).unwrap();
+    assert_eq!((rows.len(), s.photos), (3, 3));
+    for r in &rows {
+        assert!((2.2..=2.6).contains(&r.ceiling_m), "{r:?}");
+        assert!(r.chance_1m > 0.0 && r.chance_1m <= 1.0 && r.error_m < 6.5, "{r:?}");
+        assert_eq!(r.poses.len(), 5);
+        assert!(r.hit_rank.is_none_or(|k| (1..=5).contains(&k) && r.poses[k - 1].score > 0.0));
+    }
+    for x in [s.recall_0_5m, s.recall_1m, s.recall_1m_30deg, s.recall_1m_top, s.same_room] {
+        assert!((0.0..=1.0).contains(&x), "{s:?}");
+    }
+    assert!(s.recall_1m_top >= s.recall_1m && s.recall_1m >= s.recall_0_5m);
+    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(doc["photos"].as_array().unwrap().len(), 3);
+    assert_eq!(doc["summary"]["photos"], 3);
+    // A photo's errors carried over: none at all finds every place of this L-shaped room (not
+    // symmetric), whatever the ceiling, so places, headings and columns agree.
+    let zero = ErrorProfile {
+        name: "exact".into(),
+        floor_rad: vec![0.0; vfnav_layout::COLUMNS],
+        ceiling_rad: vec![0.0; vfnav_layout::COLUMNS],
+    };
+    let exact = PhotoEvalOptions { per_plan: 6, real_errors: vec![zero], ..Default::default() };
+    let (rows, s) = photo_eval(std::slice::from_ref(&plan), &loc, &exact, None).unwrap();
+    assert_eq!(s.recall_0_5m, 1.0, "{rows:?}");
+    assert!(
+        rows.iter().all(|r| r.yaw_error_deg < 5.0 && (r.ceiling_used_m - r.ceiling_m).abs() < 0.06),
+        "{rows:?}"
+    );
+    // The profile's column c + shift lands on column c; each boundary stays on its side.
+    let building =
+        Building::new(vfnav_floorplan::FloorPlan::read(&plan).unwrap(), BuildingParams::default()).unwrap();
+    let cam = vfnav_layout::Camera { height_m: 1.4, ceiling_m: Some(2.5) };
+    let truth = vfnav_layout::true_boundaries(&building, [0.0, 0.0], 0.3, &cam, 2.5);
+    let mut ramp = ErrorProfile { name: "ramp".into(), floor_rad: vec![0.0; 64], ceiling_rad: vec![0.0; 64] };
+    ramp.floor_rad[10] = 0.05;
+    ramp.ceiling_rad[10] = -5.0;
+    let moved = with_errors(&truth, &ramp, 7);
+    assert!((moved.floor_rad[3] - truth.floor_rad[3] - 0.05).abs() < 1e-6);
+    assert_eq!(moved.floor_rad[4], truth.floor_rad[4]);
+    assert!(moved.ceiling_rad[3] > 0.0);
+    // Bad options: one line each, nothing written.
+    for (bad, flag) in [
+        (PhotoEvalOptions { per_plan: 0, ..Default::default() }, "--per-plan"),
+        (PhotoEvalOptions { camera_height_m: 2.3, ..Default::default() }, "--camera-height-m"),
+        (PhotoEvalOptions { ceiling_range_m: [2.6, 2.2], ..Default::default() }, "--ceiling-range"),
+    ] {
+        let o = dir.path().join("bad.json");
+        let err = photo_eval(std::slice::from_ref(&plan), &loc, &bad, Some(&o)).unwrap_err().to_string();
+        assert!(err.contains(flag) && !err.contains('\n') && !o.exists(), "{err}");
+    }
+}
+
+#[test]
+fn the_localizer_takes_the_plans_ceiling_when_the_camera_gives_none() {
+    let dir = tempfile::tempdir().unwrap();
+    let rooms = stand_in(dir.path());
+    let mut plan = vfnav_floorplan::FloorPlan::read(dir.path().join("l-room-plan.json")).unwrap();
+    let photo = vfnav_layout::read_panorama(&rooms.join("l-room.png")).unwrap();
+    let loc =
+        vfnav_layout::PhotoLocalizer::new(vfnav_app::photo_cmds::layout_model(&models()).unwrap(), None);
+    let cam = vfnav_layout::Camera { height_m: 1.6, ceiling_m: None };
+    plan.ceiling_m = Some(2.45);
+    assert_eq!(loc.localize_detailed(&plan, &photo, &cam, 1).unwrap().distances.ceiling_height_m, 2.45);
+    // The camera's own ceiling comes first; without either, one of the searched heights.
+    let given = vfnav_layout::Camera { ceiling_m: Some(2.9), ..cam };
+    assert_eq!(loc.localize_detailed(&plan, &photo, &given, 1).unwrap().distances.ceiling_height_m, 2.9);
+    plan.ceiling_m = None;
+    let c = loc.localize_detailed(&plan, &photo, &cam, 1).unwrap().distances.ceiling_height_m;
+    let cands = vfnav_layout::ceiling_candidates(&vfnav_layout::MatchParams::default(), 1.6);
+    assert!(cands.iter().any(|x| (x - c).abs() < 1e-9), "{c}");
+}

@@ -175,6 +175,19 @@ impl PlanRays {
         entry.rays
     }
 
+    /// Every `stride`-th place of these (the first, the `stride + 1`-th, …; all for a stride of
+    /// 0 or 1).
+    pub fn every(&self, stride: usize) -> Self {
+        let stride = stride.max(1);
+        let mut out = Self { points: Vec::new(), floor: Vec::new(), ceiling: Vec::new() };
+        for k in (0..self.points.len()).step_by(stride) {
+            out.points.push(self.points[k]);
+            out.floor.extend_from_slice(&self.floor[k * RAYS..(k + 1) * RAYS]);
+            out.ceiling.extend_from_slice(&self.ceiling[k * RAYS..(k + 1) * RAYS]);
+        }
+        out
+    }
+
     /// Casts the rays of every interior cell of `building`.
     pub fn new(building: &Building) -> Self {
         let spec = building.spec();
@@ -233,6 +246,14 @@ pub struct MatchParams {
     pub likelihood_cap: f32,
     /// The distribution is blurred by a Gaussian of this many bins before the cost (0: not).
     pub likelihood_blur: f32,
+    /// When neither the camera nor the plan gives the ceiling: this many ceiling heights evenly
+    /// over [`MatchParams::ceiling_search_m`] are each matched, and the one whose best pose fits
+    /// best is kept ([`match_unknown_ceiling`]); 0: the ceiling estimated from the two
+    /// boundaries' ratio ([`Boundaries::distances`]), which on photographs reads far too high
+    /// (the network puts the ceiling boundary above the true one, docs/LAYOUT.md).
+    pub ceiling_search_steps: usize,
+    /// The range of that search, metres.
+    pub ceiling_search_m: [f64; 2],
 }
 
 impl Default for MatchParams {
@@ -243,9 +264,70 @@ impl Default for MatchParams {
             likelihood: false,
             likelihood_cap: LIKELIHOOD_CAP,
             likelihood_blur: LIKELIHOOD_BLUR,
+            ceiling_search_steps: CEILING_SEARCH_STEPS,
+            ceiling_search_m: CEILING_SEARCH_M,
         }
     }
 }
+
+/// The default [`MatchParams::ceiling_search_steps`].
+pub const CEILING_SEARCH_STEPS: usize = 11;
+/// The default [`MatchParams::ceiling_search_m`]: the ceilings of homes and offices.
+pub const CEILING_SEARCH_M: [f64; 2] = [2.2, 3.2];
+
+/// The ceiling heights [`match_unknown_ceiling`] tries for a camera `camera_height_m` high: the
+/// search's evenly spaced heights at least 0.3 m above the camera (none if none is).
+pub fn ceiling_candidates(params: &MatchParams, camera_height_m: f64) -> Vec<f64> {
+    let [lo, hi] = params.ceiling_search_m;
+    let n = params.ceiling_search_steps;
+    (0..n)
+        .map(|i| if n > 1 { lo + (hi - lo) * i as f64 / (n - 1) as f64 } else { 0.5 * (lo + hi) })
+        .filter(|c| c.is_finite() && *c >= camera_height_m + 0.3)
+        .collect()
+}
+
+/// [`match_layout`] (or, with `params.likelihood` and a likelihood head, [`match_likelihood`])
+/// for boundaries whose ceiling height is not known: every height of [`ceiling_candidates`] is
+/// matched and the one whose best pose scores highest kept; without candidates, the ratio
+/// estimate of [`Boundaries::distances`]. Returns the scores, the poses and the distances of the
+/// height kept.
+pub fn match_unknown_ceiling(
+    rays: &PlanRays,
+    boundaries: &Boundaries,
+    camera_height_m: f64,
+    top: usize,
+    params: &MatchParams,
+) -> (Vec<f64>, Vec<PoseHypothesis>, ColumnDistances) {
+    let one = |ceiling_m: Option<f64>| {
+        let dist = boundaries.distances(&Camera { height_m: camera_height_m, ceiling_m });
+        let (scores, poses) = match &boundaries.likelihood {
+            Some(lik) if params.likelihood => {
+                match_likelihood(rays, lik, camera_height_m, dist.ceiling_height_m, top, params)
+            }
+            _ => match_layout(rays, &dist, top, params),
+        };
+        (scores, poses, dist)
+    };
+    // Each height is tried on every `CEILING_SEARCH_STRIDE`-th place only (the best fit moves
+    // little between neighbouring places), then the whole plan is matched at the height kept.
+    let coarse = rays.every(CEILING_SEARCH_STRIDE);
+    let mut best: Option<(f64, f64)> = None;
+    for c in ceiling_candidates(params, camera_height_m) {
+        let dist = boundaries.distances(&Camera { height_m: camera_height_m, ceiling_m: Some(c) });
+        let (_, poses) = match &boundaries.likelihood {
+            Some(lik) if params.likelihood => match_likelihood(&coarse, lik, camera_height_m, c, 1, params),
+            _ => match_layout(&coarse, &dist, 1, params),
+        };
+        let s = poses.first().map_or(f64::NEG_INFINITY, |p| p.score);
+        if best.is_none_or(|(_, b)| s > b) {
+            best = Some((c, s));
+        }
+    }
+    one(best.map(|(c, _)| c))
+}
+
+/// [`match_unknown_ceiling`] tries each height on every this many places.
+const CEILING_SEARCH_STRIDE: usize = 4;
 
 /// The default [`MatchParams::likelihood_cap`].
 pub const LIKELIHOOD_CAP: f32 = 3.0;
@@ -274,23 +356,32 @@ pub fn match_layout(
     let mut best = vec![(f32::INFINITY, 0usize); n];
     let mut fbuf = vec![0.0f32; 2 * RAYS];
     let mut cbuf = vec![0.0f32; 2 * RAYS];
+    // Per place, the cost of every heading `s` at once: column by column (in the same order as
+    // one heading at a time, so the sums are the same), the headings contiguous in memory.
+    let mut cost = [0.0f32; RAYS];
     for (k, b) in best.iter_mut().enumerate() {
         fbuf[..RAYS].copy_from_slice(&rays.floor[k * RAYS..(k + 1) * RAYS]);
         fbuf.copy_within(0..RAYS, RAYS);
         cbuf[..RAYS].copy_from_slice(&rays.ceiling[k * RAYS..(k + 1) * RAYS]);
         cbuf.copy_within(0..RAYS, RAYS);
-        for s in 0..RAYS {
-            let mut cost = 0.0f32;
-            for c in 0..COLUMNS {
-                cost += (lf[c] - fbuf[s + step * c]).abs().min(ROBUST);
+        cost.fill(0.0);
+        for (c, &l) in lf.iter().enumerate().take(COLUMNS) {
+            let row = &fbuf[step * c..step * c + RAYS];
+            for (acc, &r) in cost.iter_mut().zip(row) {
+                *acc += (l - r).abs().min(ROBUST);
             }
-            if use_ceiling {
-                for c in 0..COLUMNS {
-                    cost += wc * (lc[c] - cbuf[s + step * c]).abs().min(ROBUST);
+        }
+        if use_ceiling {
+            for (c, &l) in lc.iter().enumerate().take(COLUMNS) {
+                let row = &cbuf[step * c..step * c + RAYS];
+                for (acc, &r) in cost.iter_mut().zip(row) {
+                    *acc += wc * (l - r).abs().min(ROBUST);
                 }
             }
-            if cost < b.0 {
-                *b = (cost, s);
+        }
+        for (s, &v) in cost.iter().enumerate() {
+            if v < b.0 {
+                *b = (v, s);
             }
         }
     }

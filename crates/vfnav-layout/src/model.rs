@@ -165,23 +165,37 @@ impl PhotoLocalizer {
             });
         }
         let boundaries = self.model.predict(image)?;
-        let distances = boundaries.distances(camera);
+        let camera = crate::geometry::Camera { ceiling_m: camera.ceiling_m.or(plan.ceiling_m), ..*camera };
+        camera.validate()?;
         if self.params.likelihood && boundaries.likelihood.is_none() {
             return Err(LayoutError::Input {
                 what: "layout model",
                 reason: "has no likelihood head to match on: train one with `vfnav train-layout --bins N`, or match without --likelihood".into(),
             });
         }
-        let (scores, poses) = match &boundaries.likelihood {
-            Some(lik) if self.params.likelihood => crate::geometry::match_likelihood(
+        let (scores, poses, distances) = match camera.ceiling_m {
+            None => crate::geometry::match_unknown_ceiling(
                 &rays,
-                lik,
+                &boundaries,
                 camera.height_m,
-                distances.ceiling_height_m,
                 top.max(1),
                 &self.params,
             ),
-            _ => crate::geometry::match_layout(&rays, &distances, top.max(1), &self.params),
+            Some(_) => {
+                let distances = boundaries.distances(&camera);
+                let (scores, poses) = match &boundaries.likelihood {
+                    Some(lik) if self.params.likelihood => crate::geometry::match_likelihood(
+                        &rays,
+                        lik,
+                        camera.height_m,
+                        distances.ceiling_height_m,
+                        top.max(1),
+                        &self.params,
+                    ),
+                    _ => crate::geometry::match_layout(&rays, &distances, top.max(1), &self.params),
+                };
+                (scores, poses, distances)
+            }
         };
         Ok(PhotoFix { poses, scores, rays, boundaries, distances })
     }

@@ -1,12 +1,12 @@
 //! The layout geometry without a network: exact boundaries localize, an unknown ceiling is
-//! estimated from the two boundaries, the rays' cache survives a round trip and rejects a
-//! corrupt file.
+//! estimated from the two boundaries or found by matching, the match scores every heading as
+//! one at a time would, the rays' cache survives a round trip and rejects a corrupt file.
 #![allow(clippy::unwrap_used)]
 
 use vfnav_floorplan::{Building, BuildingParams, Door, FloorPlan, Wall};
 use vfnav_layout::{
-    BinLikelihood, Boundaries, COLUMNS, Camera, MatchParams, PlanRays, match_layout, match_likelihood,
-    true_boundaries,
+    BinLikelihood, Boundaries, COLUMNS, Camera, MatchParams, PlanRays, RAYS, ceiling_candidates,
+    match_layout, match_likelihood, match_unknown_ceiling, true_boundaries,
 };
 
 /// Two rooms (5 × 4 and 3 × 4 m) joined by a door, so that distances through the doorway
@@ -69,6 +69,81 @@ fn a_ceiling_of_weight_zero_is_not_heard_and_one_of_weight_one_is() {
     assert!(err(0.0) < 0.15, "{}", err(0.0));
     // With the wrong ceiling weighed as much as the right floor, the fit is elsewhere.
     assert!(err(1.0) > 0.3, "{}", err(1.0));
+}
+
+#[test]
+fn the_match_scores_every_heading_as_scoring_one_heading_at_a_time_does() {
+    let building = Building::new(plan(), BuildingParams::default()).unwrap();
+    let rays = PlanRays::new(&building);
+    let cam = Camera { height_m: 1.45, ceiling_m: Some(2.7) };
+    let mut seen = true_boundaries(&building, [6.5, 1.1], 1.0, &cam, 2.7);
+    // Not an exact view: some columns off, so that the cap and the sums both matter.
+    for c in (0..COLUMNS).step_by(5) {
+        seen.floor_rad[c] *= 0.7;
+        seen.ceiling_rad[c] *= 1.4;
+    }
+    let d = seen.distances(&cam);
+    let params = MatchParams::default();
+    let (scores, _) = match_layout(&rays, &d, 1, &params);
+    // One heading at a time: the floor's columns, then the ceiling's, in column order.
+    let (lf, lc): (Vec<f32>, Vec<f32>) = (
+        d.floor_m.iter().map(|x| x.max(0.05).ln() as f32).collect(),
+        d.ceiling_m.iter().map(|x| x.max(0.05).ln() as f32).collect(),
+    );
+    let (step, wc) = (RAYS / COLUMNS, params.ceiling_weight);
+    for (k, got) in scores.iter().enumerate() {
+        let ray = |v: &[f32], s: usize, c: usize| v[k * RAYS + (s + step * c) % RAYS];
+        let mut best = f32::INFINITY;
+        for s in 0..RAYS {
+            let mut cost = 0.0f32;
+            for c in 0..COLUMNS {
+                cost += (lf[c] - ray(&rays.floor, s, c)).abs().min(0.6);
+            }
+            for c in 0..COLUMNS {
+                cost += wc * (lc[c] - ray(&rays.ceiling, s, c)).abs().min(0.6);
+            }
+            best = best.min(cost);
+        }
+        let want = (-(best as f64 / (COLUMNS as f64 * (1.0 + wc as f64))) / 0.25).exp();
+        assert_eq!(*got, want, "place {k}");
+    }
+}
+
+#[test]
+fn the_ceiling_search_finds_the_ceiling_the_boundaries_ratio_reads_too_high() {
+    let building = Building::new(plan(), BuildingParams::default()).unwrap();
+    let rays = PlanRays::new(&building);
+    let cam = Camera { height_m: 1.45, ceiling_m: Some(2.7) };
+    let mut seen = true_boundaries(&building, [1.3, 2.9], 200f64.to_radians(), &cam, 2.7);
+    // The floor boundary put on a higher edge of the wall (a skirting, a sill: far too far) in
+    // three columns of five, as on photographs (docs/LAYOUT.md); the ceiling boundary exact.
+    for (c, e) in seen.floor_rad.iter_mut().enumerate() {
+        if c % 5 < 3 {
+            *e *= 0.4;
+        }
+    }
+    // The ratio of the two boundaries then reads the ceiling far too high ...
+    let ratio = seen.distances(&Camera { ceiling_m: None, ..cam });
+    assert!(ratio.ceiling_height_m > 2.95, "{}", ratio.ceiling_height_m);
+    // ... while the search over heights of 2.2–3.2 m, matched against the plan, finds it.
+    let params = MatchParams::default();
+    let cands = ceiling_candidates(&params, cam.height_m);
+    assert_eq!(cands.len(), 11);
+    assert!((cands[0] - 2.2).abs() < 1e-9 && (cands[10] - 3.2).abs() < 1e-9);
+    let (scores, best, d) = match_unknown_ceiling(&rays, &seen, cam.height_m, 1, &params);
+    assert!((d.ceiling_height_m - 2.7).abs() < 0.01, "{}", d.ceiling_height_m);
+    assert_eq!(scores.len(), rays.points.len());
+    assert!(best[0].score > 0.0 && best[0].score <= 1.0);
+    // Without candidates (a camera above the range, or the search off) it is the ratio's.
+    let off = MatchParams { ceiling_search_steps: 0, ..params };
+    let (_, _, d) = match_unknown_ceiling(&rays, &seen, cam.height_m, 1, &off);
+    assert_eq!(d.ceiling_height_m, ratio.ceiling_height_m);
+    assert!(ceiling_candidates(&params, 3.0).is_empty());
+    // The coarse places of the search: every 4th, in order.
+    let coarse = rays.every(4);
+    assert_eq!(coarse.points.len(), rays.points.len().div_ceil(4));
+    assert_eq!(coarse.points[1], rays.points[4]);
+    assert_eq!(coarse.floor[RAYS..2 * RAYS], rays.floor[4 * RAYS..5 * RAYS]);
 }
 
 /// A likelihood head's output that puts, per column, the given share of its mass in a narrow

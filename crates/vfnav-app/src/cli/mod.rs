@@ -250,6 +250,69 @@ pub enum Command {
         /// The likelihood match's blur of the distribution, bins.
         #[arg(long, default_value_t = vfnav_layout::LIKELIHOOD_BLUR)]
         likelihood_blur: f32,
+        /// With the ceiling estimated (the photo's `unknown ceiling` columns): this many ceiling
+        /// heights of 2.2–3.2 m are each matched and the best-fitting kept (0: estimated from the
+        /// boundaries' ratio).
+        #[arg(long, default_value_t = vfnav_layout::CEILING_SEARCH_STEPS)]
+        ceiling_search_steps: usize,
+        /// Models folder (layout.pt)
+        #[arg(long, default_value_os_t = vfnav_models::default_models_dir())]
+        models: PathBuf,
+    },
+    /// `vfnav localize` on photo-like renders at random places of whole plans (the simulator's
+    /// stand-in for a real home's photographs): recall at 0.5 and 1 m, the room found, the
+    /// ceiling estimated (docs/LAYOUT.md, "Whole plans").
+    PhotoEval {
+        /// Plan files or folders.
+        #[arg(long, required = true, num_args = 1..)]
+        plans: Vec<PathBuf>,
+        /// Photos per plan.
+        #[arg(long, default_value_t = 8)]
+        per_plan: usize,
+        /// The camera's height above the floor, metres.
+        #[arg(long, default_value_t = 1.435)]
+        camera_height_m: f64,
+        /// The range each plan's ceiling is drawn from, metres: LO,HI.
+        #[arg(long, value_delimiter = ',', default_values_t = [2.2, 2.6])]
+        ceiling_range: Vec<f64>,
+        /// Tell the localizer the true ceiling (else it estimates it from the panorama, as
+        /// `vfnav localize` without `--ceiling-m`).
+        #[arg(long)]
+        tell_ceiling: bool,
+        /// Furniture density (0: a vacant home, 1: the benchmark's furnishing).
+        #[arg(long, default_value_t = 0.0)]
+        furniture_density: f64,
+        /// Camera tilt (roll and pitch) of up to this many degrees, with random exposure, white
+        /// balance, noise, blur, vignetting and seams.
+        #[arg(long, default_value_t = 2.0)]
+        tilt_deg: f32,
+        /// Clean renders: no camera effects and no tilt.
+        #[arg(long)]
+        clean: bool,
+        /// Poses listed besides the best (recall among them is reported too).
+        #[arg(long, default_value_t = 4)]
+        top: usize,
+        /// Seed of the scenes, places and effects.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Weight of the ceiling boundary against the floor boundary in the match.
+        #[arg(long, default_value_t = vfnav_layout::CEILING_WEIGHT)]
+        ceiling_weight: f32,
+        /// Without the ceiling given: this many ceiling heights of 2.2–3.2 m are each matched and
+        /// the best-fitting kept (0: estimated from the boundaries' ratio).
+        #[arg(long, default_value_t = vfnav_layout::CEILING_SEARCH_STEPS)]
+        ceiling_search_steps: usize,
+        /// A real-rooms folder (docs/LAYOUT.md): render nothing; give each place's exact layout
+        /// the errors the layout network makes on one of its photos (per column, turned at
+        /// random), to see how real photos' errors fare in whole plans.
+        #[arg(long)]
+        real_errors: Option<PathBuf>,
+        /// Which photos of `--real-errors`: the validation homes, the benchmark homes, or all.
+        #[arg(long, value_enum, default_value_t = crate::photo_cmds::RoomSet::Validation)]
+        rooms: crate::photo_cmds::RoomSet,
+        /// Per-photo results and the summary (JSON).
+        #[arg(long)]
+        out: Option<PathBuf>,
         /// Models folder (layout.pt)
         #[arg(long, default_value_os_t = vfnav_models::default_models_dir())]
         models: PathBuf,
@@ -516,6 +579,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             likelihood,
             likelihood_cap,
             likelihood_blur,
+            ceiling_search_steps,
             models,
         } => {
             let matching = vfnav_layout::MatchParams {
@@ -523,6 +587,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 likelihood,
                 likelihood_cap,
                 likelihood_blur,
+                ceiling_search_steps,
                 ..Default::default()
             };
             let opts = crate::photo_cmds::RealRoomsOptions { png_dir: png, set: rooms, matching };
@@ -548,6 +613,88 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 );
             }
             println!("{}", crate::photo_cmds::summarize(&rows));
+            if let Some(o) = &out {
+                println!("wrote {}", o.display());
+            }
+            Ok(())
+        }
+        Command::PhotoEval {
+            plans,
+            per_plan,
+            camera_height_m,
+            ceiling_range,
+            tell_ceiling,
+            furniture_density,
+            tilt_deg,
+            clean,
+            top,
+            seed,
+            ceiling_weight,
+            ceiling_search_steps,
+            real_errors,
+            rooms,
+            out,
+            models,
+        } => {
+            let matching =
+                vfnav_layout::MatchParams { ceiling_weight, ceiling_search_steps, ..Default::default() };
+            if !(ceiling_weight.is_finite() && ceiling_weight >= 0.0) {
+                anyhow::bail!("--ceiling-weight {ceiling_weight}: give a weight of 0 or more");
+            }
+            let mut opts = crate::photo_eval::PhotoEvalOptions {
+                per_plan,
+                camera_height_m,
+                ceiling_range_m: match ceiling_range[..] {
+                    [lo, hi] => [lo, hi],
+                    _ => anyhow::bail!("--ceiling-range: give two heights, LO,HI (metres)"),
+                },
+                tell_ceiling,
+                furniture_density,
+                effects_tilt_deg: (!clean).then_some(tilt_deg),
+                top,
+                seed,
+                matching,
+                real_errors: Vec::new(),
+            };
+            opts.validate()?;
+            vfnav_models::set_threads(1);
+            let loc = vfnav_layout::PhotoLocalizer::new(
+                crate::photo_cmds::layout_model(&models)?,
+                Some(vfnav_descriptor::cache::default_cache_dir()),
+            )
+            .with_params(matching);
+            if let Some(dir) = &real_errors {
+                opts.real_errors = crate::photo_cmds::real_error_profiles(dir, rooms, &loc)?;
+                println!(
+                    "errors of {} real photos ({rooms:?} homes of {})",
+                    opts.real_errors.len(),
+                    dir.display()
+                );
+            }
+            let (rows, s) = crate::photo_eval::photo_eval(&plans, &loc, &opts, out.as_deref())?;
+            println!(
+                "| plan | photos | within 0.5 m | within 1 m | within 1 m among the best {} | in the right room | median error m |",
+                top + 1
+            );
+            println!("|---|---|---|---|---|---|---|");
+            let mut names: Vec<&str> = rows.iter().map(|r| r.plan.as_str()).collect();
+            names.dedup();
+            for n in names {
+                let part: Vec<_> = rows.iter().filter(|r| r.plan == n).cloned().collect();
+                let p = crate::photo_eval::summarize(&part);
+                println!(
+                    "| {n} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",
+                    p.photos, p.recall_0_5m, p.recall_1m, p.recall_1m_top, p.same_room, p.median_error_m
+                );
+            }
+            println!(
+                "| **all** | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.2} |",
+                s.photos, s.recall_0_5m, s.recall_1m, s.recall_1m_top, s.same_room, s.median_error_m
+            );
+            println!(
+                "within 1 m and 30°: {:.3}; a random place within 1 m: {:.3}",
+                s.recall_1m_30deg, s.chance_1m
+            );
             if let Some(o) = &out {
                 println!("wrote {}", o.display());
             }
