@@ -380,6 +380,10 @@ pub fn real_rooms(
     if !(m.likelihood_blur.is_finite() && (0.0..=16.0).contains(&m.likelihood_blur)) {
         bail!("--likelihood-blur {}: give a blur of 0 to 16 bins", m.likelihood_blur);
     }
+    if m.ceiling_search_steps > 100 {
+        bail!("--ceiling-search-steps {}: give at most 100 heights", m.ceiling_search_steps);
+    }
+    m.validate()?;
     let files = room_files(dir, set)?;
     if let Some(o) = out {
         vfnav_eval::ensure_parent(o)?;

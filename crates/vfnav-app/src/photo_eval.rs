@@ -122,6 +122,7 @@ impl PhotoEvalOptions {
         {
             bail!("--tilt-deg {t}: give a tilt of 0 to 10 degrees");
         }
+        self.matching.validate()?;
         Ok(())
     }
 }

@@ -343,7 +343,7 @@ fn photo_eval_localizes_renders_in_whole_plans_and_carries_a_photos_errors_over(
 }
 
 #[test]
-fn the_localizer_takes_the_plans_ceiling_when_the_camera_gives_none() {
+fn the_localizer_takes_the_plans_ceiling_when_the_camera_gives_none_and_refuses_bad_parameters() {
     let dir = tempfile::tempdir().unwrap();
     let rooms = stand_in(dir.path());
     let mut plan = vfnav_floorplan::FloorPlan::read(dir.path().join("l-room-plan.json")).unwrap();
@@ -360,4 +360,9 @@ fn the_localizer_takes_the_plans_ceiling_when_the_camera_gives_none() {
     let c = loc.localize_detailed(&plan, &photo, &cam, 1).unwrap().distances.ceiling_height_m;
     let cands = vfnav_layout::ceiling_candidates(&vfnav_layout::MatchParams::default(), 1.6);
     assert!(cands.iter().any(|x| (x - c).abs() < 1e-9), "{c}");
+    // Parameters out of range are refused, not matched with.
+    let bad = vfnav_layout::MatchParams { ceiling_search_m: [3.0, 2.0], ..Default::default() };
+    let loc = loc.with_params(bad);
+    let err = loc.localize_detailed(&plan, &photo, &cam, 1).unwrap_err().to_string();
+    assert!(err.contains("match parameters") && err.contains("ceiling_search_m"), "{err}");
 }

@@ -270,6 +270,35 @@ impl Default for MatchParams {
     }
 }
 
+impl MatchParams {
+    /// Refuses a value that would match wrongly or not at all: a negative or non-finite
+    /// separation or ceiling weight, a likelihood cap that is not positive, a blur outside 0–16
+    /// bins, more than 100 search heights, or a search range that is not 0 < lo ≤ hi < 20 m.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |reason: String| Err(LayoutError::Input { what: "match parameters", reason });
+        if !(self.min_sep_m.is_finite() && self.min_sep_m >= 0.0) {
+            return bad(format!("min_sep_m {} must be 0 m or more", self.min_sep_m));
+        }
+        if !(self.ceiling_weight.is_finite() && self.ceiling_weight >= 0.0) {
+            return bad(format!("ceiling_weight {} must be 0 or more", self.ceiling_weight));
+        }
+        if !(self.likelihood_cap.is_finite() && self.likelihood_cap > 0.0) {
+            return bad(format!("likelihood_cap {} must be above 0", self.likelihood_cap));
+        }
+        if !(self.likelihood_blur.is_finite() && (0.0..=16.0).contains(&self.likelihood_blur)) {
+            return bad(format!("likelihood_blur {} must be 0 to 16 bins", self.likelihood_blur));
+        }
+        if self.ceiling_search_steps > 100 {
+            return bad(format!("ceiling_search_steps {} must be at most 100", self.ceiling_search_steps));
+        }
+        let [lo, hi] = self.ceiling_search_m;
+        if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && lo <= hi && hi < 20.0) {
+            return bad(format!("ceiling_search_m [{lo}, {hi}] must be 0 < lo ≤ hi < 20 m"));
+        }
+        Ok(())
+    }
+}
+
 /// The default [`MatchParams::ceiling_search_steps`].
 pub const CEILING_SEARCH_STEPS: usize = 11;
 /// The default [`MatchParams::ceiling_search_m`]: the ceilings of homes and offices.

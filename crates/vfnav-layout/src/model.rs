@@ -122,7 +122,7 @@ impl PhotoLocalizer {
         Self { model, cache_dir, params: crate::geometry::MatchParams::default() }
     }
 
-    /// With other matching parameters (`min_sep_m`, the ceiling's weight).
+    /// With other matching parameters (checked by [`crate::MatchParams::validate`] when localizing).
     pub fn with_params(self, params: crate::geometry::MatchParams) -> Self {
         Self { params, ..self }
     }
@@ -153,6 +153,7 @@ impl PhotoLocalizer {
         top: usize,
     ) -> Result<PhotoFix> {
         camera.validate()?;
+        self.params.validate()?;
         crate::panorama::check_aspect(image.width, image.height)
             .map_err(|reason| LayoutError::Input { what: "panorama", reason })?;
         let building =

@@ -146,6 +146,25 @@ fn the_ceiling_search_finds_the_ceiling_the_boundaries_ratio_reads_too_high() {
     assert_eq!(coarse.floor[RAYS..2 * RAYS], rays.floor[4 * RAYS..5 * RAYS]);
 }
 
+#[test]
+fn match_parameters_out_of_range_are_refused_by_name() {
+    assert!(MatchParams::default().validate().is_ok());
+    let d = MatchParams::default();
+    for (bad, name) in [
+        (MatchParams { ceiling_weight: f32::NAN, ..d }, "ceiling_weight"),
+        (MatchParams { ceiling_weight: -0.5, ..d }, "ceiling_weight"),
+        (MatchParams { min_sep_m: -1.0, ..d }, "min_sep_m"),
+        (MatchParams { likelihood_cap: 0.0, ..d }, "likelihood_cap"),
+        (MatchParams { likelihood_blur: 40.0, ..d }, "likelihood_blur"),
+        (MatchParams { ceiling_search_steps: 5_000, ..d }, "ceiling_search_steps"),
+        (MatchParams { ceiling_search_m: [3.2, 2.2], ..d }, "ceiling_search_m"),
+        (MatchParams { ceiling_search_m: [0.0, f64::INFINITY], ..d }, "ceiling_search_m"),
+    ] {
+        let err = bad.validate().unwrap_err().to_string();
+        assert!(err.starts_with("match parameters: ") && err.contains(name), "{err}");
+    }
+}
+
 /// A likelihood head's output that puts, per column, the given share of its mass in a narrow
 /// Gaussian at each of the given elevations (radians) and the rest spread evenly.
 fn peaks(per_column: &[Vec<(f32, f32)>], lo: f32, bins: usize) -> Vec<f32> {
