@@ -196,8 +196,8 @@ pub fn summarize(rows: &[PhotoEvalRow]) -> PhotoEvalSummary {
     }
 }
 
-/// The photos' random places: free cells of the furnished scene (where a robot or a tripod
-/// stands), uniform over the floor, each with a uniform heading.
+/// The photos' random places: uniform over the free cells of the furnished scene (where a robot
+/// or a tripod stands) and within each cell, each with a uniform heading.
 fn random_poses(world: &vfnav_sim::World, n: usize, rng: &mut ChaCha8Rng) -> anyhow::Result<Vec<[f64; 3]>> {
     let nav = world.nav();
     let spec = *nav.spec();
@@ -217,7 +217,11 @@ fn random_poses(world: &vfnav_sim::World, n: usize, rng: &mut ChaCha8Rng) -> any
         .map(|_| {
             let (i, j) = spec.cell(free[rng.random_range(0..free.len())]);
             let c = spec.center(i, j);
-            [c[0], c[1], rng.random_range(0.0..std::f64::consts::TAU)]
+            // Anywhere in the cell, not only at its centre (the match's places are cell centres).
+            let h = 0.5 * spec.res;
+            let p = [c[0] + rng.random_range(-h..h), c[1] + rng.random_range(-h..h)];
+            let p = if nav.is_free(p) && world.building().room_at(p).is_some() { p } else { c };
+            [p[0], p[1], rng.random_range(0.0..std::f64::consts::TAU)]
         })
         .collect())
 }
@@ -281,20 +285,14 @@ pub fn photo_eval(
                     ceiling,
                 );
                 let boundaries = with_errors(&truth, profile, shift);
-                let (scores, poses, distances) = match cam.ceiling_m {
-                    None => vfnav_layout::match_unknown_ceiling(
-                        rays,
-                        &boundaries,
-                        cam.height_m,
-                        opts.top + 1,
-                        &opts.matching,
-                    ),
-                    Some(_) => {
-                        let d = boundaries.distances(&cam);
-                        let (s, p) = vfnav_layout::match_layout(rays, &d, opts.top + 1, &opts.matching);
-                        (s, p, d)
-                    }
-                };
+                let (scores, poses, distances) = vfnav_layout::locate_layout(
+                    &building,
+                    rays,
+                    &boundaries,
+                    &cam,
+                    opts.top + 1,
+                    &opts.matching,
+                );
                 vfnav_layout::PhotoFix { poses, scores, rays: rays.clone(), boundaries, distances }
             } else {
                 let (w, h) = (1024, 512);
@@ -346,6 +344,7 @@ pub fn photo_eval(
                 "ceiling_weight": opts.matching.ceiling_weight,
                 "ceiling_search_steps": opts.matching.ceiling_search_steps,
                 "ceiling_search_m": opts.matching.ceiling_search_m,
+                "refine": opts.matching.refine,
             },
             "photos": rows,
             "summary": summary,

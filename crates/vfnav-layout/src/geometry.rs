@@ -254,6 +254,9 @@ pub struct MatchParams {
     pub ceiling_search_steps: usize,
     /// The range of that search, metres.
     pub ceiling_search_m: [f64; 2],
+    /// [`locate_layout`] looks around each best pose, which [`match_layout`] gives on the
+    /// plan's 0.1 m cells and 2.8° headings, at finer offsets ([`refine_pose`]).
+    pub refine: bool,
 }
 
 impl Default for MatchParams {
@@ -266,6 +269,7 @@ impl Default for MatchParams {
             likelihood_blur: LIKELIHOOD_BLUR,
             ceiling_search_steps: CEILING_SEARCH_STEPS,
             ceiling_search_m: CEILING_SEARCH_M,
+            refine: true,
         }
     }
 }
@@ -357,6 +361,113 @@ pub fn match_unknown_ceiling(
 
 /// [`match_unknown_ceiling`] tries each height on every this many places.
 const CEILING_SEARCH_STRIDE: usize = 4;
+
+/// The cost [`match_layout`] gives `dist` at place `p` and heading `yaw_rad`, the rays cast
+/// afresh (so at any place and heading, not only the plan's cells and ray bearings).
+fn cost_at(
+    caster: &RayCaster,
+    lf: &[f32],
+    lc: &[f32],
+    wc: f32,
+    p: Point,
+    yaw_rad: f64,
+    hits: &mut Vec<vfnav_floorplan::Hit>,
+) -> f32 {
+    let use_ceiling = lc.len() == COLUMNS && wc > 0.0;
+    let (mut floor, mut ceiling) = (0.0f32, 0.0f32);
+    for c in 0..COLUMNS {
+        let bearing =
+            (yaw_rad + std::f64::consts::TAU * c as f64 / COLUMNS as f64).rem_euclid(std::f64::consts::TAU);
+        caster.cast(p, bearing, MAX_RANGE_M, hits);
+        let f = hits.iter().find(|h| h.kind != HitKind::OpenDoor).map_or(MAX_RANGE_M, |h| h.dist_m);
+        floor += (lf[c] - f.max(0.05).ln() as f32).abs().min(ROBUST);
+        if use_ceiling {
+            let u = hits.first().map_or(MAX_RANGE_M, |h| h.dist_m);
+            ceiling += (lc[c] - u.max(0.05).ln() as f32).abs().min(ROBUST);
+        }
+    }
+    floor + wc * ceiling
+}
+
+/// Offsets of [`refine_pose`]: up to 0.075 m in 0.025 m steps along each axis, up to 2.1° of
+/// heading in 0.7° steps.
+const REFINE_STEPS: i32 = 3;
+const REFINE_M: f64 = 0.025;
+const REFINE_DEG: f64 = 0.7;
+
+/// `pose` (a best pose of [`match_layout`] for `dist`, on the plan's cells and ray bearings)
+/// moved to the best of the finer places and headings round it, its score recomputed; the
+/// places and headings tried include `pose` itself, so the fit never gets worse.
+pub fn refine_pose(
+    caster: &RayCaster,
+    dist: &ColumnDistances,
+    pose: &PoseHypothesis,
+    params: &MatchParams,
+) -> PoseHypothesis {
+    let lf: Vec<f32> = dist.floor_m.iter().map(|d| d.max(0.05).ln() as f32).collect();
+    let lc: Vec<f32> = dist.ceiling_m.iter().map(|d| d.max(0.05).ln() as f32).collect();
+    let wc = params.ceiling_weight.max(0.0);
+    let terms = COLUMNS as f64 * if lc.len() == COLUMNS && wc > 0.0 { 1.0 + wc as f64 } else { 1.0 };
+    let mut hits = Vec::new();
+    let mut best = (f32::INFINITY, [pose.x_m, pose.y_m], pose.yaw_deg);
+    for i in -REFINE_STEPS..=REFINE_STEPS {
+        for j in -REFINE_STEPS..=REFINE_STEPS {
+            let p = [pose.x_m + REFINE_M * i as f64, pose.y_m + REFINE_M * j as f64];
+            for k in -REFINE_STEPS..=REFINE_STEPS {
+                let yaw = pose.yaw_deg + REFINE_DEG * k as f64;
+                let cost = cost_at(caster, &lf, &lc, wc, p, yaw.to_radians(), &mut hits);
+                if cost < best.0 {
+                    best = (cost, p, yaw);
+                }
+            }
+        }
+    }
+    let (cost, p, yaw) = best;
+    PoseHypothesis {
+        x_m: p[0],
+        y_m: p[1],
+        yaw_deg: yaw.rem_euclid(360.0),
+        score: (-(cost as f64 / terms) / 0.25).exp(),
+    }
+}
+
+/// Where in `building` (its rays `rays`) boundaries seen by `camera` were taken: the ceiling
+/// as given, else found by [`match_unknown_ceiling`]; every place and heading matched
+/// ([`match_layout`], or [`match_likelihood`] with `params.likelihood` and a likelihood head);
+/// the best `top` poses refined ([`refine_pose`], with `params.refine`, not for the likelihood
+/// match). Returns the per-place scores, the poses (best first) and the distances used.
+pub fn locate_layout(
+    building: &Building,
+    rays: &PlanRays,
+    boundaries: &Boundaries,
+    camera: &Camera,
+    top: usize,
+    params: &MatchParams,
+) -> (Vec<f64>, Vec<PoseHypothesis>, ColumnDistances) {
+    let top = top.max(1);
+    let (scores, mut poses, distances) = match camera.ceiling_m {
+        None => match_unknown_ceiling(rays, boundaries, camera.height_m, top, params),
+        Some(_) => {
+            let distances = boundaries.distances(camera);
+            let (scores, poses) = match &boundaries.likelihood {
+                Some(lik) if params.likelihood => {
+                    match_likelihood(rays, lik, camera.height_m, distances.ceiling_height_m, top, params)
+                }
+                _ => match_layout(rays, &distances, top, params),
+            };
+            (scores, poses, distances)
+        }
+    };
+    let likelihood = params.likelihood && boundaries.likelihood.is_some();
+    if params.refine && !likelihood {
+        let caster = RayCaster::new(building.plan());
+        for p in &mut poses {
+            *p = refine_pose(&caster, &distances, p, params);
+        }
+        poses.sort_by(|a, b| b.score.total_cmp(&a.score));
+    }
+    (scores, poses, distances)
+}
 
 /// The default [`MatchParams::likelihood_cap`].
 pub const LIKELIHOOD_CAP: f32 = 3.0;

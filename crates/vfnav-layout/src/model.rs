@@ -174,30 +174,8 @@ impl PhotoLocalizer {
                 reason: "has no likelihood head to match on: train one with `vfnav train-layout --bins N`, or match without --likelihood".into(),
             });
         }
-        let (scores, poses, distances) = match camera.ceiling_m {
-            None => crate::geometry::match_unknown_ceiling(
-                &rays,
-                &boundaries,
-                camera.height_m,
-                top.max(1),
-                &self.params,
-            ),
-            Some(_) => {
-                let distances = boundaries.distances(&camera);
-                let (scores, poses) = match &boundaries.likelihood {
-                    Some(lik) if self.params.likelihood => crate::geometry::match_likelihood(
-                        &rays,
-                        lik,
-                        camera.height_m,
-                        distances.ceiling_height_m,
-                        top.max(1),
-                        &self.params,
-                    ),
-                    _ => crate::geometry::match_layout(&rays, &distances, top.max(1), &self.params),
-                };
-                (scores, poses, distances)
-            }
-        };
+        let (scores, poses, distances) =
+            crate::geometry::locate_layout(&building, &rays, &boundaries, &camera, top, &self.params);
         Ok(PhotoFix { poses, scores, rays, boundaries, distances })
     }
 }

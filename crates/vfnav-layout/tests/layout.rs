@@ -1,12 +1,13 @@
 //! The layout geometry without a network: exact boundaries localize, an unknown ceiling is
 //! estimated from the two boundaries or found by matching, the match scores every heading as
-//! one at a time would, the rays' cache survives a round trip and rejects a corrupt file.
+//! one at a time would, a pose between the cells is refined, the rays' cache survives a round trip and rejects a corrupt file.
 #![allow(clippy::unwrap_used)]
 
 use vfnav_floorplan::{Building, BuildingParams, Door, FloorPlan, Wall};
 use vfnav_layout::{
-    BinLikelihood, Boundaries, COLUMNS, Camera, MatchParams, PlanRays, RAYS, ceiling_candidates,
-    match_layout, match_likelihood, match_unknown_ceiling, true_boundaries,
+    BinLikelihood, Boundaries, COLUMNS, Camera, MatchParams, PlanRays, PoseHypothesis, RAYS,
+    ceiling_candidates, locate_layout, match_layout, match_likelihood, match_unknown_ceiling, refine_pose,
+    true_boundaries,
 };
 
 /// Two rooms (5 × 4 and 3 × 4 m) joined by a door, so that distances through the doorway
@@ -144,6 +145,29 @@ fn the_ceiling_search_finds_the_ceiling_the_boundaries_ratio_reads_too_high() {
     assert_eq!(coarse.points.len(), rays.points.len().div_ceil(4));
     assert_eq!(coarse.points[1], rays.points[4]);
     assert_eq!(coarse.floor[RAYS..2 * RAYS], rays.floor[4 * RAYS..5 * RAYS]);
+}
+
+#[test]
+fn a_pose_between_the_cells_and_headings_is_found_by_the_refinement() {
+    let building = Building::new(plan(), BuildingParams::default()).unwrap();
+    let rays = PlanRays::new(&building);
+    let cam = Camera { height_m: 1.45, ceiling_m: Some(2.7) };
+    // Between the 0.1 m cells and the 2.8° headings of the match.
+    let (p, yaw_deg): ([f64; 2], f64) = ([1.333, 2.871], 201.3);
+    let seen = true_boundaries(&building, p, yaw_deg.to_radians(), &cam, 2.7);
+    let coarse_params = MatchParams { refine: false, ..Default::default() };
+    let (_, coarse, _) = locate_layout(&building, &rays, &seen, &cam, 1, &coarse_params);
+    let (_, fine, _) = locate_layout(&building, &rays, &seen, &cam, 1, &MatchParams::default());
+    let err = |h: &PoseHypothesis| (h.x_m - p[0]).hypot(h.y_m - p[1]);
+    let yaw_err =
+        |h: &vfnav_layout::PoseHypothesis| ((h.yaw_deg - yaw_deg + 540.0).rem_euclid(360.0) - 180.0).abs();
+    assert!(err(&coarse[0]) > 0.02 && yaw_err(&coarse[0]) > 0.5, "{:?}", coarse[0]);
+    assert!(err(&fine[0]) < 0.02 && yaw_err(&fine[0]) < 0.4, "{:?}", fine[0]);
+    assert!(fine[0].score > coarse[0].score);
+    // The cell's own pose is among those tried: refining never lowers the fit.
+    let caster = vfnav_floorplan::RayCaster::new(building.plan());
+    let again = refine_pose(&caster, &seen.distances(&cam), &fine[0], &MatchParams::default());
+    assert!(again.score >= fine[0].score);
 }
 
 #[test]

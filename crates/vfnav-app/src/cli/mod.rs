@@ -255,6 +255,10 @@ pub enum Command {
         /// boundaries' ratio).
         #[arg(long, default_value_t = vfnav_layout::CEILING_SEARCH_STEPS)]
         ceiling_search_steps: usize,
+        /// Keep the best poses on the plan's 0.1 m cells and 2.8° headings (no finer look round
+        /// them).
+        #[arg(long)]
+        no_refine: bool,
         /// Models folder (layout.pt)
         #[arg(long, default_value_os_t = vfnav_models::default_models_dir())]
         models: PathBuf,
@@ -302,6 +306,10 @@ pub enum Command {
         /// the best-fitting kept (0: estimated from the boundaries' ratio).
         #[arg(long, default_value_t = vfnav_layout::CEILING_SEARCH_STEPS)]
         ceiling_search_steps: usize,
+        /// Keep the best poses on the plan's 0.1 m cells and 2.8° headings (no finer look round
+        /// them).
+        #[arg(long)]
+        no_refine: bool,
         /// A real-rooms folder (docs/LAYOUT.md): render nothing; give each place's exact layout
         /// the errors the layout network makes on one of its photos (per column, turned at
         /// random), to see how real photos' errors fare in whole plans.
@@ -580,6 +588,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             likelihood_cap,
             likelihood_blur,
             ceiling_search_steps,
+            no_refine,
             models,
         } => {
             let matching = vfnav_layout::MatchParams {
@@ -588,6 +597,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 likelihood_cap,
                 likelihood_blur,
                 ceiling_search_steps,
+                refine: !no_refine,
                 ..Default::default()
             };
             let opts = crate::photo_cmds::RealRoomsOptions { png_dir: png, set: rooms, matching };
@@ -631,13 +641,18 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             seed,
             ceiling_weight,
             ceiling_search_steps,
+            no_refine,
             real_errors,
             rooms,
             out,
             models,
         } => {
-            let matching =
-                vfnav_layout::MatchParams { ceiling_weight, ceiling_search_steps, ..Default::default() };
+            let matching = vfnav_layout::MatchParams {
+                ceiling_weight,
+                ceiling_search_steps,
+                refine: !no_refine,
+                ..Default::default()
+            };
             if !(ceiling_weight.is_finite() && ceiling_weight >= 0.0) {
                 anyhow::bail!("--ceiling-weight {ceiling_weight}: give a weight of 0 or more");
             }
