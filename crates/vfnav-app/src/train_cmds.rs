@@ -561,6 +561,8 @@ pub struct LayoutRun {
     pub clutter: f64,
     /// Furniture pieces in the clutter.
     pub furniture_clutter: bool,
+    /// Skirting boards, door leaves and JPEG compression in the training panoramas.
+    pub fittings: bool,
     /// Dilations of the network's context blocks.
     pub context: Vec<i64>,
     /// Bins per boundary of the likelihood head (0: none).
@@ -596,6 +598,7 @@ pub fn train_layout(out: &Path, run: &LayoutRun) -> anyhow::Result<()> {
     }
     cfg.clutter = run.clutter;
     cfg.furniture_clutter = run.furniture_clutter;
+    cfg.fittings = run.fittings;
     if !run.context.is_empty() {
         cfg.net.context = run.context.clone();
     }

@@ -46,6 +46,10 @@ pub struct TrainConfig {
     /// Share of panoramas with clutter painted in ([`crate::clutter`]).
     #[serde(default)]
     pub clutter: f64,
+    /// Fittings in the photo-like looks (`vfnav_sim::photo::fittings`: skirting boards, hinged
+    /// door leaves) and JPEG compression (quality 30–90) in half of the panoramas.
+    #[serde(default)]
+    pub fittings: bool,
     /// Whether the clutter includes furniture pieces over the floor boundary.
     #[serde(default)]
     pub furniture_clutter: bool,
@@ -73,6 +77,7 @@ impl Default for TrainConfig {
             tilt_deg: 3.0,
             clutter: 0.0,
             furniture_clutter: true,
+            fittings: false,
             bin_weight: default_bin_weight(),
             seed: 0,
             keep_images: false,
@@ -153,10 +158,16 @@ fn render_group(h: &House, cfg: &TrainConfig, rng: &mut ChaCha8Rng, out: &mut Ve
     let cam = random_camera(rng, 180.0);
     let look: u64 = rng.random();
     let flat = rng.random_bool(cfg.flat_share);
-    let scene = if flat { h.world.scene().clone() } else { realistic_scene(h.world.scene(), look) };
+    let mut scene = if flat { h.world.scene().clone() } else { realistic_scene(h.world.scene(), look) };
+    let mut look_realism = realism(&h.building, look);
+    if cfg.fittings && !flat {
+        let (skirting, leaves) = vfnav_sim::photo::fittings(&scene, cam.door_height_m, look);
+        look_realism.skirting = skirting;
+        scene.furniture.extend(leaves);
+    }
     let mut r = Renderer::for_building(&scene, &h.building, cam);
     if !flat {
-        r = r.with_realism(realism(&h.building, look));
+        r = r.with_realism(look_realism);
     }
     let mut img = Image::new(w, ht);
     let mut hits = Vec::new();
@@ -184,6 +195,9 @@ fn render_group(h: &House, cfg: &TrainConfig, rng: &mut ChaCha8Rng, out: &mut Ve
             crate::clutter::paint(&mut img, &level_label, COLUMNS, cfg.furniture_clutter, rng);
         }
         fx.apply(&mut img, 180.0);
+        if cfg.fittings && rng.random_bool(0.5) {
+            jpeg_round_trip(&mut img, rng.random_range(30..=90));
+        }
         let mut label = vec![0.0f32; 2 * COLUMNS];
         for c in 0..COLUMNS {
             // The tilt moved column 4c's content up by its offset.
@@ -191,6 +205,25 @@ fn render_group(h: &House, cfg: &TrainConfig, rng: &mut ChaCha8Rng, out: &mut Ve
         }
         let image = cfg.keep_images.then(|| img.clone());
         out.push(Sample { input: network_input(&img, w, ht), label, image });
+    }
+}
+
+/// `img` compressed as a JPEG of `quality` and read back (the blocks and ringing of a real
+/// camera's files); left as it was if the encoder fails.
+fn jpeg_round_trip(img: &mut Image, quality: u8) {
+    let Some(buf) = image::RgbImage::from_raw(img.width as u32, img.height as u32, img.data.clone()) else {
+        return;
+    };
+    let mut bytes = Vec::new();
+    let enc = image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, quality);
+    if buf.write_with_encoder(enc).is_err() {
+        return;
+    }
+    if let Ok(back) = image::load_from_memory_with_format(&bytes, image::ImageFormat::Jpeg) {
+        let back = back.to_rgb8();
+        if back.width() as usize == img.width && back.height() as usize == img.height {
+            img.data.copy_from_slice(back.as_raw());
+        }
     }
 }
 
@@ -430,6 +463,27 @@ impl Trainer {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_jpeg_round_trip_keeps_the_picture_but_not_to_the_byte() {
+        let mut img = Image::new(64, 32);
+        for (i, x) in img.data.iter_mut().enumerate() {
+            // Smooth bands with a fine checker on top: blocks and ringing change it.
+            *x = ((i / 3 % 64) as u8).wrapping_mul(3).wrapping_add(if (i / 3 / 64 + i / 3) % 2 == 0 {
+                40
+            } else {
+                0
+            });
+        }
+        let before = img.clone();
+        jpeg_round_trip(&mut img, 30);
+        assert_eq!((img.width, img.height, img.data.len()), (64, 32, 64 * 32 * 3));
+        assert_ne!(img, before);
+        let mean_diff =
+            img.data.iter().zip(&before.data).map(|(a, b)| (*a as f64 - *b as f64).abs()).sum::<f64>()
+                / img.data.len() as f64;
+        assert!(mean_diff < 40.0, "{mean_diff}");
+    }
 
     #[test]
     fn the_likelihood_targets_sum_to_one_and_peak_at_the_labels_bin() {

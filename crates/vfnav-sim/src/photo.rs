@@ -126,7 +126,58 @@ pub fn realism(building: &Building, seed: u64) -> Realism {
         window_gain: rng.random_range(1.1..2.0),
         sun,
         corner_shade: rng.random_range(0.0..0.35),
+        skirting: None,
     }
+}
+
+/// Fittings real homes have and the plain scenes lack, drawn from `seed`: a skirting board for
+/// [`Realism::skirting`] (white, wood or dark, 5–15 cm; none in one of six) and, in half of the
+/// plan's open doors, a hinged leaf of `door_height_m` swung 20–110° from its wall into one
+/// side (a thin box of the doors' colour, furniture to the layout labels: the boundaries run
+/// behind it).
+pub fn fittings(
+    scene: &Scene,
+    door_height_m: f64,
+    seed: u64,
+) -> (Option<(f64, Rgb)>, Vec<crate::scene::Furniture>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5048_4f54_4f00_0003);
+    let skirting = if rng.random_bool(1.0 / 6.0) {
+        Some((0.0, [0, 0, 0]))
+    } else {
+        let color = pick(
+            &mut rng,
+            &[[246, 246, 242], [236, 232, 222], [150, 108, 70], [96, 80, 66], [60, 58, 56]],
+            8,
+        );
+        Some((rng.random_range(0.05..0.15), color))
+    };
+    let mut leaves = Vec::new();
+    for d in scene.plan.doors.iter().filter(|d| d.open) {
+        if !rng.random_bool(0.5) {
+            continue;
+        }
+        let (a, b) = if rng.random_bool(0.5) { (d.a, d.b) } else { (d.b, d.a) };
+        let w = (b[0] - a[0]).hypot(b[1] - a[1]);
+        if w < 0.3 {
+            continue;
+        }
+        let along = (b[1] - a[1]).atan2(b[0] - a[0]);
+        let swing =
+            rng.random_range(20f64..110.0).to_radians() * if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+        let phi = along + swing;
+        let half = 0.5 * (w - 0.04);
+        leaves.push(crate::scene::Furniture {
+            kind: crate::scene::FurnitureKind::Cabinet,
+            shape: crate::scene::Shape::Box {
+                center: [a[0] + (half + 0.02) * phi.cos(), a[1] + (half + 0.02) * phi.sin()],
+                half_extents: [half, 0.02],
+                yaw_rad: phi,
+            },
+            height_m: door_height_m,
+            color: scene.materials.door,
+        });
+    }
+    (skirting, leaves)
 }
 
 /// A random camera for training: height 0.3–1.8 m, ceiling 2.2–3.2 m, doors 2.0–2.2 m (below the
@@ -321,5 +372,90 @@ mod tests {
         CameraEffects::random(&mut rng, 64, 3.0).apply(&mut img, 180.0);
         assert_eq!((img.width, img.height, img.data.len()), (64, 32, 64 * 32 * 3));
         assert_ne!(img, before);
+    }
+
+    /// Two 4 × 4 m rooms joined by an open door of 0.9 m in the wall x = 4.
+    fn two_rooms() -> Scene {
+        use vfnav_floorplan::{Door, FloorPlan, Wall};
+        let w = |a: Point, b: Point| Wall { a, b, thickness: 0.1 };
+        let plan = FloorPlan {
+            name: "two".into(),
+            walls: vec![
+                w([0.0, 0.0], [8.0, 0.0]),
+                w([8.0, 0.0], [8.0, 4.0]),
+                w([8.0, 4.0], [0.0, 4.0]),
+                w([0.0, 4.0], [0.0, 0.0]),
+                w([4.0, 0.0], [4.0, 4.0]),
+            ],
+            doors: vec![Door { a: [4.0, 1.5], b: [4.0, 2.4], open: true }],
+            windows: vec![],
+            rooms: vec![],
+            ceiling_m: None,
+        };
+        crate::furnish(&plan, &crate::FurnishParams { density: 0.0, ..Default::default() }, 0).unwrap()
+    }
+
+    #[test]
+    fn fittings_hinge_leaves_on_a_jamb_and_paint_the_skirting() {
+        let scene = two_rooms();
+        let mut seen_leaf = false;
+        for seed in 0..16 {
+            let (skirting, leaves) = fittings(&scene, 2.0, seed);
+            let (h, _) = skirting.unwrap();
+            assert!(h == 0.0 || (0.05..0.15).contains(&h), "{h}");
+            assert!(leaves.len() <= 1);
+            for f in &leaves {
+                seen_leaf = true;
+                let crate::scene::Shape::Box { center, half_extents, yaw_rad } = f.shape else {
+                    panic!("{f:?}")
+                };
+                // One end of the leaf is on a jamb, and it is as wide as the door.
+                let ends = [-1.0, 1.0].map(|s| {
+                    [
+                        center[0] + s * half_extents[0] * yaw_rad.cos(),
+                        center[1] + s * half_extents[0] * yaw_rad.sin(),
+                    ]
+                });
+                let near = |p: Point, q: Point| (p[0] - q[0]).hypot(p[1] - q[1]) < 0.05;
+                assert!(ends.iter().any(|e| near(*e, [4.0, 1.5]) || near(*e, [4.0, 2.4])), "{ends:?}");
+                assert!((2.0 * half_extents[0] + 0.04 - 0.9).abs() < 1e-9);
+                // Swung 20–110° off the wall (which runs along y).
+                let off = (yaw_rad.sin().abs()).acos().to_degrees();
+                assert!((19.9..=90.1).contains(&off), "{off}");
+                assert_eq!((f.height_m, f.color), (2.0, scene.materials.door));
+            }
+        }
+        assert!(seen_leaf, "half the doors get a leaf: one in 16 draws at least");
+        // The renderer paints the skirting's colour at the foot of the wall, the wall above it.
+        let building = Building::new(scene.plan.clone(), vfnav_floorplan::BuildingParams::default()).unwrap();
+        let cam =
+            CameraParams { projection: Projection::Equirect { vfov_deg: 180.0 }, ..CameraParams::default() };
+        let pose = crate::Pose { x: 2.0, y: 2.0, yaw: 0.0 };
+        let render = |skirting| {
+            let mut re = realism(&building, 1);
+            re.skirting = skirting;
+            let r = crate::Renderer::for_building(&scene, &building, cam).with_realism(re);
+            let mut img = Image::new(256, 128);
+            r.panorama(pose, 256, 128, &mut img);
+            img
+        };
+        let red = render(Some((0.3, [250, 0, 0])));
+        let plain = render(Some((0.0, [250, 0, 0])));
+        // Column 64 looks at the wall 2 m away along +y: its foot (z < 0.3 m) is red.
+        let px = |img: &Image, v: usize| {
+            let k = (v * 256 + 64) * 3;
+            [img.data[k], img.data[k + 1], img.data[k + 2]]
+        };
+        let foot = (0..128)
+            .filter(|&v| {
+                let p = px(&red, v);
+                p[0] > 120 && p[1] < 30 && p[2] < 30
+            })
+            .count();
+        assert!(foot >= 2, "{foot} red rows");
+        assert!((0..128).all(|v| {
+            let p = px(&plain, v);
+            !(p[0] > 120 && p[1] < 30 && p[2] < 30)
+        }));
     }
 }

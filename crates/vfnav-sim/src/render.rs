@@ -221,6 +221,10 @@ pub struct Realism {
     pub sun: Vec<(Point, [f64; 2])>,
     /// Darkening of walls near the floor and the ceiling (ambient occlusion), in [0, 1].
     pub corner_shade: f32,
+    /// A skirting board of this height (metres) and colour along the foot of every wall;
+    /// `None`: the scene's own (a darker band of 0.08 m in the wall's colour). A height of 0:
+    /// none at all.
+    pub skirting: Option<(f64, Rgb)>,
 }
 
 /// A hash of a lattice cell to [0, 1).
@@ -470,6 +474,7 @@ impl Renderer {
             let cos_inc = vfnav_floorplan::dot(dir, seg.normal).abs();
             let shade = ((0.45 + 0.55 * cos_inc) / (1.0 + 0.06 * t)) as f32;
             let corner = self.realism.as_ref().map_or(0.0, |r| r.corner_shade);
+            let skirting = self.realism.as_ref().and_then(|r| r.skirting);
             let glow = self.realism.as_ref().map_or(1.0, |r| r.window_gain);
             for v in v0..=v1 {
                 let z = ch + proj.tan_of_row(v as f64, half, f, h) * depth;
@@ -481,7 +486,11 @@ impl Renderer {
                     }
                     Surface::Door if z < self.cam.door_height_m => (self.door, 1.0),
                     Surface::Furniture => (seg.color, if (seg.z[1] as f64 - z) < 0.04 { 0.7 } else { 1.0 }),
-                    _ => (seg.color, texture(&seg.look, u, z)),
+                    _ => match skirting {
+                        Some((height, color)) if z < height => (color, 1.0),
+                        Some(_) => (seg.color, texture(&seg.look, u, z.max(0.08))),
+                        None => (seg.color, texture(&seg.look, u, z)),
+                    },
                 };
                 let mut k = shade * tex;
                 if corner > 0.0 && seg.surface != Surface::Furniture {

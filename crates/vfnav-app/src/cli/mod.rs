@@ -350,6 +350,10 @@ pub enum Command {
         /// Paint no furniture pieces over the floor boundary (the rest of the clutter stays).
         #[arg(long)]
         no_furniture_clutter: bool,
+        /// Fittings in the photo-like looks: skirting boards (white, wood or dark, 5–15 cm),
+        /// hinged door leaves in half the open doors, JPEG compression in half the panoramas.
+        #[arg(long)]
+        fittings: bool,
         /// Dilations of residual context blocks along the columns (e.g. `2,4,8`); none by default.
         #[arg(long, value_delimiter = ',')]
         context: Vec<i64>,
@@ -715,11 +719,12 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             }
             Ok(())
         }
-        Command::TrainLayout { examples: Some(dir), clutter, no_furniture_clutter, .. } => {
+        Command::TrainLayout { examples: Some(dir), clutter, no_furniture_clutter, fittings, .. } => {
             crate::train_cmds::check_clutter(clutter)?;
             let cfg = vfnav_layout::train::TrainConfig {
                 clutter,
                 furniture_clutter: !no_furniture_clutter,
+                fittings,
                 ..Default::default()
             };
             crate::photo_cmds::layout_examples(&dir, &cfg, 16)
@@ -734,6 +739,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             examples: None,
             clutter,
             no_furniture_clutter,
+            fittings,
             context,
             bins,
         } => {
@@ -744,6 +750,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 init_from,
                 clutter,
                 furniture_clutter: !no_furniture_clutter,
+                fittings,
                 context,
                 bins,
                 smoke,
