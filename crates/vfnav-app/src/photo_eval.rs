@@ -34,6 +34,8 @@ pub struct PhotoEvalOptions {
     pub top: usize,
     /// Seed of the scenes, poses and effects.
     pub seed: u64,
+    /// A folder for one picture per plan: every photo's place and where it was placed.
+    pub png_dir: Option<PathBuf>,
     /// The match's parameters.
     pub matching: vfnav_layout::MatchParams,
     /// Real photographs' errors ([`real_errors`]): when given, nothing is rendered; each place's
@@ -89,6 +91,7 @@ impl Default for PhotoEvalOptions {
             effects_tilt_deg: Some(2.0),
             top: 4,
             seed: 0,
+            png_dir: None,
             matching: vfnav_layout::MatchParams::default(),
             real_errors: Vec::new(),
         }
@@ -226,6 +229,35 @@ fn random_poses(world: &vfnav_sim::World, n: usize, rng: &mut ChaCha8Rng) -> any
         .collect())
 }
 
+/// Colour of a photo placed within 1 m of where it was taken.
+pub const PLACED: [u8; 3] = [20, 160, 60];
+/// Colour of a photo placed farther off.
+pub const MISPLACED: [u8; 3] = [220, 30, 30];
+
+/// A plan with every photo of `rows`: where it was taken (a black disc with its heading) and a
+/// line to where it was placed, green within 1 m, red farther.
+fn places_picture(building: &Building, rows: &[PhotoEvalRow]) -> image::RgbImage {
+    let mut c = vfnav_floorplan::draw_building(building, 40.0);
+    for r in rows {
+        let (p, best) = ([r.truth[0], r.truth[1]], &r.poses[0]);
+        let col = if r.error_m <= 1.0 { PLACED } else { MISPLACED };
+        c.line(p, [best.x_m, best.y_m], 2.0, col);
+        c.disc([best.x_m, best.y_m], 4.0, col);
+        let yaw = r.truth[2].to_radians();
+        c.line(p, [p[0] + 0.4 * yaw.cos(), p[1] + 0.4 * yaw.sin()], 2.0, vfnav_floorplan::palette::TRUTH);
+        c.disc(p, 4.0, vfnav_floorplan::palette::TRUTH);
+    }
+    let legend = [
+        (
+            "where a photo was taken, and the heading of its column 0".to_string(),
+            vfnav_floorplan::palette::TRUTH,
+        ),
+        ("placed within 1 m: the line to where".to_string(), PLACED),
+        ("placed farther off".to_string(), MISPLACED),
+    ];
+    vfnav_eval::plot::with_legend(c.image(), &legend)
+}
+
 /// `vfnav photo-eval`: `opts.per_plan` photo-like renders in each plan of `plans`, each
 /// localized in its whole plan by `loc`.
 pub fn photo_eval(
@@ -239,6 +271,9 @@ pub fn photo_eval(
         vfnav_eval::ensure_parent(o)?;
     }
     let plans = vfnav_eval::collect_plans(plans)?;
+    if let Some(d) = &opts.png_dir {
+        std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
+    }
     let bar = ProgressBar::new((plans.len() * opts.per_plan) as u64);
     bar.set_style(
         ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} photos ({eta} left) {msg}")
@@ -326,6 +361,13 @@ pub fn photo_eval(
                 chance_1m: near as f64 / fix.rays.points.len().max(1) as f64,
             });
             bar.inc(1);
+        }
+        if let Some(d) = &opts.png_dir {
+            let path = d.join(format!("{}.png", plan.name));
+            let start = rows.len() - opts.per_plan;
+            places_picture(&building, &rows[start..])
+                .save(&path)
+                .with_context(|| format!("writing {}", path.display()))?;
         }
     }
     bar.finish_and_clear();

@@ -1,4 +1,4 @@
-//! `vfnav localize` and `vfnav real-rooms` end to end on a synthetic stand-in for the real
+//! `vfnav localize`, `vfnav real-rooms` and `vfnav photo-eval` end to end on a synthetic stand-in for the real
 //! photographs (the simulator's render of a room, written as a PNG with a room file in the
 //! real-rooms format), with a smoke layout model trained here; and the refusals of bad input.
 #![allow(clippy::unwrap_used)]
@@ -288,7 +288,8 @@ fn photo_eval_localizes_renders_in_whole_plans_and_carries_a_photos_errors_over(
         vfnav_layout::PhotoLocalizer::new(vfnav_app::photo_cmds::layout_model(&models()).unwrap(), None);
     // Renders: one row per photo, every figure a share, the results file with its summary.
     let out = dir.path().join("pe.json");
-    let opts = PhotoEvalOptions { per_plan: 3, ..Default::default() };
+    let pics = dir.path().join("pe-pics");
+    let opts = PhotoEvalOptions { per_plan: 3, png_dir: Some(pics.clone()), ..Default::default() };
     let (rows, s) = photo_eval(std::slice::from_ref(&plan), &loc, &opts, Some(&out)).unwrap();
     assert_eq!((rows.len(), s.photos), (3, 3));
     for r in &rows {
@@ -304,6 +305,11 @@ fn photo_eval_localizes_renders_in_whole_plans_and_carries_a_photos_errors_over(
     let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     assert_eq!(doc["photos"].as_array().unwrap().len(), 3);
     assert_eq!(doc["summary"]["photos"], 3);
+    // One picture per plan: the places (black) and a line in green or red per photo.
+    let pic = image::open(pics.join("l-room.png")).unwrap().to_rgb8();
+    let count = |c: [u8; 3]| pic.pixels().filter(|p| p.0 == c).count();
+    let lines = count(vfnav_app::photo_eval::PLACED) + count(vfnav_app::photo_eval::MISPLACED);
+    assert!(lines > 30 && count([0, 0, 0]) > 30, "{lines}");
     // A photo's errors carried over: none at all finds every place of this L-shaped room (not
     // symmetric), whatever the ceiling, so places, headings and columns agree.
     let zero = ErrorProfile {

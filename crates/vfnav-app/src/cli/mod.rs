@@ -321,6 +321,9 @@ pub enum Command {
         /// Per-photo results and the summary (JSON).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// A folder for one picture per plan: where each photo was taken and where it was placed.
+        #[arg(long)]
+        png: Option<PathBuf>,
         /// Models folder (layout.pt)
         #[arg(long, default_value_os_t = vfnav_models::default_models_dir())]
         models: PathBuf,
@@ -649,6 +652,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             real_errors,
             rooms,
             out,
+            png,
             models,
         } => {
             let matching = vfnav_layout::MatchParams {
@@ -672,6 +676,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 effects_tilt_deg: (!clean).then_some(tilt_deg),
                 top,
                 seed,
+                png_dir: png,
                 matching,
                 real_errors: Vec::new(),
             };
