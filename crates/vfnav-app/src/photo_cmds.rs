@@ -45,7 +45,7 @@ pub fn localize(
     top: usize,
     png: Option<&Path>,
     json: bool,
-    likelihood: bool,
+    matching: vfnav_layout::MatchParams,
     models: &Path,
 ) -> anyhow::Result<()> {
     let plan = vfnav_eval::read_plan(plan_path)?;
@@ -55,8 +55,7 @@ pub fn localize(
         vfnav_eval::ensure_parent(p)?;
     }
     vfnav_models::set_threads(1);
-    let params = vfnav_layout::MatchParams { likelihood, ..Default::default() };
-    let loc = PhotoLocalizer::new(layout_model(models)?, Some(default_cache_dir())).with_params(params);
+    let loc = PhotoLocalizer::new(layout_model(models)?, Some(default_cache_dir())).with_params(matching);
     let fix = loc
         .localize_detailed(&plan, &image, &cam, top + 1)
         .with_context(|| format!("localizing {}", image_path.display()))?;
@@ -91,11 +90,20 @@ pub fn localize(
                 (None, None) => "not given: the best fit of 2.2–3.2 m",
             }
         );
+        println!(
+            "bearing {} with the columns{}",
+            if fix.clockwise { "clockwise" } else { "counter-clockwise" },
+            if loc_either(&loc) { " (the better fit of both)" } else { "" }
+        );
         if let Some(p) = png {
             println!("wrote {}", p.display());
         }
     }
     Ok(())
+}
+
+fn loc_either(loc: &PhotoLocalizer) -> bool {
+    loc.params().columns == vfnav_layout::ColumnOrder::Either
 }
 
 /// The score map's maximum over headings on the plan, the best pose (red, with its heading) and
@@ -288,7 +296,15 @@ pub struct RealRoomsOptions {
 
 impl Default for RealRoomsOptions {
     fn default() -> Self {
-        Self { png_dir: None, set: RoomSet::All, matching: vfnav_layout::MatchParams::default() }
+        Self {
+            png_dir: None,
+            set: RoomSet::All,
+            // The real-rooms labels are drawn y down: their photos turn counter-clockwise.
+            matching: vfnav_layout::MatchParams {
+                columns: vfnav_layout::ColumnOrder::Ccw,
+                ..Default::default()
+            },
+        }
     }
 }
 

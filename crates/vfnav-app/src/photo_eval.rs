@@ -36,6 +36,10 @@ pub struct PhotoEvalOptions {
     pub seed: u64,
     /// A folder for one picture per plan: every photo's place and where it was placed.
     pub png_dir: Option<PathBuf>,
+    /// The photos as an ordinary camera takes them in a plan seen from above: the renders (or
+    /// the exact layouts) flipped left to right about column 0, so that their bearing turns
+    /// clockwise with the columns.
+    pub photos_cw: bool,
     /// The match's parameters.
     pub matching: vfnav_layout::MatchParams,
     /// Real photographs' errors ([`real_errors`]): when given, nothing is rendered; each place's
@@ -92,6 +96,7 @@ impl Default for PhotoEvalOptions {
             top: 4,
             seed: 0,
             png_dir: None,
+            photos_cw: true,
             matching: vfnav_layout::MatchParams::default(),
             real_errors: Vec::new(),
         }
@@ -155,6 +160,8 @@ pub struct PhotoEvalRow {
     pub hit_rank: Option<usize>,
     /// The share of the plan's places within 1 m of the truth (a random place's chance).
     pub chance_1m: f64,
+    /// Whether the match took the columns clockwise.
+    pub clockwise: bool,
 }
 
 /// The figures over a set of rows.
@@ -227,6 +234,19 @@ fn random_poses(world: &vfnav_sim::World, n: usize, rng: &mut ChaCha8Rng) -> any
             [p[0], p[1], rng.random_range(0.0..std::f64::consts::TAU)]
         })
         .collect())
+}
+
+/// `img` flipped left to right about its column 0 (column `c` becomes column `(W − c) mod W`).
+pub fn flip_columns(img: &mut vfnav_core::Image) {
+    let (w, h) = (img.width, img.height);
+    let src = img.data.clone();
+    for v in 0..h {
+        for c in 0..w {
+            let from = (w - c) % w.max(1);
+            let (d, s) = ((v * w + c) * 3, (v * w + from) * 3);
+            img.data[d..d + 3].copy_from_slice(&src[s..s + 3]);
+        }
+    }
 }
 
 /// Colour of a photo placed within 1 m of where it was taken.
@@ -320,7 +340,8 @@ pub fn photo_eval(
                     ceiling,
                 );
                 let boundaries = with_errors(&truth, profile, shift);
-                let (scores, poses, distances) = vfnav_layout::locate_layout(
+                let boundaries = if opts.photos_cw { boundaries.mirrored() } else { boundaries };
+                let (scores, poses, distances, clockwise) = vfnav_layout::locate_either(
                     &building,
                     rays,
                     &boundaries,
@@ -328,13 +349,16 @@ pub fn photo_eval(
                     opts.top + 1,
                     &opts.matching,
                 );
-                vfnav_layout::PhotoFix { poses, scores, rays: rays.clone(), boundaries, distances }
+                vfnav_layout::PhotoFix { poses, scores, rays: rays.clone(), boundaries, distances, clockwise }
             } else {
                 let (w, h) = (1024, 512);
                 let mut img = vfnav_core::Image::new(w, h);
                 renderer.panorama(vfnav_sim::Pose { x: pose[0], y: pose[1], yaw: pose[2] }, w, h, &mut img);
                 if let Some(t) = opts.effects_tilt_deg {
                     CameraEffects::random(&mut rng, w, t).apply(&mut img, 180.0);
+                }
+                if opts.photos_cw {
+                    flip_columns(&mut img);
                 }
                 loc.localize_detailed(plan, &img, &cam, opts.top + 1)
                     .with_context(|| format!("localizing photo {k} of {}", plan.name))?
@@ -359,6 +383,7 @@ pub fn photo_eval(
                     && building.room_at([best.x_m, best.y_m]) == building.room_at([pose[0], pose[1]]),
                 hit_rank: fix.poses.iter().position(|h| dist(h) <= 1.0).map(|r| r + 1),
                 chance_1m: near as f64 / fix.rays.points.len().max(1) as f64,
+                clockwise: fix.clockwise,
             });
             bar.inc(1);
         }
@@ -387,6 +412,8 @@ pub fn photo_eval(
                 "ceiling_search_steps": opts.matching.ceiling_search_steps,
                 "ceiling_search_m": opts.matching.ceiling_search_m,
                 "refine": opts.matching.refine,
+                "columns": format!("{:?}", opts.matching.columns),
+                "photos_cw": opts.photos_cw,
             },
             "photos": rows,
             "summary": summary,

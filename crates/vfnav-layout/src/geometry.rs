@@ -84,6 +84,29 @@ pub struct ColumnDistances {
 }
 
 impl Boundaries {
+    /// The same boundaries with the columns in the other order: column `c` is this one's column
+    /// `(COLUMNS − c) mod COLUMNS` (a panorama flipped left to right about its column 0).
+    pub fn mirrored(&self) -> Self {
+        let flip = |v: &[f32], per: usize| -> Vec<f32> {
+            let n = v.len() / per.max(1);
+            (0..n)
+                .flat_map(|c| {
+                    let k = (n - c) % n.max(1);
+                    v[k * per..(k + 1) * per].iter().copied()
+                })
+                .collect()
+        };
+        Self {
+            floor_rad: flip(&self.floor_rad, 1),
+            ceiling_rad: flip(&self.ceiling_rad, 1),
+            likelihood: self.likelihood.as_ref().map(|l| BinLikelihood {
+                bins: l.bins,
+                floor_logp: flip(&l.floor_logp, l.bins),
+                ceiling_logp: flip(&l.ceiling_logp, l.bins),
+            }),
+        }
+    }
+
     /// The distances these boundaries mean for `camera`; an unknown ceiling is estimated from
     /// the columns where both boundaries are seen (floor and ceiling meet the same wall there).
     pub fn distances(&self, camera: &Camera) -> ColumnDistances {
@@ -257,6 +280,24 @@ pub struct MatchParams {
     /// [`locate_layout`] looks around each best pose, which [`match_layout`] gives on the
     /// plan's 0.1 m cells and 2.8° headings, at finer offsets ([`refine_pose`]).
     pub refine: bool,
+    /// Which way the panorama's bearing turns with its columns, seen from above in the plan
+    /// (by default clockwise: an ordinary photo in a plan drawn y up).
+    pub columns: ColumnOrder,
+}
+
+/// Which way a panorama's bearing turns with its columns, seen from above in the plan (y up).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum ColumnOrder {
+    /// Counter-clockwise: the simulator's renders, and photos in a plan drawn as their mirror
+    /// image (y down, as layout datasets' labels are).
+    Ccw,
+    /// Clockwise: an ordinary photo (what is right of the centre is to the viewer's right) in a
+    /// plan drawn as seen from above (y up, as `vfnav-floorplan/1` plans and every importer's
+    /// are).
+    #[default]
+    Cw,
+    /// Both matched, the better fit kept (when it is not known which).
+    Either,
 }
 
 impl Default for MatchParams {
@@ -270,6 +311,7 @@ impl Default for MatchParams {
             ceiling_search_steps: CEILING_SEARCH_STEPS,
             ceiling_search_m: CEILING_SEARCH_M,
             refine: true,
+            columns: ColumnOrder::default(),
         }
     }
 }
@@ -437,6 +479,50 @@ pub fn refine_pose(
 /// the best `top` poses refined ([`refine_pose`], with `params.refine`, not for the likelihood
 /// match). Returns the per-place scores, the poses (best first) and the distances used.
 pub fn locate_layout(
+    building: &Building,
+    rays: &PlanRays,
+    boundaries: &Boundaries,
+    camera: &Camera,
+    top: usize,
+    params: &MatchParams,
+) -> (Vec<f64>, Vec<PoseHypothesis>, ColumnDistances) {
+    let (scores, poses, distances, _) = locate_either(building, rays, boundaries, camera, top, params);
+    (scores, poses, distances)
+}
+
+/// [`locate_layout`], and whether the columns were taken clockwise (the better fit with
+/// [`ColumnOrder::Either`]). A pose's `yaw_deg` is the heading of the panorama's column 0
+/// either way.
+pub fn locate_either(
+    building: &Building,
+    rays: &PlanRays,
+    boundaries: &Boundaries,
+    camera: &Camera,
+    top: usize,
+    params: &MatchParams,
+) -> (Vec<f64>, Vec<PoseHypothesis>, ColumnDistances, bool) {
+    let one = |b: &Boundaries| locate_ccw(building, rays, b, camera, top, params);
+    match params.columns {
+        ColumnOrder::Ccw => {
+            let (s, p, d) = one(boundaries);
+            (s, p, d, false)
+        }
+        ColumnOrder::Cw => {
+            let (s, p, d) = one(&boundaries.mirrored());
+            (s, p, d, true)
+        }
+        ColumnOrder::Either => {
+            let (a, b) = (one(boundaries), one(&boundaries.mirrored()));
+            let best = |r: &(Vec<f64>, Vec<PoseHypothesis>, ColumnDistances)| {
+                r.1.first().map_or(f64::NEG_INFINITY, |p| p.score)
+            };
+            if best(&b) > best(&a) { (b.0, b.1, b.2, true) } else { (a.0, a.1, a.2, false) }
+        }
+    }
+}
+
+/// [`locate_layout`] with the columns counter-clockwise.
+fn locate_ccw(
     building: &Building,
     rays: &PlanRays,
     boundaries: &Boundaries,

@@ -46,9 +46,9 @@ pub mod train;
 pub use error::{LayoutError, Result};
 pub use geometry::{
     BinLikelihood, Boundaries, CEILING_SEARCH_M, CEILING_SEARCH_STEPS, CEILING_WEIGHT, COLUMNS, Camera,
-    ColumnDistances, LIKELIHOOD_BLUR, LIKELIHOOD_CAP, MAX_RANGE_M, MatchParams, PlanRays, PoseHypothesis,
-    RAYS, ceiling_candidates, locate_layout, match_layout, match_likelihood, match_unknown_ceiling,
-    refine_pose, true_boundaries,
+    ColumnDistances, ColumnOrder, LIKELIHOOD_BLUR, LIKELIHOOD_CAP, MAX_RANGE_M, MatchParams, PlanRays,
+    PoseHypothesis, RAYS, ceiling_candidates, locate_either, locate_layout, match_layout, match_likelihood,
+    match_unknown_ceiling, refine_pose, true_boundaries,
 };
 #[cfg(feature = "torch")]
 pub use model::{LayoutModel, PhotoFix, PhotoLocalizer, first_line, sidecar};

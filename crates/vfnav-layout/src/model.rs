@@ -104,8 +104,11 @@ pub struct PhotoFix {
     pub rays: crate::geometry::PlanRays,
     /// The network's boundaries.
     pub boundaries: crate::geometry::Boundaries,
-    /// The distances they mean for the camera (with the ceiling height used).
+    /// The distances they mean for the camera (with the ceiling height used), in the column
+    /// order matched.
     pub distances: crate::geometry::ColumnDistances,
+    /// Whether the panorama's columns were matched clockwise ([`crate::ColumnOrder`]).
+    pub clockwise: bool,
 }
 
 /// Localizes panoramas in floor plans with a layout network (see the crate docs).
@@ -125,6 +128,11 @@ impl PhotoLocalizer {
     /// With other matching parameters (checked by [`crate::MatchParams::validate`] when localizing).
     pub fn with_params(self, params: crate::geometry::MatchParams) -> Self {
         Self { params, ..self }
+    }
+
+    /// The matching parameters.
+    pub fn params(&self) -> &crate::geometry::MatchParams {
+        &self.params
     }
 
     /// The network.
@@ -174,8 +182,8 @@ impl PhotoLocalizer {
                 reason: "has no likelihood head to match on: train one with `vfnav train-layout --bins N`, or match without --likelihood".into(),
             });
         }
-        let (scores, poses, distances) =
-            crate::geometry::locate_layout(&building, &rays, &boundaries, &camera, top, &self.params);
-        Ok(PhotoFix { poses, scores, rays, boundaries, distances })
+        let (scores, poses, distances, clockwise) =
+            crate::geometry::locate_either(&building, &rays, &boundaries, &camera, top, &self.params);
+        Ok(PhotoFix { poses, scores, rays, boundaries, distances, clockwise })
     }
 }

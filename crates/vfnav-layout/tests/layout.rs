@@ -5,9 +5,9 @@
 
 use vfnav_floorplan::{Building, BuildingParams, Door, FloorPlan, Wall};
 use vfnav_layout::{
-    BinLikelihood, Boundaries, COLUMNS, Camera, MatchParams, PlanRays, PoseHypothesis, RAYS,
-    ceiling_candidates, locate_layout, match_layout, match_likelihood, match_unknown_ceiling, refine_pose,
-    true_boundaries,
+    BinLikelihood, Boundaries, COLUMNS, Camera, ColumnOrder, MatchParams, PlanRays, PoseHypothesis, RAYS,
+    ceiling_candidates, locate_either, locate_layout, match_layout, match_likelihood, match_unknown_ceiling,
+    refine_pose, true_boundaries,
 };
 
 /// Two rooms (5 × 4 and 3 × 4 m) joined by a door, so that distances through the doorway
@@ -155,9 +155,11 @@ fn a_pose_between_the_cells_and_headings_is_found_by_the_refinement() {
     // Between the 0.1 m cells and the 2.8° headings of the match.
     let (p, yaw_deg): ([f64; 2], f64) = ([1.333, 2.871], 201.3);
     let seen = true_boundaries(&building, p, yaw_deg.to_radians(), &cam, 2.7);
-    let coarse_params = MatchParams { refine: false, ..Default::default() };
+    // `true_boundaries` are in the simulator's order (counter-clockwise).
+    let fine_params = MatchParams { columns: ColumnOrder::Ccw, ..Default::default() };
+    let coarse_params = MatchParams { refine: false, ..fine_params };
     let (_, coarse, _) = locate_layout(&building, &rays, &seen, &cam, 1, &coarse_params);
-    let (_, fine, _) = locate_layout(&building, &rays, &seen, &cam, 1, &MatchParams::default());
+    let (_, fine, _) = locate_layout(&building, &rays, &seen, &cam, 1, &fine_params);
     let err = |h: &PoseHypothesis| (h.x_m - p[0]).hypot(h.y_m - p[1]);
     let yaw_err =
         |h: &vfnav_layout::PoseHypothesis| ((h.yaw_deg - yaw_deg + 540.0).rem_euclid(360.0) - 180.0).abs();
@@ -168,6 +170,39 @@ fn a_pose_between_the_cells_and_headings_is_found_by_the_refinement() {
     let caster = vfnav_floorplan::RayCaster::new(building.plan());
     let again = refine_pose(&caster, &seen.distances(&cam), &fine[0], &MatchParams::default());
     assert!(again.score >= fine[0].score);
+}
+
+#[test]
+fn an_ordinary_photo_turns_clockwise_and_either_order_finds_it() {
+    let building = Building::new(plan(), BuildingParams::default()).unwrap();
+    let rays = PlanRays::new(&building);
+    let cam = Camera { height_m: 1.45, ceiling_m: Some(2.7) };
+    let (p, yaw_deg) = ([6.5, 1.1], 45.0);
+    // The simulator's convention (counter-clockwise), and the same view as an ordinary camera
+    // writes it: flipped left to right about column 0.
+    let ccw = true_boundaries(&building, p, f64::to_radians(yaw_deg), &cam, 2.7);
+    let cw = ccw.mirrored();
+    assert_eq!(cw.floor_rad[0], ccw.floor_rad[0]);
+    assert_eq!(cw.floor_rad[1], ccw.floor_rad[COLUMNS - 1]);
+    assert_eq!(cw.mirrored(), ccw);
+    let err = |h: &PoseHypothesis| (h.x_m - p[0]).hypot(h.y_m - p[1]);
+    let yaw_err = |h: &PoseHypothesis| ((h.yaw_deg - yaw_deg + 540.0).rem_euclid(360.0) - 180.0).abs();
+    let with = |columns| MatchParams { columns, ..Default::default() };
+    assert_eq!(MatchParams::default().columns, ColumnOrder::Cw);
+    for (seen, right, wrong) in
+        [(&cw, ColumnOrder::Cw, ColumnOrder::Ccw), (&ccw, ColumnOrder::Ccw, ColumnOrder::Cw)]
+    {
+        let (_, best, _, clockwise) = locate_either(&building, &rays, seen, &cam, 1, &with(right));
+        assert!(err(&best[0]) < 0.1 && yaw_err(&best[0]) < 2.0, "{right:?}: {:?}", best[0]);
+        assert_eq!(clockwise, right == ColumnOrder::Cw);
+        // Taken the other way round the layout is the room's mirror image: it fits worse.
+        let (_, other, _, _) = locate_either(&building, &rays, seen, &cam, 1, &with(wrong));
+        assert!(other[0].score < best[0].score, "{wrong:?}: {:?} vs {:?}", other[0], best[0]);
+        // Both orders matched: the right one wins in this plan, which is not mirror-symmetric.
+        let (_, either, _, clockwise) =
+            locate_either(&building, &rays, seen, &cam, 1, &with(ColumnOrder::Either));
+        assert_eq!((either[0], clockwise), (best[0], right == ColumnOrder::Cw));
+    }
 }
 
 #[test]

@@ -218,6 +218,11 @@ pub enum Command {
         /// the regressed boundaries.
         #[arg(long)]
         likelihood: bool,
+        /// Which way the panorama's bearing turns with its columns, seen from above in the plan:
+        /// `cw` for an ordinary photo in a plan drawn y up (every importer's), `ccw` for the
+        /// simulator's renders or a plan drawn y down, `either` to match both (docs/LAYOUT.md).
+        #[arg(long, value_enum, default_value_t = Columns::Cw)]
+        columns: Columns,
         /// Models folder (layout.pt)
         #[arg(long, default_value_os_t = vfnav_models::default_models_dir())]
         models: PathBuf,
@@ -259,6 +264,10 @@ pub enum Command {
         /// them).
         #[arg(long)]
         no_refine: bool,
+        /// Which way the photos' bearing is taken to turn with their columns (docs/LAYOUT.md;
+        /// the real-rooms labels are drawn y down, so their photos turn counter-clockwise).
+        #[arg(long, value_enum, default_value_t = Columns::Ccw)]
+        columns: Columns,
         /// Models folder (layout.pt)
         #[arg(long, default_value_os_t = vfnav_models::default_models_dir())]
         models: PathBuf,
@@ -310,6 +319,13 @@ pub enum Command {
         /// them).
         #[arg(long)]
         no_refine: bool,
+        /// Which way the photos' bearing is taken to turn with their columns (docs/LAYOUT.md).
+        #[arg(long, value_enum, default_value_t = Columns::Cw)]
+        columns: Columns,
+        /// Keep the renders as the simulator draws them (bearing counter-clockwise with the
+        /// columns) rather than flipped left to right into an ordinary camera's photo.
+        #[arg(long)]
+        photos_ccw: bool,
         /// A real-rooms folder (docs/LAYOUT.md): render nothing; give each place's exact layout
         /// the errors the layout network makes on one of its photos (per column, turned at
         /// random), to see how real photos' errors fare in whole plans.
@@ -572,7 +588,20 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::TrainDescriptors { out_dir, steps, seed, ckpt, smoke, preset } => {
             crate::train_cmds::train_descriptors(&out_dir, steps, seed, ckpt, smoke, preset)
         }
-        Command::Localize { plan, image, camera_height_m, ceiling_m, top, png, json, likelihood, models } => {
+        Command::Localize {
+            plan,
+            image,
+            camera_height_m,
+            ceiling_m,
+            top,
+            png,
+            json,
+            likelihood,
+            columns,
+            models,
+        } => {
+            let matching =
+                vfnav_layout::MatchParams { likelihood, columns: columns.into(), ..Default::default() };
             crate::photo_cmds::localize(
                 &plan,
                 &image,
@@ -581,7 +610,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 top,
                 png.as_deref(),
                 json,
-                likelihood,
+                matching,
                 &models,
             )
         }
@@ -596,6 +625,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             likelihood_blur,
             ceiling_search_steps,
             no_refine,
+            columns,
             models,
         } => {
             let matching = vfnav_layout::MatchParams {
@@ -605,6 +635,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 likelihood_blur,
                 ceiling_search_steps,
                 refine: !no_refine,
+                columns: columns.into(),
                 ..Default::default()
             };
             let opts = crate::photo_cmds::RealRoomsOptions { png_dir: png, set: rooms, matching };
@@ -649,6 +680,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             ceiling_weight,
             ceiling_search_steps,
             no_refine,
+            columns,
+            photos_ccw,
             real_errors,
             rooms,
             out,
@@ -659,6 +692,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 ceiling_weight,
                 ceiling_search_steps,
                 refine: !no_refine,
+                columns: columns.into(),
                 ..Default::default()
             };
             if !(ceiling_weight.is_finite() && ceiling_weight >= 0.0) {
@@ -677,6 +711,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 top,
                 seed,
                 png_dir: png,
+                photos_cw: !photos_ccw,
                 matching,
                 real_errors: Vec::new(),
             };
@@ -919,5 +954,27 @@ mod tests {
         assert_eq!(error_line(&e), "writing the plan: out/x.json: No such file or directory");
         let plain = anyhow::anyhow!("root").context("middle").context("top");
         assert_eq!(error_line(&plain), "top: middle: root");
+    }
+}
+
+/// `--columns`: which way a panorama's bearing turns with its columns, seen from above in the
+/// plan (`vfnav_layout::ColumnOrder`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Columns {
+    /// Counter-clockwise (the simulator's renders; photos in a plan drawn y down).
+    Ccw,
+    /// Clockwise (an ordinary photo in a plan seen from above, y up).
+    Cw,
+    /// Both matched, the better fit kept.
+    Either,
+}
+
+impl From<Columns> for vfnav_layout::ColumnOrder {
+    fn from(c: Columns) -> Self {
+        match c {
+            Columns::Ccw => Self::Ccw,
+            Columns::Cw => Self::Cw,
+            Columns::Either => Self::Either,
+        }
     }
 }
