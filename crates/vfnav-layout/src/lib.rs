@@ -8,6 +8,8 @@
 //! heading. The network sees geometry, not colour: it is trained ([`train`], feature `train`) on
 //! photo-like renders with random cameras (0.3–1.8 m high, ceilings of 2.2–3.2 m, tilted a few
 //! degrees), materials, lights and camera effects, with labels the simulator knows exactly.
+//! An ordinary photo's bearing turns clockwise with its columns in a plan drawn y up, the
+//! simulator's renders' counter-clockwise: [`ColumnOrder`], [`locate_layout`].
 //!
 //! ```
 //! use vfnav_floorplan::{Building, BuildingParams, FloorPlan, Wall};
