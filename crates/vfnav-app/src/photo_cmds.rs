@@ -243,7 +243,8 @@ pub fn distance_bias(predicted: &[f64], truth: &[f64]) -> f64 {
     median(ratios) - 1.0
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
+/// The median of `v` (its upper middle for an even count; NaN when empty).
+pub(crate) fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     if v.is_empty() { f64::NAN } else { v[v.len() / 2] }
 }

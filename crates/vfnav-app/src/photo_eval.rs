@@ -1,6 +1,7 @@
 //! `vfnav photo-eval`: `vfnav localize` on photo-like renders at random places of whole plans,
 //! the simulator's stand-in for a real home's photographs (docs/LAYOUT.md, "Whole plans").
 
+use std::borrow::Cow;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
@@ -185,11 +186,6 @@ pub struct PhotoEvalSummary {
     pub chance_1m: f64,
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    if v.is_empty() { f64::NAN } else { v[v.len() / 2] }
-}
-
 /// The figures of `rows`.
 pub fn summarize(rows: &[PhotoEvalRow]) -> PhotoEvalSummary {
     let n = rows.len().max(1) as f64;
@@ -201,7 +197,7 @@ pub fn summarize(rows: &[PhotoEvalRow]) -> PhotoEvalSummary {
         recall_1m_30deg: share(&|r| r.error_m <= 1.0 && r.yaw_error_deg <= 30.0),
         recall_1m_top: share(&|r| r.hit_rank.is_some()),
         same_room: share(&|r| r.same_room),
-        median_error_m: median(rows.iter().map(|r| r.error_m).collect()),
+        median_error_m: crate::photo_cmds::median(rows.iter().map(|r| r.error_m).collect()),
         chance_1m: rows.iter().map(|r| r.chance_1m).sum::<f64>() / n,
     }
 }
@@ -329,7 +325,8 @@ pub fn photo_eval(
             vfnav_layout::PlanRays::cached(&building, Some(&vfnav_descriptor::cache::default_cache_dir()))
         });
         for (k, pose) in random_poses(&world, opts.per_plan, &mut rng)?.into_iter().enumerate() {
-            let fix = if let Some(rays) = &rays {
+            // The poses, the ceiling used, the column order and the places scored.
+            let (poses, ceiling_used_m, clockwise, places) = if let Some(rays) = &rays {
                 let profile = &opts.real_errors[rng.random_range(0..opts.real_errors.len())];
                 let shift = rng.random_range(0..vfnav_layout::COLUMNS);
                 let truth = vfnav_layout::true_boundaries(
@@ -341,7 +338,7 @@ pub fn photo_eval(
                 );
                 let boundaries = with_errors(&truth, profile, shift);
                 let boundaries = if opts.photos_cw { boundaries.mirrored() } else { boundaries };
-                let (scores, poses, distances, clockwise) = vfnav_layout::locate_either(
+                let (_, poses, distances, clockwise) = vfnav_layout::locate_either(
                     &building,
                     rays,
                     &boundaries,
@@ -349,7 +346,7 @@ pub fn photo_eval(
                     opts.top + 1,
                     &opts.matching,
                 );
-                vfnav_layout::PhotoFix { poses, scores, rays: rays.clone(), boundaries, distances, clockwise }
+                (poses, distances.ceiling_height_m, clockwise, Cow::Borrowed(&rays.points[..]))
             } else {
                 let (w, h) = (1024, 512);
                 let mut img = vfnav_core::Image::new(w, h);
@@ -360,30 +357,31 @@ pub fn photo_eval(
                 if opts.photos_cw {
                     flip_columns(&mut img);
                 }
-                loc.localize_detailed(plan, &img, &cam, opts.top + 1)
-                    .with_context(|| format!("localizing photo {k} of {}", plan.name))?
+                let fix = loc
+                    .localize_detailed(plan, &img, &cam, opts.top + 1)
+                    .with_context(|| format!("localizing photo {k} of {}", plan.name))?;
+                (fix.poses, fix.distances.ceiling_height_m, fix.clockwise, Cow::Owned(fix.rays.points))
             };
-            let Some(best) = fix.poses.first().copied() else {
+            let Some(best) = poses.first().copied() else {
                 bail!("plan {} has no place to stand", plan.name)
             };
             let dist = |h: &PoseHypothesis| (h.x_m - pose[0]).hypot(h.y_m - pose[1]);
             let yaw_err = ((best.yaw_deg - pose[2].to_degrees() + 540.0).rem_euclid(360.0) - 180.0).abs();
-            let near =
-                fix.rays.points.iter().filter(|q| (q[0] - pose[0]).hypot(q[1] - pose[1]) <= 1.0).count();
+            let near = places.iter().filter(|q| (q[0] - pose[0]).hypot(q[1] - pose[1]) <= 1.0).count();
+            let room = building.room_at([best.x_m, best.y_m]);
             rows.push(PhotoEvalRow {
                 plan: plan.name.clone(),
                 index: k,
                 truth: [pose[0], pose[1], pose[2].to_degrees()],
                 ceiling_m: ceiling,
-                ceiling_used_m: fix.distances.ceiling_height_m,
-                poses: fix.poses.clone(),
+                ceiling_used_m,
                 error_m: dist(&best),
                 yaw_error_deg: yaw_err,
-                same_room: building.room_at([best.x_m, best.y_m]).is_some()
-                    && building.room_at([best.x_m, best.y_m]) == building.room_at([pose[0], pose[1]]),
-                hit_rank: fix.poses.iter().position(|h| dist(h) <= 1.0).map(|r| r + 1),
-                chance_1m: near as f64 / fix.rays.points.len().max(1) as f64,
-                clockwise: fix.clockwise,
+                same_room: room.is_some() && room == building.room_at([pose[0], pose[1]]),
+                hit_rank: poses.iter().position(|h| dist(h) <= 1.0).map(|r| r + 1),
+                chance_1m: near as f64 / places.len().max(1) as f64,
+                clockwise,
+                poses,
             });
             bar.inc(1);
         }

@@ -373,32 +373,56 @@ pub fn match_unknown_ceiling(
     top: usize,
     params: &MatchParams,
 ) -> (Vec<f64>, Vec<PoseHypothesis>, ColumnDistances) {
-    let one = |ceiling_m: Option<f64>| {
-        let dist = boundaries.distances(&Camera { height_m: camera_height_m, ceiling_m });
-        let (scores, poses) = match &boundaries.likelihood {
-            Some(lik) if params.likelihood => {
-                match_likelihood(rays, lik, camera_height_m, dist.ceiling_height_m, top, params)
-            }
-            _ => match_layout(rays, &dist, top, params),
-        };
-        (scores, poses, dist)
-    };
+    let at = |ceiling_m: Option<f64>| Camera { height_m: camera_height_m, ceiling_m };
     // Each height is tried on every `CEILING_SEARCH_STRIDE`-th place only (the best fit moves
     // little between neighbouring places), then the whole plan is matched at the height kept.
     let coarse = rays.every(CEILING_SEARCH_STRIDE);
     let mut best: Option<(f64, f64)> = None;
     for c in ceiling_candidates(params, camera_height_m) {
-        let dist = boundaries.distances(&Camera { height_m: camera_height_m, ceiling_m: Some(c) });
-        let (_, poses) = match &boundaries.likelihood {
-            Some(lik) if params.likelihood => match_likelihood(&coarse, lik, camera_height_m, c, 1, params),
-            _ => match_layout(&coarse, &dist, 1, params),
-        };
+        let (_, poses, _) = match_at(&coarse, boundaries, &at(Some(c)), 1, params);
         let s = poses.first().map_or(f64::NEG_INFINITY, |p| p.score);
         if best.is_none_or(|(_, b)| s > b) {
             best = Some((c, s));
         }
     }
-    one(best.map(|(c, _)| c))
+    match_at(rays, boundaries, &at(best.map(|(c, _)| c)), top, params)
+}
+
+/// The boundaries' distances for `camera` (an unknown ceiling estimated from their ratio)
+/// matched over `rays`: [`match_layout`], or with `params.likelihood` and a likelihood head
+/// [`match_likelihood`].
+fn match_at(
+    rays: &PlanRays,
+    boundaries: &Boundaries,
+    camera: &Camera,
+    top: usize,
+    params: &MatchParams,
+) -> (Vec<f64>, Vec<PoseHypothesis>, ColumnDistances) {
+    let dist = boundaries.distances(camera);
+    let (scores, poses) = match &boundaries.likelihood {
+        Some(lik) if params.likelihood => {
+            match_likelihood(rays, lik, camera.height_m, dist.ceiling_height_m, top, params)
+        }
+        _ => match_layout(rays, &dist, top, params),
+    };
+    (scores, poses, dist)
+}
+
+/// Per column, the log distances the match compares (floor, ceiling).
+fn log_distances(dist: &ColumnDistances) -> (Vec<f32>, Vec<f32>) {
+    let ln = |v: &[f64]| v.iter().map(|d| d.max(0.05).ln() as f32).collect();
+    (ln(&dist.floor_m), ln(&dist.ceiling_m))
+}
+
+/// The weight of a match's cost: one per floor column, the ceiling's weight per ceiling column
+/// when the ceiling counts.
+fn cost_terms(ceiling_columns: usize, wc: f32) -> f64 {
+    COLUMNS as f64 * if ceiling_columns == COLUMNS && wc > 0.0 { 1.0 + wc as f64 } else { 1.0 }
+}
+
+/// A pose's score in (0, 1] from its cost ([`PoseHypothesis::score`]).
+fn fit_score(cost: f32, terms: f64) -> f64 {
+    (-(cost as f64 / terms) / 0.25).exp()
 }
 
 /// [`match_unknown_ceiling`] tries each height on every this many places.
@@ -446,10 +470,9 @@ pub fn refine_pose(
     pose: &PoseHypothesis,
     params: &MatchParams,
 ) -> PoseHypothesis {
-    let lf: Vec<f32> = dist.floor_m.iter().map(|d| d.max(0.05).ln() as f32).collect();
-    let lc: Vec<f32> = dist.ceiling_m.iter().map(|d| d.max(0.05).ln() as f32).collect();
+    let (lf, lc) = log_distances(dist);
     let wc = params.ceiling_weight.max(0.0);
-    let terms = COLUMNS as f64 * if lc.len() == COLUMNS && wc > 0.0 { 1.0 + wc as f64 } else { 1.0 };
+    let terms = cost_terms(lc.len(), wc);
     let mut hits = Vec::new();
     let mut best = (f32::INFINITY, [pose.x_m, pose.y_m], pose.yaw_deg);
     for i in -REFINE_STEPS..=REFINE_STEPS {
@@ -465,12 +488,7 @@ pub fn refine_pose(
         }
     }
     let (cost, p, yaw) = best;
-    PoseHypothesis {
-        x_m: p[0],
-        y_m: p[1],
-        yaw_deg: yaw.rem_euclid(360.0),
-        score: (-(cost as f64 / terms) / 0.25).exp(),
-    }
+    PoseHypothesis { x_m: p[0], y_m: p[1], yaw_deg: yaw.rem_euclid(360.0), score: fit_score(cost, terms) }
 }
 
 /// Where in `building` (its rays `rays`) boundaries seen by `camera` were taken: the ceiling
@@ -533,16 +551,7 @@ fn locate_ccw(
     let top = top.max(1);
     let (scores, mut poses, distances) = match camera.ceiling_m {
         None => match_unknown_ceiling(rays, boundaries, camera.height_m, top, params),
-        Some(_) => {
-            let distances = boundaries.distances(camera);
-            let (scores, poses) = match &boundaries.likelihood {
-                Some(lik) if params.likelihood => {
-                    match_likelihood(rays, lik, camera.height_m, distances.ceiling_height_m, top, params)
-                }
-                _ => match_layout(rays, &distances, top, params),
-            };
-            (scores, poses, distances)
-        }
+        Some(_) => match_at(rays, boundaries, camera, top, params),
     };
     let likelihood = params.likelihood && boundaries.likelihood.is_some();
     if params.refine && !likelihood {
@@ -574,8 +583,7 @@ pub fn match_layout(
 ) -> (Vec<f64>, Vec<PoseHypothesis>) {
     let min_sep_m = params.min_sep_m;
     let step = RAYS / COLUMNS;
-    let lf: Vec<f32> = dist.floor_m.iter().map(|d| d.max(0.05).ln() as f32).collect();
-    let lc: Vec<f32> = dist.ceiling_m.iter().map(|d| d.max(0.05).ln() as f32).collect();
+    let (lf, lc) = log_distances(dist);
     let wc = params.ceiling_weight.max(0.0);
     let use_ceiling = lc.len() == COLUMNS && wc > 0.0;
     let n = rays.points.len();
@@ -611,8 +619,8 @@ pub fn match_layout(
             }
         }
     }
-    let terms = COLUMNS as f64 * if use_ceiling { 1.0 + wc as f64 } else { 1.0 };
-    top_poses(rays, &best, |cost| (-(cost as f64 / terms) / 0.25).exp(), top, min_sep_m)
+    let terms = cost_terms(lc.len(), wc);
+    top_poses(rays, &best, |cost| fit_score(cost, terms), top, min_sep_m)
 }
 
 /// Per place the best (cost, heading in rays) → per place its score, and the `top` best places
