@@ -102,6 +102,73 @@ pub fn localize(
     Ok(())
 }
 
+/// What `vfnav bench localize` measures with.
+#[derive(Clone, Debug)]
+pub struct BenchLocalize {
+    /// The camera's height, metres.
+    pub camera_height_m: f64,
+    /// The ceiling's, if given.
+    pub ceiling_m: Option<f64>,
+    /// The match's parameters.
+    pub matching: vfnav_layout::MatchParams,
+    /// Localizations timed.
+    pub repeats: usize,
+    /// One JSON line.
+    pub json: bool,
+}
+
+/// `vfnav bench localize`: the plan prepared once (its rays read from the cache, or cast and
+/// stored on a first call), then the photo localized `repeats` times in it, the median time of
+/// one localization (the network and the match) and of the network alone.
+pub fn bench_localize(
+    plan_path: &Path,
+    image_path: &Path,
+    a: &BenchLocalize,
+    models: &Path,
+) -> anyhow::Result<()> {
+    use std::time::Instant;
+    if a.repeats == 0 {
+        bail!("--repeats must be 1 or more");
+    }
+    let plan = vfnav_eval::read_plan(plan_path)?;
+    let cam = camera(a.camera_height_m, a.ceiling_m, &plan)?;
+    let image = read_panorama(image_path)?;
+    vfnav_models::set_threads(1);
+    let loc = PhotoLocalizer::new(layout_model(models)?, Some(default_cache_dir())).with_params(a.matching);
+    let t = Instant::now();
+    let prepared = loc.prepare(&plan)?;
+    let prepare_ms = t.elapsed().as_secs_f64() * 1e3;
+    let (mut total, mut network) = (Vec::new(), Vec::new());
+    let mut best = None;
+    for _ in 0..a.repeats {
+        let t = Instant::now();
+        let poses = loc.localize_prepared(&prepared, &image, &cam, 5)?;
+        total.push(t.elapsed().as_secs_f64() * 1e3);
+        let t = Instant::now();
+        loc.model().predict(&image)?;
+        network.push(t.elapsed().as_secs_f64() * 1e3);
+        best = poses.first().copied();
+    }
+    let (total_ms, network_ms) = (median(total), median(network));
+    let places = prepared.rays().points.len();
+    if a.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "plan": plan.name, "places": places, "threads": rayon::current_num_threads(),
+                "prepare_ms": prepare_ms, "localize_ms": total_ms, "network_ms": network_ms,
+                "best": best,
+            })
+        );
+    } else {
+        println!("{}: {places} places, {} threads", plan.name, rayon::current_num_threads());
+        println!("prepare (rays from the cache or cast)  {prepare_ms:8.1} ms");
+        println!("localize (median of {})                 {total_ms:8.1} ms", a.repeats);
+        println!("  of it the network                    {network_ms:8.1} ms");
+    }
+    Ok(())
+}
+
 fn loc_either(loc: &PhotoLocalizer) -> bool {
     loc.params().columns == vfnav_layout::ColumnOrder::Either
 }

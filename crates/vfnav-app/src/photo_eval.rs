@@ -1,7 +1,6 @@
 //! `vfnav photo-eval`: `vfnav localize` on photo-like renders at random places of whole plans,
 //! the simulator's stand-in for a real home's photographs (docs/LAYOUT.md, "Whole plans").
 
-use std::borrow::Cow;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
@@ -9,7 +8,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
-use vfnav_floorplan::{Building, BuildingParams};
+use vfnav_floorplan::Building;
 use vfnav_layout::{Camera, PhotoLocalizer, PoseHypothesis};
 use vfnav_sim::photo::CameraEffects;
 
@@ -306,7 +305,9 @@ pub fn photo_eval(
         let scene =
             vfnav_sim::furnish(plan, &furnish, seed).with_context(|| format!("furnishing {}", plan.name))?;
         let world = vfnav_sim::World::from_scene(scene.clone())?;
-        let building = Building::new(plan.clone(), BuildingParams::default())?;
+        // The building and its rays, once for all the plan's photos.
+        let prepared = loc.prepare(plan).with_context(|| format!("preparing {}", plan.name))?;
+        let building = prepared.building();
         let scene = vfnav_sim::photo::realistic_scene(&scene, seed);
         let cam_sim = vfnav_sim::CameraParams {
             height_m: opts.camera_height_m,
@@ -316,37 +317,30 @@ pub fn photo_eval(
             projection: vfnav_sim::Projection::Equirect { vfov_deg: 180.0 },
             ..vfnav_sim::CameraParams::default()
         };
-        let renderer = vfnav_sim::Renderer::for_building(&scene, &building, cam_sim)
-            .with_realism(vfnav_sim::photo::realism(&building, seed));
+        let renderer = vfnav_sim::Renderer::for_building(&scene, building, cam_sim)
+            .with_realism(vfnav_sim::photo::realism(building, seed));
         let cam = Camera { height_m: opts.camera_height_m, ceiling_m: opts.tell_ceiling.then_some(ceiling) };
         let cam_exact = Camera { height_m: opts.camera_height_m, ceiling_m: Some(ceiling) };
-        // Without rendering, the plan's rays are matched here (rendering, `loc` does it).
-        let rays = (!opts.real_errors.is_empty()).then(|| {
-            vfnav_layout::PlanRays::cached(&building, Some(&vfnav_descriptor::cache::default_cache_dir()))
-        });
+        let rays = prepared.rays();
         for (k, pose) in random_poses(&world, opts.per_plan, &mut rng)?.into_iter().enumerate() {
-            // The poses, the ceiling used, the column order and the places scored.
-            let (poses, ceiling_used_m, clockwise, places) = if let Some(rays) = &rays {
+            // The poses, the ceiling used and the column order: without rendering the plan's
+            // rays are matched here, rendering `loc` does it.
+            let (poses, ceiling_used_m, clockwise) = if !opts.real_errors.is_empty() {
                 let profile = &opts.real_errors[rng.random_range(0..opts.real_errors.len())];
                 let shift = rng.random_range(0..vfnav_layout::COLUMNS);
-                let truth = vfnav_layout::true_boundaries(
-                    &building,
-                    [pose[0], pose[1]],
-                    pose[2],
-                    &cam_exact,
-                    ceiling,
-                );
+                let truth =
+                    vfnav_layout::true_boundaries(building, [pose[0], pose[1]], pose[2], &cam_exact, ceiling);
                 let boundaries = with_errors(&truth, profile, shift);
                 let boundaries = if opts.photos_cw { boundaries.mirrored() } else { boundaries };
                 let (_, poses, distances, clockwise) = vfnav_layout::locate_either(
-                    &building,
+                    building,
                     rays,
                     &boundaries,
                     &cam,
                     opts.top + 1,
                     &opts.matching,
                 );
-                (poses, distances.ceiling_height_m, clockwise, Cow::Borrowed(&rays.points[..]))
+                (poses, distances.ceiling_height_m, clockwise)
             } else {
                 let (w, h) = (1024, 512);
                 let mut img = vfnav_core::Image::new(w, h);
@@ -358,16 +352,16 @@ pub fn photo_eval(
                     flip_columns(&mut img);
                 }
                 let fix = loc
-                    .localize_detailed(plan, &img, &cam, opts.top + 1)
+                    .localize_detailed_prepared(&prepared, &img, &cam, opts.top + 1)
                     .with_context(|| format!("localizing photo {k} of {}", plan.name))?;
-                (fix.poses, fix.distances.ceiling_height_m, fix.clockwise, Cow::Owned(fix.rays.points))
+                (fix.poses, fix.distances.ceiling_height_m, fix.clockwise)
             };
             let Some(best) = poses.first().copied() else {
                 bail!("plan {} has no place to stand", plan.name)
             };
             let dist = |h: &PoseHypothesis| (h.x_m - pose[0]).hypot(h.y_m - pose[1]);
             let yaw_err = ((best.yaw_deg - pose[2].to_degrees() + 540.0).rem_euclid(360.0) - 180.0).abs();
-            let near = places.iter().filter(|q| (q[0] - pose[0]).hypot(q[1] - pose[1]) <= 1.0).count();
+            let near = rays.points.iter().filter(|q| (q[0] - pose[0]).hypot(q[1] - pose[1]) <= 1.0).count();
             let room = building.room_at([best.x_m, best.y_m]);
             rows.push(PhotoEvalRow {
                 plan: plan.name.clone(),
@@ -379,7 +373,7 @@ pub fn photo_eval(
                 yaw_error_deg: yaw_err,
                 same_room: room.is_some() && room == building.room_at([pose[0], pose[1]]),
                 hit_rank: poses.iter().position(|h| dist(h) <= 1.0).map(|r| r + 1),
-                chance_1m: near as f64 / places.len().max(1) as f64,
+                chance_1m: near as f64 / rays.points.len().max(1) as f64,
                 clockwise,
                 poses,
             });
@@ -388,7 +382,7 @@ pub fn photo_eval(
         if let Some(d) = &opts.png_dir {
             let path = d.join(format!("{}.png", plan.name));
             let start = rows.len() - opts.per_plan;
-            places_picture(&building, &rows[start..])
+            places_picture(building, &rows[start..])
                 .save(&path)
                 .with_context(|| format!("writing {}", path.display()))?;
         }

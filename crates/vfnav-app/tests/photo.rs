@@ -349,6 +349,42 @@ fn photo_eval_localizes_renders_in_whole_plans_and_carries_a_photos_errors_over(
 }
 
 #[test]
+fn a_prepared_plan_localizes_as_the_plan_does_and_shares_its_rays() {
+    let dir = tempfile::tempdir().unwrap();
+    let rooms = stand_in(dir.path());
+    let plan = vfnav_floorplan::FloorPlan::read(dir.path().join("l-room-plan.json")).unwrap();
+    let photo = vfnav_layout::read_panorama(&rooms.join("l-room.png")).unwrap();
+    let cache = dir.path().join("cache");
+    let loc = vfnav_layout::PhotoLocalizer::new(
+        vfnav_app::photo_cmds::layout_model(&models()).unwrap(),
+        Some(cache.clone()),
+    );
+    let cam = vfnav_layout::Camera { height_m: 1.6, ceiling_m: None };
+    let prepared = loc.prepare(&plan).unwrap();
+    assert_eq!(prepared.plan(), &plan);
+    // The rays were cast and stored once; the prepared plan's are the cached ones.
+    assert_eq!(std::fs::read_dir(&cache).unwrap().count(), 1);
+    let once = loc.localize_detailed(&plan, &photo, &cam, 3).unwrap();
+    for _ in 0..2 {
+        let again = loc.localize_detailed_prepared(&prepared, &photo, &cam, 3).unwrap();
+        assert_eq!(again.poses, once.poses);
+        assert_eq!(again.scores, once.scores);
+        assert!(std::sync::Arc::ptr_eq(&again.rays, prepared.rays()));
+    }
+    assert_eq!(loc.localize_prepared(&prepared, &photo, &cam, 3).unwrap(), once.poses);
+    // A bad photo or camera is refused in a prepared plan too.
+    let tall = vfnav_core::Image::new(64, 64);
+    let err = loc.localize_prepared(&prepared, &tall, &cam, 1).unwrap_err().to_string();
+    assert!(err.contains("panorama"), "{err}");
+    let low = vfnav_layout::Camera { height_m: 0.0, ceiling_m: None };
+    assert!(loc.localize_prepared(&prepared, &photo, &low, 1).is_err());
+    // A plan that is not one (no walls) cannot be prepared: the plan's own error.
+    let empty = vfnav_floorplan::FloorPlan { walls: vec![], doors: vec![], windows: vec![], ..plan };
+    let err = loc.prepare(&empty).map(|_| ()).unwrap_err().to_string();
+    assert!(err.contains("`walls` is empty"), "{err}");
+}
+
+#[test]
 fn the_localizer_takes_the_plans_ceiling_when_the_camera_gives_none_and_refuses_bad_parameters() {
     let dir = tempfile::tempdir().unwrap();
     let rooms = stand_in(dir.path());

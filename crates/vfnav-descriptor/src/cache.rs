@@ -95,8 +95,9 @@ pub fn load(dir: &Path, plan_hash: u64, model_hash: u64) -> Option<MapDescriptor
     (checksum(&map) == head.checksum).then_some(map)
 }
 
-/// `n` little-endian words of `N` bytes from `r`, in pieces of 1 MiB.
-fn read_words<T, const N: usize>(
+/// `n` little-endian words of `N` bytes from `r`, in pieces of 1 MiB (`None` if `r` ends
+/// first): how the cache files' raw arrays are read.
+pub fn read_words<T, const N: usize>(
     r: &mut impl std::io::Read,
     n: usize,
     word: impl Fn([u8; N]) -> T,

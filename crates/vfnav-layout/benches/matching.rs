@@ -1,12 +1,13 @@
-//! The layout match over a whole plan, one thread: with the ceiling known, with it searched
-//! over 2.2–3.2 m ([`match_unknown_ceiling`]), and the same scores computed one heading at a
-//! time (the plain loop, for the ratio).
+//! The layout match over a whole plan (on rayon's threads: `RAYON_NUM_THREADS=1` for one):
+//! with the ceiling known, with it searched over 2.2–3.2 m ([`match_unknown_ceiling`]), that
+//! search done by matching every height in full on the coarse places (what it finds the same
+//! as, for the ratio), and the scores computed one heading at a time (the plain loop).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use vfnav_floorplan::{Building, BuildingParams, Door, FloorPlan, Wall};
 use vfnav_layout::{
-    COLUMNS, Camera, ColumnDistances, MatchParams, PlanRays, RAYS, match_layout, match_unknown_ceiling,
-    true_boundaries,
+    COLUMNS, Camera, ColumnDistances, MatchParams, PlanRays, RAYS, ceiling_candidates, match_layout,
+    match_unknown_ceiling, true_boundaries,
 };
 
 /// A 20 × 12 m flat of 4 × 4 m rooms (15 rooms), each opening into the next by a door.
@@ -73,6 +74,21 @@ fn bench(c: &mut Criterion) {
     g.bench_function("ceiling_known", |b| b.iter(|| match_layout(&rays, &d, 5, &params)));
     g.bench_function("ceiling_searched", |b| {
         b.iter(|| match_unknown_ceiling(&rays, &seen, cam.height_m, 5, &params))
+    });
+    g.bench_function("ceiling_searched_every_height_in_full", |b| {
+        b.iter(|| {
+            let coarse = rays.every(4);
+            let mut best: Option<(f64, f64)> = None;
+            for c in ceiling_candidates(&params, cam.height_m) {
+                let at = Camera { ceiling_m: Some(c), ..cam };
+                let (_, poses) = match_layout(&coarse, &seen.distances(&at), 1, &params);
+                if best.is_none_or(|(_, s)| poses[0].score > s) {
+                    best = Some((c, poses[0].score));
+                }
+            }
+            let at = Camera { ceiling_m: best.map(|(c, _)| c), ..cam };
+            match_layout(&rays, &seen.distances(&at), 5, &params)
+        })
     });
     g.bench_function("ceiling_known_one_heading_at_a_time", |b| {
         b.iter(|| per_heading(&rays, &d, params.ceiling_weight))

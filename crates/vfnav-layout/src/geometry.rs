@@ -151,26 +151,100 @@ pub struct PlanRays {
     pub ceiling: Vec<f32>,
 }
 
-const CACHE_MAGIC: &str = "vfnav-layout-rays/1";
+const CACHE_MAGIC: &str = "vfnav-layout-rays/2";
 
+/// The cache file's head (bincode); the arrays follow it as raw little-endian words: the
+/// places (`f64` pairs), then the floor's and the ceiling's log distances (`f32`), read at the
+/// speed of a copy.
 #[derive(serde::Serialize, serde::Deserialize)]
-struct CacheEntry {
+struct CacheHead {
     magic: String,
     plan_hash: u64,
     checksum: u64,
-    rays: PlanRays,
+    points: usize,
 }
 
+/// FNV-1a over 64-bit words (each coordinate one word, the log distances two to a word): a
+/// change to any one word changes the sum, since each step is a bijection of the running value.
 fn checksum(r: &PlanRays) -> u64 {
-    let mut bytes = Vec::with_capacity(8 * (r.points.len() * 2 + r.floor.len() + r.ceiling.len()));
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut mix = |w: u64| {
+        h ^= w;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    };
     for p in &r.points {
-        bytes.extend_from_slice(&p[0].to_le_bytes());
-        bytes.extend_from_slice(&p[1].to_le_bytes());
+        mix(p[0].to_bits());
+        mix(p[1].to_bits());
     }
-    for x in r.floor.iter().chain(&r.ceiling) {
-        bytes.extend_from_slice(&x.to_le_bytes());
+    for v in [&r.floor, &r.ceiling] {
+        for c in v.chunks(2) {
+            mix(c.iter().enumerate().fold(0, |w, (k, x)| w | u64::from(x.to_bits()) << (32 * k)));
+        }
     }
-    vfnav_core::stable_hash(&bytes)
+    h
+}
+
+/// The cached rays of the plan hashed `plan_hash` in `path`, if the file is whole and for it.
+fn read_cached_rays(path: &std::path::Path, plan_hash: u64) -> Option<PlanRays> {
+    use std::io::{Read, Seek};
+    use vfnav_descriptor::cache::read_words;
+    let file = std::fs::File::open(path).ok()?;
+    let len = file.metadata().ok()?.len();
+    let mut r = std::io::BufReader::with_capacity(1 << 20, file);
+    let head: CacheHead = bincode::serde::decode_from_std_read(&mut r, bincode::config::standard()).ok()?;
+    if head.magic != CACHE_MAGIC || head.plan_hash != plan_hash {
+        return None;
+    }
+    // The sizes the head claims must be what the file holds (checked before allocating them).
+    let values = head.points.checked_mul(RAYS)?;
+    let bytes = head.points.checked_mul(16)?.checked_add(values.checked_mul(8)?)?;
+    if len.checked_sub(r.stream_position().ok()?)? != u64::try_from(bytes).ok()? {
+        return None;
+    }
+    let coords = read_words(&mut r, 2 * head.points, |b: [u8; 8]| f64::from_le_bytes(b))?;
+    let floor = read_words(&mut r, values, |b: [u8; 4]| f32::from_le_bytes(b))?;
+    let ceiling = read_words(&mut r, values, |b: [u8; 4]| f32::from_le_bytes(b))?;
+    if r.read(&mut [0u8; 1]).ok()? != 0 {
+        return None;
+    }
+    let points = coords.chunks_exact(2).map(|c| [c[0], c[1]]).collect();
+    let rays = PlanRays { points, floor, ceiling };
+    (checksum(&rays) == head.checksum).then_some(rays)
+}
+
+/// Stores `rays` in `path` ([`vfnav_descriptor::cache::write_entry_with`]: the cache's
+/// temporary files and size cap), the arrays in pieces.
+fn store_rays(
+    dir: &std::path::Path,
+    path: &std::path::Path,
+    plan_hash: u64,
+    rays: &PlanRays,
+) -> std::io::Result<()> {
+    let head = CacheHead {
+        magic: CACHE_MAGIC.into(),
+        plan_hash,
+        checksum: checksum(rays),
+        points: rays.points.len(),
+    };
+    let head =
+        bincode::serde::encode_to_vec(&head, bincode::config::standard()).map_err(std::io::Error::other)?;
+    vfnav_descriptor::cache::write_entry_with(dir, path, |w| {
+        w.write_all(&head)?;
+        let mut buf = Vec::with_capacity(1 << 20);
+        for part in rays.points.chunks(1 << 15) {
+            buf.clear();
+            buf.extend(part.iter().flat_map(|p| p.iter().flat_map(|x| x.to_le_bytes())));
+            w.write_all(&buf)?;
+        }
+        for v in [&rays.floor, &rays.ceiling] {
+            for part in v.chunks(1 << 18) {
+                buf.clear();
+                buf.extend(part.iter().flat_map(|x| x.to_le_bytes()));
+                w.write_all(&buf)?;
+            }
+        }
+        Ok(())
+    })
 }
 
 impl PlanRays {
@@ -180,22 +254,12 @@ impl PlanRays {
         let Some(dir) = cache_dir else { return Self::new(building) };
         let plan_hash = vfnav_core::stable_hash(building.plan().to_json().as_bytes());
         let path = dir.join(format!("layout-rays-{plan_hash:016x}.bin"));
-        let cfg = bincode::config::standard();
-        if let Ok(bytes) = std::fs::read(&path)
-            && let Ok((e, _)) = bincode::serde::decode_from_slice::<CacheEntry, _>(&bytes, cfg)
-            && e.magic == CACHE_MAGIC
-            && e.plan_hash == plan_hash
-            && e.checksum == checksum(&e.rays)
-        {
-            return e.rays;
+        if let Some(rays) = read_cached_rays(&path, plan_hash) {
+            return rays;
         }
         let rays = Self::new(building);
-        let entry = CacheEntry { magic: CACHE_MAGIC.into(), plan_hash, checksum: checksum(&rays), rays };
-        if let Ok(bytes) = bincode::serde::encode_to_vec(&entry, cfg) {
-            // The descriptor cache's writer: the same temporary files and size cap.
-            let _ = vfnav_descriptor::cache::write_entry(dir, &path, &bytes);
-        }
-        entry.rays
+        let _ = store_rays(dir, &path, plan_hash, &rays);
+        rays
     }
 
     /// Every `stride`-th place of these (the first, the `stride + 1`-th, …; all for a stride of
@@ -233,6 +297,47 @@ impl PlanRays {
             }
         }
         Self { points, floor, ceiling }
+    }
+}
+
+/// A plan made ready to localize many panoramas in: its building (the navigation grid) and its
+/// rays ([`PlanRays::cached`]), made once. What a robot program keeps between photos, so that
+/// each localization costs the network and the match only
+/// (`PhotoLocalizer::localize_prepared`).
+#[derive(Clone, Debug)]
+pub struct PreparedPlan {
+    building: Building,
+    rays: std::sync::Arc<PlanRays>,
+}
+
+impl PreparedPlan {
+    /// The building of `plan` and its rays, read from `cache_dir` when cached there (else cast,
+    /// and stored there); a plan with no interior floor is refused.
+    pub fn new(plan: &vfnav_floorplan::FloorPlan, cache_dir: Option<&std::path::Path>) -> Result<Self> {
+        let building = Building::new(plan.clone(), vfnav_floorplan::BuildingParams::default())?;
+        let rays = PlanRays::cached(&building, cache_dir);
+        if rays.points.is_empty() {
+            return Err(LayoutError::Input {
+                what: "plan",
+                reason: format!("{} has no interior floor", plan.name),
+            });
+        }
+        Ok(Self { building, rays: std::sync::Arc::new(rays) })
+    }
+
+    /// The plan.
+    pub fn plan(&self) -> &vfnav_floorplan::FloorPlan {
+        self.building.plan()
+    }
+
+    /// Its building.
+    pub fn building(&self) -> &Building {
+        &self.building
+    }
+
+    /// Its rays (shared: cloning the handle does not copy them).
+    pub fn rays(&self) -> &std::sync::Arc<PlanRays> {
+        &self.rays
     }
 }
 
@@ -377,15 +482,22 @@ pub fn match_unknown_ceiling(
     // Each height is tried on every `CEILING_SEARCH_STRIDE`-th place only (the best fit moves
     // little between neighbouring places), then the whole plan is matched at the height kept.
     let coarse = rays.every(CEILING_SEARCH_STRIDE);
-    let mut best: Option<(f64, f64)> = None;
-    for c in ceiling_candidates(params, camera_height_m) {
-        let (_, poses, _) = match_at(&coarse, boundaries, &at(Some(c)), 1, params);
-        let s = poses.first().map_or(f64::NEG_INFINITY, |p| p.score);
-        if best.is_none_or(|(_, b)| s > b) {
-            best = Some((c, s));
+    let candidates = ceiling_candidates(params, camera_height_m);
+    let best = match &boundaries.likelihood {
+        Some(_) if params.likelihood => {
+            let mut best: Option<(f64, f64)> = None;
+            for &c in &candidates {
+                let (_, poses, _) = match_at(&coarse, boundaries, &at(Some(c)), 1, params);
+                let s = poses.first().map_or(f64::NEG_INFINITY, |p| p.score);
+                if best.is_none_or(|(_, b)| s > b) {
+                    best = Some((c, s));
+                }
+            }
+            best.map(|(c, _)| c)
         }
-    }
-    match_at(rays, boundaries, &at(best.map(|(c, _)| c)), top, params)
+        _ => best_ceiling(&coarse, boundaries, camera_height_m, &candidates, params),
+    };
+    match_at(rays, boundaries, &at(best), top, params)
 }
 
 /// The boundaries' distances for `camera` (an unknown ceiling estimated from their ratio)
@@ -555,10 +667,9 @@ fn locate_ccw(
     };
     let likelihood = params.likelihood && boundaries.likelihood.is_some();
     if params.refine && !likelihood {
+        use rayon::prelude::*;
         let caster = RayCaster::new(building.plan());
-        for p in &mut poses {
-            *p = refine_pose(&caster, &distances, p, params);
-        }
+        poses.par_iter_mut().for_each(|p| *p = refine_pose(&caster, &distances, p, params));
         poses.sort_by(|a, b| b.score.total_cmp(&a.score));
     }
     (scores, poses, distances)
@@ -574,53 +685,177 @@ pub const LIKELIHOOD_BLUR: f32 = 1.0;
 pub const CEILING_WEIGHT: f32 = 0.25;
 
 /// Scores every place and heading of `rays` against `dist`: per place, the best heading and its
-/// score; the `top` best places at least `params.min_sep_m` apart, best first.
+/// score; the `top` best places at least `params.min_sep_m` apart, best first. The places are
+/// shared among the threads of rayon's pool; each place's sums are the same on any number.
 pub fn match_layout(
     rays: &PlanRays,
     dist: &ColumnDistances,
     top: usize,
     params: &MatchParams,
 ) -> (Vec<f64>, Vec<PoseHypothesis>) {
-    let min_sep_m = params.min_sep_m;
-    let step = RAYS / COLUMNS;
+    use rayon::prelude::*;
     let (lf, lc) = log_distances(dist);
     let wc = params.ceiling_weight.max(0.0);
-    let use_ceiling = lc.len() == COLUMNS && wc > 0.0;
-    let n = rays.points.len();
-    let mut best = vec![(f32::INFINITY, 0usize); n];
-    let mut fbuf = vec![0.0f32; 2 * RAYS];
-    let mut cbuf = vec![0.0f32; 2 * RAYS];
-    // Per place, the cost of every heading `s` at once: column by column (in the same order as
-    // one heading at a time, so the sums are the same), the headings contiguous in memory.
-    let mut cost = [0.0f32; RAYS];
-    for (k, b) in best.iter_mut().enumerate() {
-        fbuf[..RAYS].copy_from_slice(&rays.floor[k * RAYS..(k + 1) * RAYS]);
-        fbuf.copy_within(0..RAYS, RAYS);
-        cbuf[..RAYS].copy_from_slice(&rays.ceiling[k * RAYS..(k + 1) * RAYS]);
-        cbuf.copy_within(0..RAYS, RAYS);
-        cost.fill(0.0);
-        for (c, &l) in lf.iter().enumerate().take(COLUMNS) {
-            let row = &fbuf[step * c..step * c + RAYS];
-            for (acc, &r) in cost.iter_mut().zip(row) {
-                *acc += (l - r).abs().min(ROBUST);
-            }
+    let lc: &[f32] = if lc.len() == COLUMNS && wc > 0.0 { &lc } else { &[] };
+    let mut best = vec![(f32::INFINITY, 0usize); rays.points.len()];
+    best.par_chunks_mut(PLACES_PER_TASK).enumerate().for_each(|(t, chunk)| {
+        let mut costs = HeadingCosts::new();
+        for (i, b) in chunk.iter_mut().enumerate() {
+            let k = t * PLACES_PER_TASK + i;
+            costs.floor(rays, k, &lf);
+            costs.add_ceiling(rays, k, lc, wc);
+            *b = costs.best();
         }
-        if use_ceiling {
-            for (c, &l) in lc.iter().enumerate().take(COLUMNS) {
-                let row = &cbuf[step * c..step * c + RAYS];
+    });
+    let terms = cost_terms(lc.len(), wc);
+    top_poses(rays, &best, |cost| fit_score(cost, terms), top, params.min_sep_m)
+}
+
+/// [`best_ceiling`] first tries every height on this many places of lowest floor cost.
+const CEILING_SEARCH_WARM_PLACES: usize = 32;
+
+/// Places per task of the parallel match.
+const PLACES_PER_TASK: usize = 512;
+
+/// The match's cost of every heading of one place, with the place's rays laid out twice so
+/// that each column's rays of all headings are contiguous: column by column (in the same order
+/// as one heading at a time, so the sums are the same), the floor's first, then the ceiling's.
+struct HeadingCosts {
+    cost: [f32; RAYS],
+    buf: Vec<f32>,
+}
+
+impl HeadingCosts {
+    fn new() -> Self {
+        Self { cost: [0.0; RAYS], buf: vec![0.0; 2 * RAYS] }
+    }
+
+    /// The floor's columns `lf` against place `k`'s rays (replacing the costs).
+    fn floor(&mut self, rays: &PlanRays, k: usize, lf: &[f32]) {
+        self.cost.fill(0.0);
+        self.add(&rays.floor[k * RAYS..(k + 1) * RAYS], lf, 1.0, false);
+    }
+
+    /// The ceiling's columns `lc` (none: nothing) weighed by `wc`, added.
+    fn add_ceiling(&mut self, rays: &PlanRays, k: usize, lc: &[f32], wc: f32) {
+        if !lc.is_empty() {
+            self.add(&rays.ceiling[k * RAYS..(k + 1) * RAYS], lc, wc, true);
+        }
+    }
+
+    fn add(&mut self, place: &[f32], l: &[f32], w: f32, weighed: bool) {
+        let step = RAYS / COLUMNS;
+        self.buf[..RAYS].copy_from_slice(place);
+        self.buf.copy_within(0..RAYS, RAYS);
+        // A local array the compiler can keep in registers over all the columns.
+        let mut cost = self.cost;
+        for (c, &x) in l.iter().enumerate().take(COLUMNS) {
+            let row = &self.buf[step * c..step * c + RAYS];
+            if weighed {
                 for (acc, &r) in cost.iter_mut().zip(row) {
-                    *acc += wc * (l - r).abs().min(ROBUST);
+                    *acc += w * (x - r).abs().min(ROBUST);
+                }
+            } else {
+                for (acc, &r) in cost.iter_mut().zip(row) {
+                    *acc += (x - r).abs().min(ROBUST);
                 }
             }
         }
-        for (s, &v) in cost.iter().enumerate() {
+        self.cost = cost;
+    }
+
+    /// The lowest cost and its heading (the first of equal ones).
+    fn best(&self) -> (f32, usize) {
+        let mut b = (f32::INFINITY, 0usize);
+        for (s, &v) in self.cost.iter().enumerate() {
             if v < b.0 {
-                *b = (v, s);
+                b = (v, s);
             }
         }
+        b
     }
-    let terms = cost_terms(lc.len(), wc);
-    top_poses(rays, &best, |cost| fit_score(cost, terms), top, min_sep_m)
+}
+
+/// The best-fitting of `candidates` (ceiling heights) for boundaries seen by a camera
+/// `camera_height_m` high, over the places of `rays`: the height whose best place and heading
+/// costs least, as [`match_layout`] would find it at each height (the first of equal ones).
+/// The floor's part of the cost does not depend on the ceiling, so it is summed once per place
+/// and heading; a height's search visits the places in order of their floor cost and stops
+/// where that alone exceeds the best total so far (the ceiling's part is never negative).
+fn best_ceiling(
+    rays: &PlanRays,
+    boundaries: &Boundaries,
+    camera_height_m: f64,
+    candidates: &[f64],
+    params: &MatchParams,
+) -> Option<f64> {
+    use rayon::prelude::*;
+    let at = |c: f64| boundaries.distances(&Camera { height_m: camera_height_m, ceiling_m: Some(c) });
+    let first = at(*candidates.first()?);
+    let (lf, _) = log_distances(&first);
+    let n = rays.points.len();
+    let mut floor = vec![0.0f32; n * RAYS];
+    floor.par_chunks_mut(PLACES_PER_TASK * RAYS).enumerate().for_each(|(t, chunk)| {
+        let mut costs = HeadingCosts::new();
+        for (i, out) in chunk.chunks_mut(RAYS).enumerate() {
+            costs.floor(rays, t * PLACES_PER_TASK + i, &lf);
+            out.copy_from_slice(&costs.cost);
+        }
+    });
+    let bound: Vec<f32> =
+        floor.chunks(RAYS).map(|c| c.iter().copied().fold(f32::INFINITY, f32::min)).collect();
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| bound[a].total_cmp(&bound[b]).then(a.cmp(&b)));
+    let wc = params.ceiling_weight.max(0.0);
+    let ceilings: Vec<Vec<f32>> = candidates
+        .iter()
+        .map(|&c| {
+            Some(log_distances(&at(c)).1).filter(|lc| lc.len() == COLUMNS && wc > 0.0).unwrap_or_default()
+        })
+        .collect();
+    let total = |costs: &mut HeadingCosts, k: usize, lc: &[f32]| {
+        costs.cost.copy_from_slice(&floor[k * RAYS..(k + 1) * RAYS]);
+        costs.add_ceiling(rays, k, lc, wc);
+        costs.best().0
+    };
+    // A total some height reaches (its best on the places of lowest floor cost): no height's
+    // place that does better can have a floor cost above it.
+    let mut costs = HeadingCosts::new();
+    let mut reach = f32::INFINITY;
+    for lc in &ceilings {
+        for &k in order.iter().take(CEILING_SEARCH_WARM_PLACES) {
+            reach = reach.min(total(&mut costs, k, lc));
+        }
+    }
+    // Per height its best place (the first of equal ones) among the places whose floor cost
+    // is at most the lower of `reach` and its own best so far: exact for every height that
+    // reaches `reach` or better, and above `reach` (or none) for the others, which cannot win.
+    let tops: Vec<(f32, usize)> = ceilings
+        .par_iter()
+        .map(|lc| {
+            let mut costs = HeadingCosts::new();
+            let mut top = (f32::INFINITY, usize::MAX);
+            for &k in &order {
+                if bound[k] > top.0.min(reach) {
+                    break;
+                }
+                let v = total(&mut costs, k, lc);
+                if v < top.0 || (v == top.0 && k < top.1) {
+                    top = (v, k);
+                }
+            }
+            top
+        })
+        .collect();
+    let mut best: Option<(f64, f64)> = None;
+    for ((&c, lc), top) in candidates.iter().zip(&ceilings).zip(tops) {
+        let s =
+            if top.1 == usize::MAX { f64::NEG_INFINITY } else { fit_score(top.0, cost_terms(lc.len(), wc)) };
+        if best.is_none_or(|(_, b)| s > b) {
+            best = Some((c, s));
+        }
+    }
+    best.map(|(c, _)| c)
 }
 
 /// Per place the best (cost, heading in rays) → per place its score, and the `top` best places

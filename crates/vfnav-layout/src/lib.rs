@@ -9,7 +9,8 @@
 //! photo-like renders with random cameras (0.3–1.8 m high, ceilings of 2.2–3.2 m, tilted a few
 //! degrees), materials, lights and camera effects, with labels the simulator knows exactly.
 //! An ordinary photo's bearing turns clockwise with its columns in a plan drawn y up, the
-//! simulator's renders' counter-clockwise: [`ColumnOrder`], [`locate_layout`].
+//! simulator's renders' counter-clockwise: [`ColumnOrder`], [`locate_layout`]. For many photos
+//! of one plan, a [`PreparedPlan`] holds its building and rays (`PhotoLocalizer::prepare`).
 //!
 //! ```
 //! use vfnav_floorplan::{Building, BuildingParams, FloorPlan, Wall};
@@ -49,8 +50,8 @@ pub use error::{LayoutError, Result};
 pub use geometry::{
     BinLikelihood, Boundaries, CEILING_SEARCH_M, CEILING_SEARCH_STEPS, CEILING_WEIGHT, COLUMNS, Camera,
     ColumnDistances, ColumnOrder, LIKELIHOOD_BLUR, LIKELIHOOD_CAP, MAX_RANGE_M, MatchParams, PlanRays,
-    PoseHypothesis, RAYS, ceiling_candidates, locate_either, locate_layout, match_layout, match_likelihood,
-    match_unknown_ceiling, refine_pose, true_boundaries,
+    PoseHypothesis, PreparedPlan, RAYS, ceiling_candidates, locate_either, locate_layout, match_layout,
+    match_likelihood, match_unknown_ceiling, refine_pose, true_boundaries,
 };
 #[cfg(feature = "torch")]
 pub use model::{LayoutModel, PhotoFix, PhotoLocalizer, first_line, sidecar};

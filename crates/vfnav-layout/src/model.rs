@@ -100,8 +100,8 @@ pub struct PhotoFix {
     /// Per interior cell of the plan (in [`crate::PlanRays::points`]' order), the best score over
     /// headings.
     pub scores: Vec<f64>,
-    /// The places scored.
-    pub rays: crate::geometry::PlanRays,
+    /// The places scored (the prepared plan's rays, shared).
+    pub rays: std::sync::Arc<crate::geometry::PlanRays>,
     /// The network's boundaries.
     pub boundaries: crate::geometry::Boundaries,
     /// The distances they mean for the camera (with the ceiling height used), in the column
@@ -140,8 +140,16 @@ impl PhotoLocalizer {
         &self.model
     }
 
+    /// `plan` made ready for [`PhotoLocalizer::localize_prepared`]: its rays read from this
+    /// localizer's cache folder (or cast and stored there).
+    pub fn prepare(&self, plan: &vfnav_floorplan::FloorPlan) -> Result<crate::geometry::PreparedPlan> {
+        crate::geometry::PreparedPlan::new(plan, self.cache_dir.as_deref())
+    }
+
     /// The `top` most likely poses of `image` in `plan` (camera height given; the ceiling from
-    /// `camera`, else the plan's, else estimated from the panorama).
+    /// `camera`, else the plan's, else found by matching). Prepares the plan on every call: for
+    /// many photos of one plan, [`PhotoLocalizer::prepare`] it once and call
+    /// [`PhotoLocalizer::localize_prepared`].
     pub fn localize(
         &self,
         plan: &vfnav_floorplan::FloorPlan,
@@ -160,19 +168,41 @@ impl PhotoLocalizer {
         camera: &crate::geometry::Camera,
         top: usize,
     ) -> Result<PhotoFix> {
+        // Bad input is refused before the plan is prepared.
+        self.check(image, camera)?;
+        self.localize_detailed_prepared(&self.prepare(plan)?, image, camera, top)
+    }
+
+    /// Refuses a camera, matching parameters or a picture that cannot be localized with.
+    fn check(&self, image: &Image, camera: &crate::geometry::Camera) -> Result<()> {
         camera.validate()?;
         self.params.validate()?;
         crate::panorama::check_aspect(image.width, image.height)
-            .map_err(|reason| LayoutError::Input { what: "panorama", reason })?;
-        let building =
-            vfnav_floorplan::Building::new(plan.clone(), vfnav_floorplan::BuildingParams::default())?;
-        let rays = crate::geometry::PlanRays::cached(&building, self.cache_dir.as_deref());
-        if rays.points.is_empty() {
-            return Err(LayoutError::Input {
-                what: "plan",
-                reason: format!("{} has no interior floor", plan.name),
-            });
-        }
+            .map_err(|reason| LayoutError::Input { what: "panorama", reason })
+    }
+
+    /// [`PhotoLocalizer::localize`] in a prepared plan: the network and the match only.
+    pub fn localize_prepared(
+        &self,
+        plan: &crate::geometry::PreparedPlan,
+        image: &Image,
+        camera: &crate::geometry::Camera,
+        top: usize,
+    ) -> Result<Vec<crate::geometry::PoseHypothesis>> {
+        Ok(self.localize_detailed_prepared(plan, image, camera, top)?.poses)
+    }
+
+    /// [`PhotoLocalizer::localize_detailed`] in a prepared plan.
+    pub fn localize_detailed_prepared(
+        &self,
+        plan: &crate::geometry::PreparedPlan,
+        image: &Image,
+        camera: &crate::geometry::Camera,
+        top: usize,
+    ) -> Result<PhotoFix> {
+        self.check(image, camera)?;
+        let (building, rays) = (plan.building(), plan.rays());
+        let plan = building.plan();
         let boundaries = self.model.predict(image)?;
         let camera = crate::geometry::Camera { ceiling_m: camera.ceiling_m.or(plan.ceiling_m), ..*camera };
         camera.validate()?;
@@ -183,7 +213,7 @@ impl PhotoLocalizer {
             });
         }
         let (scores, poses, distances, clockwise) =
-            crate::geometry::locate_either(&building, &rays, &boundaries, &camera, top, &self.params);
-        Ok(PhotoFix { poses, scores, rays, boundaries, distances, clockwise })
+            crate::geometry::locate_either(building, rays, &boundaries, &camera, top, &self.params);
+        Ok(PhotoFix { poses, scores, rays: rays.clone(), boundaries, distances, clockwise })
     }
 }

@@ -111,6 +111,48 @@ fn the_match_scores_every_heading_as_scoring_one_heading_at_a_time_does() {
 }
 
 #[test]
+fn the_ceiling_search_keeps_the_height_that_matching_every_height_would() {
+    let building = Building::new(plan(), BuildingParams::default()).unwrap();
+    let rays = PlanRays::new(&building);
+    let coarse = rays.every(4);
+    let cam = Camera { height_m: 1.45, ceiling_m: Some(2.7) };
+    let mut kept = Vec::new();
+    for params in [MatchParams::default(), MatchParams { ceiling_weight: 1.0, ..Default::default() }] {
+        for (n, (p, yaw, ceiling)) in [
+            ([1.3, 2.9], 200.0, 2.7),
+            ([6.5, 1.1], 45.0, 2.35),
+            ([4.2, 2.0], 300.0, 3.1),
+            ([2.0, 0.8], 10.0, 2.9),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let mut seen = true_boundaries(&building, p, f64::to_radians(yaw), &cam, ceiling);
+            // Boundaries off in a different pattern per view, so that heights fit differently.
+            for c in 0..COLUMNS {
+                let k = (c * 7 + n * 3) % 11;
+                seen.floor_rad[c] *= 1.0 + 0.09 * (k as f32 - 5.0);
+                seen.ceiling_rad[c] *= 1.0 + 0.08 * ((k * 5 % 11) as f32 - 5.0);
+            }
+            // Every height matched over the coarse places, the best kept (the first of equal ones).
+            let mut want: Option<(f64, f64)> = None;
+            for c in ceiling_candidates(&params, cam.height_m) {
+                let at = Camera { ceiling_m: Some(c), ..cam };
+                let (_, best) = match_layout(&coarse, &seen.distances(&at), 1, &params);
+                if want.is_none_or(|(_, s)| best[0].score > s) {
+                    want = Some((c, best[0].score));
+                }
+            }
+            let (_, _, d) = match_unknown_ceiling(&rays, &seen, cam.height_m, 1, &params);
+            assert_eq!(d.ceiling_height_m, want.unwrap().0, "view {n}");
+            kept.push(d.ceiling_height_m);
+        }
+    }
+    // The views do not all keep one height: the search decides something.
+    assert!(kept.iter().any(|&c| c != kept[0]), "{kept:?}");
+}
+
+#[test]
 fn the_ceiling_search_finds_the_ceiling_the_boundaries_ratio_reads_too_high() {
     let building = Building::new(plan(), BuildingParams::default()).unwrap();
     let rays = PlanRays::new(&building);
@@ -326,4 +368,11 @@ fn the_rays_cache_round_trips_and_rebuilds_a_corrupt_file() {
     std::fs::write(&files[0], &bytes).unwrap();
     assert_eq!(PlanRays::cached(&building, Some(dir.path())), fresh);
     assert_eq!(PlanRays::cached(&building, None), fresh);
+    // A file cut short, or one with bytes after its arrays: the same.
+    let whole = std::fs::read(&files[0]).unwrap();
+    for cut in [&whole[..whole.len() - 3], &[&whole[..], &[0u8, 1][..]].concat()[..], &whole[..10]] {
+        std::fs::write(&files[0], cut).unwrap();
+        assert_eq!(PlanRays::cached(&building, Some(dir.path())), fresh);
+        assert_eq!(std::fs::read(&files[0]).unwrap(), whole);
+    }
 }

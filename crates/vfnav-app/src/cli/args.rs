@@ -186,6 +186,34 @@ pub enum BenchCmd {
         #[arg(long)]
         json: bool,
     },
+    /// `vfnav localize` from a program that keeps the plan prepared: the plan's preparation
+    /// (its rays from the cache), then per photo the network and the match, timed over repeats.
+    Localize {
+        /// The plan.
+        #[arg(long)]
+        plan: PathBuf,
+        /// The panorama.
+        #[arg(long)]
+        image: PathBuf,
+        /// The camera's height above the floor, metres.
+        #[arg(long)]
+        camera_height_m: f64,
+        /// The ceiling's height, metres (default: the plan's, else found by matching).
+        #[arg(long)]
+        ceiling_m: Option<f64>,
+        /// Which way the panorama's bearing turns with its columns (as `vfnav localize`).
+        #[arg(long, value_enum, default_value_t = crate::cli::Columns::Cw)]
+        columns: crate::cli::Columns,
+        /// Localizations timed (the median is reported).
+        #[arg(long, default_value_t = 7)]
+        repeats: usize,
+        /// Models folder (layout.pt)
+        #[arg(long, default_value_os_t = vfnav_models::default_models_dir())]
+        models: PathBuf,
+        /// Print one JSON line.
+        #[arg(long)]
+        json: bool,
+    },
     /// The whole navigation step of `vfnav` and its parts, one thread.
     Step {
         /// The plan.

@@ -189,9 +189,9 @@ pub enum Command {
         #[arg(long, value_enum, default_value_t = crate::train_cmds::EncoderPreset::Default)]
         preset: crate::train_cmds::EncoderPreset,
     },
-    /// Where in a floor plan an equirectangular panorama (2:1, JPEG or PNG; column c looks at
-    /// bearing 360°·c/W counter-clockwise from the heading) was taken: the best pose and the next
-    /// ones (docs/LAYOUT.md).
+    /// Where in a floor plan an equirectangular panorama (2:1, JPEG or PNG, as 360° cameras write
+    /// it: column c looks at bearing 360°·c/W clockwise from the heading in a plan drawn y up;
+    /// --columns for others) was taken: the best pose and the next ones (docs/LAYOUT.md).
     Localize {
         /// The plan.
         #[arg(long)]
@@ -202,7 +202,8 @@ pub enum Command {
         /// The camera's height above the floor, metres.
         #[arg(long)]
         camera_height_m: f64,
-        /// The ceiling's height, metres (default: estimated from the panorama).
+        /// The ceiling's height, metres (default: the plan's `ceiling_m`, else the best fit of
+        /// 2.2–3.2 m found by matching).
         #[arg(long)]
         ceiling_m: Option<f64>,
         /// Next-best distinct poses (at least 0.5 m apart) to list after the best.
@@ -915,6 +916,20 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Bench(BenchCmd::Score { plan, models, views, max_points, json }) => {
             crate::demo_cmds::bench_score(&plan, &models, views, max_points, json)
+        }
+        Command::Bench(BenchCmd::Localize {
+            plan,
+            image,
+            camera_height_m,
+            ceiling_m,
+            columns,
+            repeats,
+            models,
+            json,
+        }) => {
+            let matching = vfnav_layout::MatchParams { columns: columns.into(), ..Default::default() };
+            let a = crate::photo_cmds::BenchLocalize { camera_height_m, ceiling_m, matching, repeats, json };
+            crate::photo_cmds::bench_localize(&plan, &image, &a, &models)
         }
         Command::Bench(BenchCmd::Step { plan, models, steps, json }) => {
             crate::demo_cmds::bench_step(&plan, &models, steps, json)
