@@ -372,6 +372,29 @@ fn a_prepared_plan_localizes_as_the_plan_does_and_shares_its_rays() {
         assert!(std::sync::Arc::ptr_eq(&again.rays, prepared.rays()));
     }
     assert_eq!(loc.localize_prepared(&prepared, &photo, &cam, 3).unwrap(), once.poses);
+    // `vfnav bench localize` times the same: its best pose is the best above; --repeats 0 is
+    // refused in one line.
+    let bench = |repeats: &str| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_vfnav"))
+            .args(["bench", "localize", "--plan"])
+            .arg(dir.path().join("l-room-plan.json"))
+            .arg("--image")
+            .arg(rooms.join("l-room.png"))
+            .args(["--camera-height-m", "1.6", "--repeats", repeats, "--json", "--models"])
+            .arg(models())
+            .env("VFNAV_CACHE", &cache)
+            .output()
+            .unwrap()
+    };
+    let o = bench("2");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["places"].as_u64(), Some(prepared.rays().points.len() as u64), "{v}");
+    assert_eq!(v["best"]["x_m"].as_f64(), Some(once.poses[0].x_m), "{v}");
+    assert!(v["localize_ms"].as_f64().is_some_and(|t| t > 0.0) && v["network_ms"].as_f64().is_some(), "{v}");
+    let o = bench("0");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("--repeats") && err.lines().count() == 1, "{err}");
     // A bad photo or camera is refused in a prepared plan too.
     let tall = vfnav_core::Image::new(64, 64);
     let err = loc.localize_prepared(&prepared, &tall, &cam, 1).unwrap_err().to_string();
