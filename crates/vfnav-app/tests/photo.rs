@@ -431,3 +431,28 @@ fn the_localizer_takes_the_plans_ceiling_when_the_camera_gives_none_and_refuses_
     let err = loc.localize_detailed(&plan, &photo, &cam, 1).unwrap_err().to_string();
     assert!(err.contains("match parameters") && err.contains("ceiling_search_m"), "{err}");
 }
+
+#[test]
+fn a_models_validation_error_is_what_its_run_reported_and_a_missing_model_is_one_line() {
+    let dir = models();
+    let model = vfnav_app::photo_cmds::layout_model(&dir).unwrap();
+    let (f, c) =
+        vfnav_layout::train::validation_errors(&model, &vfnav_layout::train::TrainConfig::default()).unwrap();
+    let side: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("layout.json")).unwrap()).unwrap();
+    let reported = &side["extra"]["validation_median_deg"];
+    assert!((f - reported["floor"].as_f64().unwrap()).abs() < 1e-3, "{f} vs {reported}");
+    assert!((c - reported["ceiling"].as_f64().unwrap()).abs() < 1e-3, "{c} vs {reported}");
+    // The same panoramas with fittings are other panoramas: another error.
+    let fit = vfnav_layout::train::TrainConfig { fittings: true, ..Default::default() };
+    let (ff, _) = vfnav_layout::train::validation_errors(&model, &fit).unwrap();
+    assert_ne!(ff, f);
+    let empty = tempfile::tempdir().unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_vfnav"))
+        .args(["train-layout", "--validate"])
+        .arg(empty.path())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("layout.pt") && err.lines().count() == 1, "{err}");
+}

@@ -253,6 +253,41 @@ pub fn examples(cfg: &TrainConfig, n: usize) -> Result<Vec<(Image, crate::Bounda
         .collect())
 }
 
+/// The trainer's validation panoramas as `cfg` renders them: 4 groups of 4 in each of the 8
+/// validation houses, from a fixed seed (so two runs of one configuration see the same ones).
+fn validation_samples(cfg: &TrainConfig) -> Result<Vec<Sample>> {
+    let mut vrng = ChaCha8Rng::seed_from_u64(0x7a1);
+    let mut val = Vec::new();
+    for h in &houses(VALIDATION_HOUSES, 8)? {
+        for _ in 0..4 {
+            render_group(h, &TrainConfig { group: 4, ..cfg.clone() }, &mut vrng, &mut val);
+        }
+    }
+    Ok(val)
+}
+
+/// The median boundary errors in degrees (floor, ceiling) of an exported `model` on the
+/// trainer's validation panoramas as `cfg` renders them (its looks and options, e.g.
+/// `fittings`; the sizes are the model's): what [`Trainer::validate`] reports at the end of
+/// a run, for any model on any run's validation set.
+pub fn validation_errors(model: &crate::LayoutModel, cfg: &TrainConfig) -> Result<(f64, f64)> {
+    let cfg = TrainConfig { net: model.config().clone(), keep_images: true, ..cfg.clone() };
+    let (mut floor, mut ceiling) = (Vec::new(), Vec::new());
+    for s in validation_samples(&cfg)? {
+        let Some(img) = &s.image else { continue };
+        let b = model.predict(img)?;
+        for c in 0..COLUMNS {
+            floor.push(f64::from((b.floor_rad[c] - s.label[c]).abs()).to_degrees());
+            ceiling.push(f64::from((b.ceiling_rad[c] - s.label[COLUMNS + c]).abs()).to_degrees());
+        }
+    }
+    let med = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+    };
+    Ok((med(floor), med(ceiling)))
+}
+
 fn to_tensors(samples: &[Sample], cfg: &LayoutConfig) -> (Tensor, Tensor) {
     let n = samples.len() as i64;
     let x: Vec<f32> = samples.iter().flat_map(|s| s.input.iter().copied()).collect();
@@ -289,14 +324,7 @@ impl Trainer {
         let vs = nn::VarStore::new(Device::cuda_if_available());
         let net = LayoutNet::new(&(vs.root() / "layout"), &cfg.net);
         let train = houses(TRAIN_SEEDS.start, cfg.houses)?;
-        let val_houses = houses(VALIDATION_HOUSES, 8)?;
-        let mut vrng = ChaCha8Rng::seed_from_u64(0x7a1);
-        let mut val = Vec::new();
-        for h in &val_houses {
-            for _ in 0..4 {
-                render_group(h, &TrainConfig { group: 4, ..cfg.clone() }, &mut vrng, &mut val);
-            }
-        }
+        let val = validation_samples(&cfg)?;
         let mut t = Self {
             rng: ChaCha8Rng::seed_from_u64(cfg.seed),
             cfg,

@@ -385,6 +385,11 @@ pub enum Command {
         /// stop: what the network is trained on.
         #[arg(long)]
         examples: Option<PathBuf>,
+        /// Measure the layout.pt of this models folder on the validation houses as this
+        /// command's options render them (with or without --fittings, --clutter) and stop:
+        /// one model against another run's validation.
+        #[arg(long)]
+        validate: Option<PathBuf>,
         /// A tiny run that proves the code path.
         #[arg(long)]
         smoke: bool,
@@ -760,6 +765,24 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             }
             Ok(())
         }
+        Command::TrainLayout { validate: Some(models), clutter, no_furniture_clutter, fittings, .. } => {
+            crate::train_cmds::check_clutter(clutter)?;
+            let cfg = vfnav_layout::train::TrainConfig {
+                clutter,
+                furniture_clutter: !no_furniture_clutter,
+                fittings,
+                ..Default::default()
+            };
+            vfnav_models::set_threads(1);
+            let model = crate::photo_cmds::layout_model(&models)?;
+            let (f, c) = vfnav_layout::train::validation_errors(&model, &cfg)?;
+            println!(
+                "{}: median boundary error on the validation houses (fittings {}, clutter {clutter}): floor {f:.2}°, ceiling {c:.2}°",
+                models.join("layout.pt").display(),
+                if fittings { "on" } else { "off" }
+            );
+            Ok(())
+        }
         Command::TrainLayout { examples: Some(dir), clutter, no_furniture_clutter, fittings, .. } => {
             crate::train_cmds::check_clutter(clutter)?;
             let cfg = vfnav_layout::train::TrainConfig {
@@ -778,6 +801,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             init_from,
             smoke,
             examples: None,
+            validate: None,
             clutter,
             no_furniture_clutter,
             fittings,
