@@ -632,8 +632,41 @@ const MODELS: &[&str] = &[
     "fixtures/models/policy.pt.ckpt/progress.json",
     "fixtures/models/layout.pt",
     "fixtures/models/layout.json",
-    "fixtures/models/layout.pt.ckpt/layout.ot",
-    "fixtures/models/layout.pt.ckpt/progress.json",
+    "fixtures/models/layout-members/base.json",
+    "fixtures/models/layout-members/base.pt.ckpt/layout.ot",
+    "fixtures/models/layout-members/base.pt.ckpt/progress.json",
+    "fixtures/models/layout-members/fit1500.json",
+    "fixtures/models/layout-members/fit1500.pt.ckpt/layout.ot",
+    "fixtures/models/layout-members/fit1500.pt.ckpt/progress.json",
+    "fixtures/models/layout-members/fit3000.json",
+    "fixtures/models/layout-members/fit3000.pt.ckpt/layout.ot",
+    "fixtures/models/layout-members/fit3000.pt.ckpt/progress.json",
+];
+
+/// The runs the committed layout network averages (docs/LAYOUT.md): a name under
+/// `fixtures/models/layout-members/`, then `train-layout`'s options.
+const LAYOUT_MEMBERS: &[(&str, &[&str])] = &[
+    ("base", &["--steps", "3000"]),
+    (
+        "fit1500",
+        &[
+            "--init-from",
+            "fixtures/models/layout-members/base.pt.ckpt/layout.ot",
+            "--steps",
+            "1500",
+            "--fittings",
+        ],
+    ),
+    (
+        "fit3000",
+        &[
+            "--init-from",
+            "fixtures/models/layout-members/base.pt.ckpt/layout.ot",
+            "--steps",
+            "3000",
+            "--fittings",
+        ],
+    ),
 ];
 
 fn fixtures(root: &Path, check: bool) -> anyhow::Result<()> {
@@ -650,7 +683,15 @@ fn fixtures(root: &Path, check: bool) -> anyhow::Result<()> {
     let vfnav = root.join("target/release/vfnav");
     run(Command::new(&vfnav).args(["train-descriptors", "--out-dir", "fixtures/models"]))?;
     run(Command::new(&vfnav).args(["train-policy", "--out", "fixtures/models/policy.pt"]))?;
-    run(Command::new(&vfnav).args(["train-layout", "--out", "fixtures/models/layout.pt"]))?;
+    let mut ckpts = Vec::new();
+    for (name, opts) in LAYOUT_MEMBERS {
+        let out = format!("fixtures/models/layout-members/{name}.pt");
+        run(Command::new(&vfnav).args(["train-layout", "--out", &out]).args(*opts))?;
+        ckpts.push(format!("{out}.ckpt"));
+    }
+    run(Command::new(&vfnav)
+        .args(["train-layout", "--out", "fixtures/models/layout.pt", "--average-of"])
+        .arg(ckpts.join(",")))?;
     say("models written to fixtures/models/: commit them");
     Ok(())
 }

@@ -102,6 +102,27 @@ pub fn localize(
     Ok(())
 }
 
+/// `vfnav train-layout --average-of CKPT,CKPT,... --out MODEL`: the members' mean written as one
+/// model, its median boundary errors on the validation houses measured and put in its sidecar.
+pub fn average_layout(members: &[PathBuf], out: &Path) -> anyhow::Result<()> {
+    vfnav_models::set_threads(1);
+    vfnav_layout::train::export_average(members, out)?;
+    let model = LayoutModel::load(out)?;
+    let (f, c) =
+        vfnav_layout::train::validation_errors(&model, &vfnav_layout::train::TrainConfig::default())?;
+    let side = vfnav_layout::sidecar(out);
+    let mut doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&side)?)?;
+    doc["extra"] = serde_json::json!({ "validation_median_deg": { "floor": f, "ceiling": c } });
+    std::fs::write(&side, serde_json::to_string_pretty(&doc)? + "\n")
+        .with_context(|| format!("writing {}", side.display()))?;
+    println!(
+        "wrote {} (the mean of {} runs); validation (8 unseen houses, 128 panoramas): median floor boundary error {f:.2}°, ceiling {c:.2}°",
+        out.display(),
+        members.len()
+    );
+    Ok(())
+}
+
 /// What `vfnav bench localize` measures with.
 #[derive(Clone, Debug)]
 pub struct BenchLocalize {

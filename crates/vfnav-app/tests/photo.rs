@@ -456,3 +456,32 @@ fn a_models_validation_error_is_what_its_run_reported_and_a_missing_model_is_one
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && err.contains("layout.pt") && err.lines().count() == 1, "{err}");
 }
+
+#[test]
+fn an_average_of_runs_is_one_model_and_of_one_run_twice_that_run() {
+    let dir = models();
+    let out = tempfile::tempdir().unwrap();
+    let avg = out.path().join("avg/layout.pt");
+    let ckpt = dir.join("ckpt");
+    vfnav_app::photo_cmds::average_layout(&[ckpt.clone(), ckpt.clone()], &avg).unwrap();
+    let (one, two) =
+        (vfnav_app::photo_cmds::layout_model(&dir).unwrap(), vfnav_layout::LayoutModel::load(&avg).unwrap());
+    let rooms = stand_in(out.path());
+    let photo = vfnav_layout::read_panorama(&rooms.join("l-room.png")).unwrap();
+    let (a, b) = (one.predict(&photo).unwrap(), two.predict(&photo).unwrap());
+    for c in 0..vfnav_layout::COLUMNS {
+        assert!((a.floor_rad[c] - b.floor_rad[c]).abs() < 1e-5, "column {c}");
+        assert!((a.ceiling_rad[c] - b.ceiling_rad[c]).abs() < 1e-5, "column {c}");
+    }
+    // The sidecar names the members and carries the validation figures.
+    let side: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.path().join("avg/layout.json")).unwrap()).unwrap();
+    assert_eq!(side["average_of"].as_array().map(Vec::len), Some(2));
+    assert!(side["extra"]["validation_median_deg"]["floor"].as_f64().is_some(), "{side}");
+    // One member is no average; a folder that is no checkpoint is named.
+    let err = vfnav_app::photo_cmds::average_layout(&[ckpt.clone()], &avg).unwrap_err().to_string();
+    assert!(err.contains("2 or more"), "{err}");
+    let err =
+        vfnav_app::photo_cmds::average_layout(&[ckpt, out.path().to_path_buf()], &avg).unwrap_err().to_string();
+    assert!(err.contains("progress.json"), "{err}");
+}

@@ -3,7 +3,7 @@
 //! layout; L1 loss on the two boundary elevations; resumable checkpoints; validation on unseen
 //! houses; TorchScript export.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use rand::{Rng, SeedableRng};
@@ -286,6 +286,60 @@ pub fn validation_errors(model: &crate::LayoutModel, cfg: &TrainConfig) -> Resul
         v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
     };
     Ok((med(floor), med(ceiling)))
+}
+
+/// Writes to `model` (TorchScript, with its `.json` sidecar) the network whose boundaries are
+/// the mean of those of the runs in the checkpoint folders `members` (each a trainer's
+/// `OUT.ckpt`: `layout.ot` and `progress.json`): several runs averaged column by column, which
+/// varies less between runs than any one of them (docs/LAYOUT.md). The members must see the
+/// same input size and have no likelihood head. Returns the network sizes of the first.
+pub fn export_average(members: &[PathBuf], model: &Path) -> Result<LayoutConfig> {
+    let bad = |path: &Path, reason: String| LayoutError::Model { path: path.to_path_buf(), reason };
+    if members.len() < 2 {
+        return Err(bad(model, format!("an average needs 2 or more members, not {}", members.len())));
+    }
+    let mut nets = Vec::new();
+    let mut docs = Vec::new();
+    for dir in members {
+        let path = dir.join("progress.json");
+        let text = std::fs::read_to_string(&path).map_err(|e| bad(&path, format!("cannot read: {e}")))?;
+        let doc: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| bad(&path, format!("corrupt checkpoint: {e}")))?;
+        let net_cfg: LayoutConfig = serde_json::from_value(doc["config"]["net"].clone())
+            .map_err(|e| bad(&path, format!("no network sizes: {e}")))?;
+        if let Some((first, _, _)) = nets.first() {
+            let first: &LayoutConfig = first;
+            if (net_cfg.width, net_cfg.height) != (first.width, first.height) {
+                return Err(bad(&path, "sees another input size than the first member".into()));
+            }
+        }
+        if net_cfg.bins > 0 {
+            return Err(bad(&path, "has a likelihood head, which an average does not carry".into()));
+        }
+        let mut vs = nn::VarStore::new(Device::Cpu);
+        let net = LayoutNet::new(&(vs.root() / "layout"), &net_cfg);
+        vs.load(dir.join("layout.ot"))?;
+        vs.freeze();
+        docs.push(serde_json::json!({ "checkpoint": dir, "config": doc["config"], "steps": doc["progress"]["steps"] }));
+        nets.push((net_cfg, vs, net));
+    }
+    let cfg = nets[0].0.clone();
+    let x = Tensor::zeros([1, 3, cfg.height, cfg.width], (Kind::Float, Device::Cpu));
+    let n = nets.len() as f64;
+    let mut f = |inputs: &[Tensor]| {
+        let sum = nets.iter().map(|(_, _, net)| net.forward(&inputs[0])).reduce(|a, b| a + b);
+        vec![sum.map_or_else(|| inputs[0].zeros_like(), |s| s / n)]
+    };
+    let traced = CModule::create_by_tracing("LayoutAverage", "forward", std::slice::from_ref(&x), &mut f)?;
+    if let Some(dir) = model.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|source| LayoutError::Io { path: dir.to_path_buf(), source })?;
+    }
+    traced.save(model)?;
+    let doc = serde_json::json!({ "config": cfg, "average_of": docs });
+    let side = sidecar(model);
+    std::fs::write(&side, serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n")
+        .map_err(|source| LayoutError::Io { path: side, source })?;
+    Ok(cfg)
 }
 
 fn to_tensors(samples: &[Sample], cfg: &LayoutConfig) -> (Tensor, Tensor) {

@@ -390,6 +390,10 @@ pub enum Command {
         /// one model against another run's validation.
         #[arg(long)]
         validate: Option<PathBuf>,
+        /// Write as --out the network whose boundaries are the mean of these runs' (checkpoint
+        /// folders, `OUT.ckpt`, comma-separated) and stop: trains nothing.
+        #[arg(long, value_delimiter = ',')]
+        average_of: Vec<PathBuf>,
         /// A tiny run that proves the code path.
         #[arg(long)]
         smoke: bool,
@@ -765,6 +769,11 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             }
             Ok(())
         }
+        Command::TrainLayout { out, average_of, validate: None, examples: None, .. }
+            if !average_of.is_empty() =>
+        {
+            crate::photo_cmds::average_layout(&average_of, &out)
+        }
         Command::TrainLayout { validate: Some(models), clutter, no_furniture_clutter, fittings, .. } => {
             crate::train_cmds::check_clutter(clutter)?;
             let cfg = vfnav_layout::train::TrainConfig {
@@ -802,6 +811,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             smoke,
             examples: None,
             validate: None,
+            average_of: _,
             clutter,
             no_furniture_clutter,
             fittings,
