@@ -479,7 +479,8 @@ fn an_average_of_runs_is_one_model_and_of_one_run_twice_that_run() {
     assert_eq!(side["average_of"].as_array().map(Vec::len), Some(2));
     assert!(side["extra"]["validation_median_deg"]["floor"].as_f64().is_some(), "{side}");
     // One member is no average; a folder that is no checkpoint is named.
-    let err = vfnav_app::photo_cmds::average_layout(std::slice::from_ref(&ckpt), &avg).unwrap_err().to_string();
+    let err =
+        vfnav_app::photo_cmds::average_layout(std::slice::from_ref(&ckpt), &avg).unwrap_err().to_string();
     assert!(err.contains("2 or more"), "{err}");
     let err = vfnav_app::photo_cmds::average_layout(&[ckpt, out.path().to_path_buf()], &avg)
         .unwrap_err()
