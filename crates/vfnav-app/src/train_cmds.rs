@@ -546,6 +546,17 @@ pub fn check_clutter(share: f64) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The training panoramas' looks `vfnav train-layout --examples` and `--validate` render with:
+/// the clutter share (checked), the furniture among it, the fittings.
+pub fn layout_looks(
+    clutter: f64,
+    furniture_clutter: bool,
+    fittings: bool,
+) -> anyhow::Result<vfnav_layout::train::TrainConfig> {
+    check_clutter(clutter)?;
+    Ok(vfnav_layout::train::TrainConfig { clutter, furniture_clutter, fittings, ..Default::default() })
+}
+
 /// How `vfnav train-layout` runs (besides its output).
 #[derive(Clone, Debug, Default)]
 pub struct LayoutRun {

@@ -733,17 +733,19 @@ impl HeadingCosts {
     /// The floor's columns `lf` against place `k`'s rays (replacing the costs).
     fn floor(&mut self, rays: &PlanRays, k: usize, lf: &[f32]) {
         self.cost.fill(0.0);
-        self.add(&rays.floor[k * RAYS..(k + 1) * RAYS], lf, 1.0, false);
+        self.add(&rays.floor[k * RAYS..(k + 1) * RAYS], lf, 1.0);
     }
 
     /// The ceiling's columns `lc` (none: nothing) weighed by `wc`, added.
     fn add_ceiling(&mut self, rays: &PlanRays, k: usize, lc: &[f32], wc: f32) {
         if !lc.is_empty() {
-            self.add(&rays.ceiling[k * RAYS..(k + 1) * RAYS], lc, wc, true);
+            self.add(&rays.ceiling[k * RAYS..(k + 1) * RAYS], lc, wc);
         }
     }
 
-    fn add(&mut self, place: &[f32], l: &[f32], w: f32, weighed: bool) {
+    /// Each column's capped error weighed by `w` (the floor's 1 leaves the sums exactly as
+    /// unweighed ones).
+    fn add(&mut self, place: &[f32], l: &[f32], w: f32) {
         let step = RAYS / COLUMNS;
         self.buf[..RAYS].copy_from_slice(place);
         self.buf.copy_within(0..RAYS, RAYS);
@@ -751,14 +753,8 @@ impl HeadingCosts {
         let mut cost = self.cost;
         for (c, &x) in l.iter().enumerate().take(COLUMNS) {
             let row = &self.buf[step * c..step * c + RAYS];
-            if weighed {
-                for (acc, &r) in cost.iter_mut().zip(row) {
-                    *acc += w * (x - r).abs().min(ROBUST);
-                }
-            } else {
-                for (acc, &r) in cost.iter_mut().zip(row) {
-                    *acc += (x - r).abs().min(ROBUST);
-                }
+            for (acc, &r) in cost.iter_mut().zip(row) {
+                *acc += w * (x - r).abs().min(ROBUST);
             }
         }
         self.cost = cost;

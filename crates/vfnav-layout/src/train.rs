@@ -281,11 +281,7 @@ pub fn validation_errors(model: &crate::LayoutModel, cfg: &TrainConfig) -> Resul
             ceiling.push(f64::from((b.ceiling_rad[c] - s.label[COLUMNS + c]).abs()).to_degrees());
         }
     }
-    let med = |mut v: Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
-    };
-    Ok((med(floor), med(ceiling)))
+    Ok((upper_median(floor), upper_median(ceiling)))
 }
 
 /// Writes to `model` (TorchScript, with its `.json` sidecar) the network whose boundaries are
@@ -340,6 +336,13 @@ pub fn export_average(members: &[PathBuf], model: &Path) -> Result<LayoutConfig>
     std::fs::write(&side, serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n")
         .map_err(|source| LayoutError::Io { path: side, source })?;
     Ok(cfg)
+}
+
+/// The value at the middle of `v` sorted (the upper one of an even count; NaN when empty): the
+/// validation's median.
+fn upper_median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
 }
 
 fn to_tensors(samples: &[Sample], cfg: &LayoutConfig) -> (Tensor, Tensor) {
@@ -432,11 +435,7 @@ impl Trainer {
         let dev = self.vs.device();
         let p = tch::no_grad(|| self.net.forward(&x.to_device(dev))).to_device(Device::Cpu);
         let err = (p - y).abs().to_kind(Kind::Double) * (180.0 / std::f64::consts::PI);
-        let med = |t: Tensor| -> f64 {
-            let mut v: Vec<f64> = Vec::<f64>::try_from(t.flatten(0, -1)).unwrap_or_default();
-            v.sort_by(f64::total_cmp);
-            v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
-        };
+        let med = |t: Tensor| upper_median(Vec::<f64>::try_from(t.flatten(0, -1)).unwrap_or_default());
         (med(err.select(1, 0)), med(err.select(1, 1)))
     }
 

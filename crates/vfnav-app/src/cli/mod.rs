@@ -775,13 +775,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             crate::photo_cmds::average_layout(&average_of, &out)
         }
         Command::TrainLayout { validate: Some(models), clutter, no_furniture_clutter, fittings, .. } => {
-            crate::train_cmds::check_clutter(clutter)?;
-            let cfg = vfnav_layout::train::TrainConfig {
-                clutter,
-                furniture_clutter: !no_furniture_clutter,
-                fittings,
-                ..Default::default()
-            };
+            let cfg = crate::train_cmds::layout_looks(clutter, !no_furniture_clutter, fittings)?;
             vfnav_models::set_threads(1);
             let model = crate::photo_cmds::layout_model(&models)?;
             let (f, c) = vfnav_layout::train::validation_errors(&model, &cfg)?;
@@ -793,13 +787,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::TrainLayout { examples: Some(dir), clutter, no_furniture_clutter, fittings, .. } => {
-            crate::train_cmds::check_clutter(clutter)?;
-            let cfg = vfnav_layout::train::TrainConfig {
-                clutter,
-                furniture_clutter: !no_furniture_clutter,
-                fittings,
-                ..Default::default()
-            };
+            let cfg = crate::train_cmds::layout_looks(clutter, !no_furniture_clutter, fittings)?;
             crate::photo_cmds::layout_examples(&dir, &cfg, 16)
         }
         Command::TrainLayout {
